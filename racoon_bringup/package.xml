@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>racoon_bringup</name>
+  <version>0.1.0</version>
+  <description>RACOON lab bringup, configuration, introspection tools, bag record and replay.</description>
+  <maintainer email="racoon-dev@example.org">RACOON developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>racoon_msgs</exec_depend>
+  <exec_depend>racoon_common</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Small pieces every RACOON node shares: the per-topic QoS profiles and the DDS domain ids."""

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>racoon_dynamics</name>
+  <version>0.1.0</version>
+  <description>RACOON free-floating multibody simulation of the servicer, its 7-DOF arm and the tumbling target (Pinocchio, coal).</description>
+  <maintainer email="racoon-dev@example.org">RACOON developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>racoon_msgs</exec_depend>
+  <exec_depend>racoon_common</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

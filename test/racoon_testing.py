@@ -1,0 +1,147 @@
+"""Helpers for RACOON's system tests: real processes on leased DDS domains, read line by line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from racoon_common.domains import DomainLease
+
+ROOT = Path(__file__).resolve().parent.parent
+PROGRAMS = ROOT / "test" / "programs"
+RACOON = ROOT / "racoon"
+
+
+def ros_environment(lease: DomainLease, **extra: str) -> dict[str, str]:
+    """The environment of a child process on the lease's domains, discovering on this host only."""
+    env = dict(os.environ)
+    env.update(lease.environment())
+    env["ROS_DOMAIN_ID"] = str(lease.space)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    env.update(extra)
+    return env
+
+
+class ManagedProcess:
+    """A child process whose merged stdout/stderr is collected line by line in the background."""
+
+    def __init__(self, name: str, command: Sequence[str], env: dict[str, str]) -> None:
+        self.name = name
+        self.command = list(command)
+        self.lines: list[str] = []
+        self._changed = threading.Condition()
+        self.popen = subprocess.Popen(
+            self.command,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,  # its own process group: stop() reaches its children too
+        )
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            with self._changed:
+                self.lines.append(line.rstrip("\n"))
+                self._changed.notify_all()
+        with self._changed:
+            self._changed.notify_all()
+
+    @property
+    def output(self) -> str:
+        with self._changed:
+            return "\n".join(self.lines)
+
+    def events(self) -> list[dict[str, Any]]:
+        """The lines that are JSON objects (the test programs report events that way)."""
+        found = []
+        with self._changed:
+            lines = list(self.lines)
+        for line in lines:
+            if line.startswith("{"):
+                try:
+                    found.append(json.loads(line))
+                except ValueError:
+                    continue
+        return found
+
+    def wait_for(self, predicate: Callable[[str], bool], timeout_s: float) -> str:
+        """The first output line satisfying ``predicate``; fails the test with the output on timeout."""
+        deadline = time.monotonic() + timeout_s
+        checked = 0
+        with self._changed:
+            while True:
+                for line in self.lines[checked:]:
+                    if predicate(line):
+                        return line
+                checked = len(self.lines)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or (self.popen.poll() is not None and not self._reader.is_alive()):
+                    break
+                self._changed.wait(timeout=min(remaining, 0.1))
+        raise AssertionError(f"{self.name}: no matching line within {timeout_s} s; output:\n{self.output}")
+
+    def wait_for_event(self, event: str, timeout_s: float) -> dict[str, Any]:
+        line = self.wait_for(lambda text: text.startswith("{") and f'"event": "{event}"' in text, timeout_s)
+        return json.loads(line)
+
+    def wait(self, timeout_s: float) -> int:
+        try:
+            code = self.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"{self.name} still running after {timeout_s} s; output:\n{self.output}") from None
+        self._reader.join(timeout=5)
+        return code
+
+    def stop(self, timeout_s: float = 5.0) -> int | None:
+        """SIGINT to the process group, then SIGKILL if it does not end."""
+        if self.popen.poll() is None:
+            for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 5.0)):
+                try:
+                    os.killpg(self.popen.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.popen.wait(timeout=wait_s)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        self._reader.join(timeout=5)
+        return self.popen.returncode
+
+
+class ProcessGroup:
+    """The processes of one test; all are stopped when the test ends, whatever its outcome."""
+
+    def __init__(self, lease: DomainLease) -> None:
+        self.lease = lease
+        self.processes: list[ManagedProcess] = []
+
+    def start(self, name: str, command: Sequence[str], **env: str) -> ManagedProcess:
+        process = ManagedProcess(name, command, ros_environment(self.lease, **env))
+        self.processes.append(process)
+        return process
+
+    def program(self, name: str, *args: str, **env: str) -> ManagedProcess:
+        """Start one of the small programs kept in ``test/programs``."""
+        return self.start(name, [sys.executable, str(PROGRAMS / f"{name}.py"), *args], **env)
+
+    def racoon(self, *args: str, **env: str) -> ManagedProcess:
+        return self.start(f"racoon {' '.join(args[:2])}", [str(RACOON), *args], **env)
+
+    def stop_all(self) -> None:
+        for process in reversed(self.processes):
+            process.stop()

@@ -1,0 +1,44 @@
+"""``./racoon run``: the main job, the full capture mission (issue 9).
+
+The mission needs the dynamics, OBDH, relay and MCC nodes, which do not exist yet. Until they
+do, this says plainly what the lab can and cannot do, and exits non-zero: there is no fake mission.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CAN = [
+    "build the workspace: racoon_msgs interfaces and the ament_python packages (./racoon setup)",
+    "inspect a live ROS graph on either segment: ./racoon topic list|echo|hz, ./racoon node list",
+    "run any installed executable like `ros2 run`: ./racoon exec PKG EXECUTABLE",
+    "run the test suite: ./racoon test",
+]
+CANNOT = [
+    "simulate the servicer, arm and target (racoon_dynamics, issue 3)",
+    "plan and control the arm: task-priority IK, STR, NMPC (racoon_obdh, issues 4-5)",
+    "run the AMM mission state machine (racoon_obdh, issue 6)",
+    "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",
+    "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",
+    "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
+]
+EXIT_NOT_AVAILABLE = 3
+
+
+def main() -> int:
+    print("RACOON: the capture mission cannot run yet; its nodes are not built.\n")
+    print("What works today:")
+    for line in CAN:
+        print(f"  + {line}")
+    print("\nNot yet:")
+    for line in CANNOT:
+        print(f"  - {line}")
+    print(f"\nSee README.md in {ROOT}.")
+    return EXIT_NOT_AVAILABLE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
