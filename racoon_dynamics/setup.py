@@ -8,7 +8,8 @@ setup(
     packages=find_packages(exclude=["test"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
-        (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}", ["package.xml", "README.md"]),
+        (f"share/{package_name}/urdf", ["urdf/servicer.urdf", "urdf/target.urdf"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -16,5 +17,10 @@ setup(
     maintainer_email="racoon-dev@example.org",
     description="RACOON free-floating multibody simulation of servicer, arm and tumbling target.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "dynamics = racoon_dynamics.node:main",
+            "repro_crba_cost = racoon_dynamics.repro_crba_cost:main",
+        ]
+    },
 )

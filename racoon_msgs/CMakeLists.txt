@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MissionStatus.msg"
   "msg/ControllerStatus.msg"
   "msg/LinkStatus.msg"
+  "msg/CollisionStatus.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

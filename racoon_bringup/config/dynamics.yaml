@@ -1,0 +1,31 @@
+# Parameters of the `dynamics` node (racoon_dynamics). Every name is a field of
+# racoon_dynamics.core.DynamicsConfig (its docstrings give units); unknown names are an error.
+dynamics:
+  ros__parameters:
+    pacing: realtime              # realtime | lockstep (DESIGN §5)
+    real_time_factor: 1.0         # realtime pacing: simulated seconds per wall second
+    lockstep_timeout_s: 0.5       # lockstep: wall time to wait for the period's command
+    control_rate_hz: 100.0        # thesis Ts = 0.01 s
+    physics_rate_hz: 1000.0       # RK4 at 1 kHz inside each control period
+    flying_mode: free_floating    # free_floating | free_flying | auto_flying (thesis §2.1)
+    base_force_limit: 20.0        # [N] per axis, auto-flying
+    base_torque_limit: 2.0        # [N·m] per axis, free- and auto-flying
+    initial_joint_position: [0.0, -1.5707963267948966, 0.0, 0.0, 0.0, 0.0, 0.0]  # θ0, folded
+    target_position: [-1.0, 0.0, 2.35]            # [m] capture point 0.5 m beyond the unfolded tool
+    target_orientation_rpy_deg: [0.0, -147.0, 0.0]
+    target_velocity: [0.0, 0.0, 0.0]              # [m/s]
+    target_omega_deg_s: [0.5, 2.0, 1.0]           # [deg/s] body frame, DESIGN §6
+    deadline_periods: 2.0         # no command for this many periods → safe command
+    safe_damping: 2.0             # [N·m·s/rad] safe command τ = −K_d θ̇
+    reject_ratio: 10.0            # |τ| > ratio · limit is rejected; above the limit it saturates
+    capture_position_m: 0.01
+    capture_orientation_deg: 5.0
+    capture_relative_speed_mps: 0.02
+    capture_relative_rate_deg_s: 2.0
+    contact_margin: 0.0           # [m] a pair at or below this distance is a contact
+    sensor_seed: 7
+    navigation_rate_hz: 20.0
+    navigation_position_noise_m: 0.005
+    navigation_attitude_noise_deg: 0.5
+    navigation_loss_probability: 0.02
+    navigation_recovery_probability: 0.5

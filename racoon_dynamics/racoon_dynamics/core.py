@@ -1,0 +1,260 @@
+"""One control period of the lab's physics: command watchdog, grasp, 1 kHz integration, sensors, collisions.
+
+This is what the ``dynamics`` node runs each period, with no rclpy: the node only turns ROS
+parameters into ``DynamicsConfig``, messages into ``receive_command``/``reject_command`` calls, and
+``PeriodResult`` back into messages.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pinocchio as pin
+
+from racoon_dynamics.collision import CollisionMonitor, CollisionReport
+from racoon_dynamics.commands import GRIPPER_CLOSE, GRIPPER_OPEN, ValidCommand, safe_torque
+from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
+from racoon_dynamics.sensors import (
+    AttitudeMeasurement,
+    JointMeasurement,
+    NavigationMeasurement,
+    SensorConfig,
+    SensorSuite,
+)
+from racoon_dynamics.simulator import CaptureTolerance, FlyingMode, GraspResult, Simulator, SimulatorConfig
+
+# Thesis scenario 1 (ch. 5.5.2): the folded arm θ0.
+FOLDED_ARM = (0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+COMMAND_NOMINAL, COMMAND_SAFE_DEADLINE, COMMAND_SAFE_INVALID = 0, 1, 2
+
+
+@dataclass
+class DynamicsConfig:
+    """Every number of the simulation; the node's ROS parameters carry the same names."""
+
+    control_rate_hz: float = 100.0
+    physics_rate_hz: float = 1000.0
+    flying_mode: str = "free_floating"
+    base_force_limit: float = 20.0
+    base_torque_limit: float = 2.0
+    initial_joint_position: tuple[float, ...] = FOLDED_ARM
+    # Target placement: its capture point 0.5 m beyond the tool of the unfolded arm θ1, facing it.
+    target_position: tuple[float, float, float] = (-1.0, 0.0, 2.35)
+    target_orientation_rpy_deg: tuple[float, float, float] = (0.0, -147.0, 0.0)
+    target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    target_omega_deg_s: tuple[float, float, float] = (0.5, 2.0, 1.0)  # body frame, DESIGN §6
+    deadline_periods: float = 2.0
+    safe_damping: float = 2.0  # [N·m·s/rad]
+    reject_ratio: float = 10.0
+    capture_position_m: float = 0.01
+    capture_orientation_deg: float = 5.0
+    capture_relative_speed_mps: float = 0.02
+    capture_relative_rate_deg_s: float = 2.0
+    contact_margin: float = 0.0
+    sensor_seed: int = 7
+    navigation_rate_hz: float = 20.0
+    navigation_position_noise_m: float = 0.005
+    navigation_attitude_noise_deg: float = 0.5
+    navigation_loss_probability: float = 0.02
+    navigation_recovery_probability: float = 0.5
+
+    @property
+    def control_period(self) -> float:
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def steps_per_period(self) -> int:
+        return round(self.physics_rate_hz / self.control_rate_hz)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad parameter."""
+
+        def positive(name: str) -> None:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
+
+        for name in ("control_rate_hz", "physics_rate_hz", "deadline_periods", "reject_ratio", "navigation_rate_hz"):
+            positive(name)
+        for name in ("capture_position_m", "capture_orientation_deg", "capture_relative_speed_mps"):
+            positive(name)
+        ratio = self.physics_rate_hz / self.control_rate_hz
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"physics_rate_hz / control_rate_hz must be a whole number, got {ratio:g}")
+        if self.flying_mode not in {mode.name.lower() for mode in FlyingMode}:
+            raise ValueError(f"flying_mode must be free_floating, free_flying or auto_flying, got {self.flying_mode!r}")
+        for name, size in (
+            ("initial_joint_position", 7), ("target_position", 3), ("target_orientation_rpy_deg", 3),
+            ("target_velocity", 3), ("target_omega_deg_s", 3),
+        ):  # fmt: skip
+            values = getattr(self, name)
+            if len(values) != size or not all(math.isfinite(float(x)) for x in values):
+                raise ValueError(f"parameter {name} must be {size} finite numbers, got {list(values)!r}")
+        for name in ("safe_damping", "contact_margin", "base_force_limit", "base_torque_limit"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"parameter {name} must be finite and ≥ 0, got {value!r}")
+        for name in ("navigation_loss_probability", "navigation_recovery_probability"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"parameter {name} must be within [0, 1]")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> DynamicsConfig:
+        """Build from parameter names → values; unknown names are an error, not ignored."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown dynamics parameters {unknown}")
+        config = cls()
+        for name, raw in values.items():
+            default = getattr(config, name)
+            value: object = raw
+            if isinstance(default, tuple):
+                value = tuple(float(x) for x in raw)  # type: ignore[union-attr]
+            elif isinstance(default, float):
+                value = float(raw)  # type: ignore[arg-type]
+            setattr(config, name, value)
+        config.validate()
+        return config
+
+
+@dataclass(frozen=True)
+class PeriodResult:
+    """What one control period produced (the node publishes it)."""
+
+    time: float
+    command_state: int
+    command_reason: str
+    grasp: GraspResult | None
+    collisions: CollisionReport
+    joints: JointMeasurement
+    attitude: AttitudeMeasurement
+    navigation: NavigationMeasurement | None
+
+
+class DynamicsCore:
+    def __init__(
+        self,
+        config: DynamicsConfig | None = None,
+        servicer: ServicerModel | None = None,
+        target: TargetModel | None = None,
+    ) -> None:
+        self.config = config or DynamicsConfig()
+        self.config.validate()
+        self.servicer = servicer or load_servicer()
+        self.target = target or load_target()
+        self.reset()
+
+    def reset(self) -> None:
+        """Restore the scenario's initial state (and the sensors' noise sequences)."""
+        c = self.config
+        simulator_config = SimulatorConfig(
+            physics_dt=1.0 / c.physics_rate_hz,
+            flying_mode=FlyingMode[c.flying_mode.upper()],
+            base_force_limit=c.base_force_limit,
+            base_torque_limit=c.base_torque_limit,
+            capture=CaptureTolerance(
+                c.capture_position_m, c.capture_orientation_deg, c.capture_relative_speed_mps,
+                c.capture_relative_rate_deg_s,
+            ),
+        )  # fmt: skip
+        self.simulator = Simulator(self.servicer, self.target, simulator_config)
+        self.simulator.set_state(np.array(c.initial_joint_position))
+        rotation = pin.rpy.rpyToMatrix(*np.radians(c.target_orientation_rpy_deg))
+        omega_world = rotation @ np.radians(c.target_omega_deg_s)
+        self.simulator.set_target(np.array(c.target_position), rotation, np.array(c.target_velocity), omega_world)
+        self.collisions = CollisionMonitor(self.servicer, self.target, c.contact_margin)
+        self.sensors = SensorSuite(
+            SensorConfig(
+                seed=c.sensor_seed,
+                navigation_rate_hz=c.navigation_rate_hz,
+                navigation_position_noise_m=c.navigation_position_noise_m,
+                navigation_attitude_noise_rad=math.radians(c.navigation_attitude_noise_deg),
+                navigation_loss_probability=c.navigation_loss_probability,
+                navigation_recovery_probability=c.navigation_recovery_probability,
+            )
+        )
+        self.command: ValidCommand | None = None
+        self.command_time = -math.inf
+        self.command_error: str | None = None
+        self.grasp_attempts = 0
+        self.last_grasp: GraspResult | None = None
+        self.pending_gripper: int | None = None
+        self.rejected_commands = 0
+
+    # --- commands ------------------------------------------------------------------------------
+
+    def receive_command(self, command: ValidCommand) -> None:
+        """A validated command, taking effect from the next period."""
+        self.command = command
+        self.command_time = self.simulator.time
+        self.command_error = None
+        if command.gripper in (GRIPPER_OPEN, GRIPPER_CLOSE):
+            self.pending_gripper = command.gripper
+
+    def reject_command(self, reason: str) -> None:
+        """An invalid command: the safe command applies until a valid one arrives."""
+        self.command = None
+        self.command_error = reason
+        self.rejected_commands += 1
+
+    def _choose_torque(self) -> tuple[np.ndarray, np.ndarray | None, int, str]:
+        c = self.config
+        limit = self.servicer.torque_limit
+        velocity = self.simulator.joint_velocity
+        if self.command_error is not None:
+            return safe_torque(velocity, c.safe_damping, limit), None, COMMAND_SAFE_INVALID, self.command_error
+        age = self.simulator.time - self.command_time
+        deadline = c.deadline_periods * c.control_period
+        if self.command is None or age > deadline + 1e-9:
+            reason = (
+                "no joint command received yet"
+                if self.command is None
+                else f"no joint command for {age * 1000:.0f} ms (deadline {deadline * 1000:.0f} ms)"
+            )
+            return safe_torque(velocity, c.safe_damping, limit), None, COMMAND_SAFE_DEADLINE, reason
+        return self.command.joint_torque, self.command.base_wrench, COMMAND_NOMINAL, ""
+
+    # --- one period ----------------------------------------------------------------------------
+
+    def advance_period(self) -> PeriodResult:
+        sim = self.simulator
+        grasp = None
+        if self.pending_gripper == GRIPPER_CLOSE:
+            grasp = sim.close_gripper()
+            self.grasp_attempts += 1
+            self.last_grasp = grasp
+            if grasp.captured:
+                self.collisions.set_target_held(sim.attachment)
+        elif self.pending_gripper == GRIPPER_OPEN:
+            was_held = sim.attached
+            sim.open_gripper()
+            if was_held:
+                self.collisions.set_target_held(None)
+        self.pending_gripper = None
+        torque, wrench, state, reason = self._choose_torque()
+        sim.apply_command(torque, wrench)
+        sim.step(self.config.steps_per_period)
+        return PeriodResult(
+            time=sim.time,
+            command_state=state,
+            command_reason=reason,
+            grasp=grasp,
+            collisions=self.check_collisions(),
+            joints=self.sensors.joints(sim.joint_position, sim.joint_velocity),
+            attitude=self.sensors.attitude(sim.base_pose().rotation, sim.v[3:6]),
+            navigation=self.sensors.navigation(sim.time, sim.base_pose(), sim.target_pose()),
+        )
+
+    def check_collisions(self) -> CollisionReport:
+        sim = self.simulator
+        target_pose = None if sim.attached else sim.target_pose()
+        return self.collisions.check(sim.model, sim.data, sim.q, target_pose)
+
+    @property
+    def joint_names(self) -> Sequence[str]:
+        return self.servicer.joint_names

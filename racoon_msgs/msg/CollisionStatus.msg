@@ -1,0 +1,13 @@
+# Distances between the servicer's links, its bus and the target (coal), at the control rate.
+# Pairs: arm self-collision, servicer bus vs arm, target bus and panels vs arm and servicer bus.
+
+std_msgs/Header header                # stamp: simulated time [s]; frame_id: "world"
+string[] name_a                       # first shape of each pair, e.g. "link_4"
+string[] name_b                       # second shape of each pair, e.g. "target_panel_left"
+float64[] distance                    # signed distance per pair [m]; negative: penetration depth
+geometry_msgs/Point[] point_a         # nearest point on name_a, in "world" [m]
+geometry_msgs/Point[] point_b         # nearest point on name_b, in "world" [m]
+float64 min_distance                  # smallest distance over all pairs [m]
+string min_pair                       # "name_a/name_b" of the smallest distance
+bool contact                          # true when any distance is at or below the contact margin
+string[] contacts                     # "name_a/name_b" of every pair in contact
