@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from racoon_testing import ROOT, ProcessGroup
@@ -72,3 +74,20 @@ def test_a_bad_parameter_stops_the_node_with_a_clear_error(processes: ProcessGro
     dynamics = processes.start("dynamics", [str(DYNAMICS), "--ros-args", "-p", "control_rate_hz:=300.0"])
     assert dynamics.wait(30) == 2
     assert "bad configuration: physics_rate_hz / control_rate_hz must be a whole number" in dynamics.output
+
+
+def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -> None:
+    """Function, not speed: at a factor of 2 simulated time runs about twice as fast as the wall."""
+    processes.start(
+        "dynamics",
+        [str(DYNAMICS), "--ros-args", "--params-file", str(PARAMS), "-p", "pacing:=realtime",
+         "-p", "real_time_factor:=2.0"],
+    )  # fmt: skip
+    sampler = processes.program("sample_clock", "--domain-id", str(processes.lease.space), "--duration", "3")
+    sampler.wait_for_event("done", 60)
+    ticks = [e for e in sampler.events() if e["event"] == "tick"]
+    assert len(ticks) > 100, sampler.output
+    ratio = (ticks[-1]["sim"] - ticks[0]["sim"]) / (ticks[-1]["wall"] - ticks[0]["wall"])
+    assert 1.3 < ratio < 2.5, ratio  # loose: pacing, not a timing claim
+    steps = {round(b["sim"] - a["sim"], 6) for a, b in itertools.pairwise(ticks)}
+    assert steps <= {0.01, 0.02, 0.03}  # /clock moves by whole control periods

@@ -15,10 +15,12 @@ CAN = [
     "build the workspace: racoon_msgs interfaces and the ament_python packages (./racoon setup)",
     "inspect a live ROS graph on either segment: ./racoon topic list|echo|hz, ./racoon node list",
     "run any installed executable like `ros2 run`: ./racoon exec PKG EXECUTABLE",
+    "simulate the servicer, arm and tumbling target: ./racoon exec racoon_dynamics dynamics",
+    "reproduce thesis §3.5 (CRBA/ABA costs): ./racoon repro crba-cost --out DIR",
+    "benchmark the simulation core: ./racoon bench dynamics",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "simulate the servicer, arm and target (racoon_dynamics, issue 3)",
     "plan and control the arm: task-priority IK, STR, NMPC (racoon_obdh, issues 4-5)",
     "run the AMM mission state machine (racoon_obdh, issue 6)",
     "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",

@@ -12,7 +12,8 @@ Pacing (parameter ``pacing``):
   command after start or reset, time holds at zero and the state is re-sent every timeout, so a run
   starts identically however long the controller takes to be discovered.
 
-Topics (space domain): ``/clock``, ``/servicer/state``, ``/servicer/joint_states``,
+Runs on the space segment's domain (``RACOON_SPACE_DOMAIN``, default 22). Topics: ``/clock``,
+``/servicer/state``, ``/servicer/joint_states``,
 ``/target/state``, ``/servicer/collisions``, ``/sensors/joint_encoders``, ``/sensors/base_imu``,
 ``/sensors/target_relative_pose``; subscribes ``/servicer/joint_command``; service
 ``/dynamics/reset`` (std_srvs/Trigger).
@@ -36,6 +37,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from racoon_common import qos
+from racoon_common.domains import segment_domain
 from racoon_dynamics.commands import CommandError, validate_command
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_msgs.msg import CollisionStatus, JointCommand, ServicerState, TargetState
@@ -286,7 +288,8 @@ class DynamicsNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=args)
+    # A space-segment node: its domain is RACOON_SPACE_DOMAIN (default 22), DESIGN §2.
+    rclpy.init(args=args, domain_id=segment_domain("space"))
     try:
         node = DynamicsNode()
     except (ValueError, TypeError) as error:
