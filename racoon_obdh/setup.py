@@ -16,5 +16,11 @@ setup(
     maintainer_email="racoon-dev@example.org",
     description="RACOON on-board data handling: AMM state machine, path planning and NMPC.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "repro_str_dls_single = racoon_obdh.planning.repro_str_dls:main_single",
+            "repro_str_dls_two_tasks = racoon_obdh.planning.repro_str_dls:main_two_tasks",
+            "repro_str_dls_high_gain = racoon_obdh.planning.repro_str_dls:main_high_gain",
+        ]
+    },
 )

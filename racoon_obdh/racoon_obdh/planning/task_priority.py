@@ -1,0 +1,186 @@
+"""Velocity-level inverse kinematics with task priority, STR and DLS (thesis §4.1–4.2).
+
+- ``pseudo_inverse``: Moore–Penrose inverse by SVD (eq. 4.2);
+- ``null_space_projector``: E_n − J⁺J, symmetric and idempotent (eq. 4.2, 4.5);
+- ``singular_task_reconstruction``: STR, eq. 4.9–4.14 (and 4.18, 4.20, 4.23 at each level);
+- ``dls_inverse``: damped least squares with numerical filtering, eq. 4.24–4.25;
+- ``prioritized_velocities``: the recursive solution of eq. 4.21 over any number of tasks,
+  each inverted plainly, with STR, or with DLS.
+
+The orientation of u_m. SVD returns the minor left-singular vector up to its sign, but STR needs
+to know which way along u_m leads out of the singularity (eq. 4.12–4.14 push along +u_m and
+only reshape a task with ẋ·u_m ≤ 0). Here u_m is signed so that moving along it increases σ_m:
+the joint motion realising ẋ = u_m is θ̇ = v_m/σ_m, and dσ_m/dθ along v_m equals
+u_mᵀ (dJ/dθ · v_m) v_m, evaluated by a central difference of the task Jacobian along v_m.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+JacobianFunction = Callable[[np.ndarray], np.ndarray]
+
+
+def pseudo_inverse(jacobian: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
+    """J⁺ by SVD; singular values below ``tolerance`` are treated as zero."""
+    u, s, vt = np.linalg.svd(jacobian, full_matrices=False)
+    inverse_s = np.where(s > tolerance, 1.0 / np.where(s > tolerance, s, 1.0), 0.0)
+    return (vt.T * inverse_s) @ u.T
+
+
+def null_space_projector(jacobian: np.ndarray) -> np.ndarray:
+    """E_n − J⁺J (eq. 4.2)."""
+    n = jacobian.shape[1]
+    return np.eye(n) - pseudo_inverse(jacobian) @ jacobian
+
+
+@dataclass(frozen=True)
+class STRParameters:
+    """Turning parameters of eq. 4.11 and 4.13 (thesis §4.2.4: α0 = 20, σ_if = 0.05, σ_uf = 0.02)."""
+
+    sigma_influence: float = 0.05
+    sigma_unsafe: float = 0.02
+    escape_gain: float = 20.0
+
+
+@dataclass(frozen=True)
+class DLSParameters:
+    """Eq. 4.25 (thesis §4.2.4: ε = 0.05, λ_max = 0.1)."""
+
+    epsilon: float = 0.05
+    lambda_max: float = 0.1
+
+
+def alpha_v(sigma: float, p: STRParameters) -> float:
+    """Eq. 4.11: 0 outside the influence zone, 1 inside the unsafe zone, a cosine ramp between."""
+    if sigma > p.sigma_influence:
+        return 0.0
+    if sigma <= p.sigma_unsafe:
+        return 1.0
+    return 0.5 * (1.0 + math.cos(math.pi * (sigma - p.sigma_unsafe) / (p.sigma_influence - p.sigma_unsafe)))
+
+
+def alpha_h(sigma: float, p: STRParameters) -> float:
+    """Eq. 4.13: the escape term, proportional to how deep σ_m is in the unsafe zone."""
+    return p.escape_gain * (p.sigma_unsafe - sigma) if sigma <= p.sigma_unsafe else 0.0
+
+
+def singular_task_reconstruction(
+    task_rate: np.ndarray, u_min: np.ndarray, sigma: float, p: STRParameters
+) -> np.ndarray:
+    """Eq. 4.14: ẋ_p = (E − ½(1 − sgn(ẋ·u_m)) α_v u_m u_mᵀ) ẋ + α_h u_m (u_m signed away from the singularity)."""
+    along = float(task_rate @ u_min)
+    gate = 0.5 * (1.0 - math.copysign(1.0, along)) if along != 0.0 else 0.5
+    return task_rate - gate * alpha_v(sigma, p) * along * u_min + alpha_h(sigma, p) * u_min
+
+
+def dls_inverse(jacobian: np.ndarray, p: DLSParameters) -> np.ndarray:
+    """Eq. 4.24–4.25: Jᵀ(JJᵀ + λ² u_m u_mᵀ)⁻¹, damping only the smallest singular value.
+
+    The thesis prints J⁺ in front; with J⁺ the expression would not reduce to J⁺ at λ = 0, so
+    this reads it as Jᵀ (Maciejewski and Klein's numerical filtering). By SVD it is
+    Σ σ_i / (σ_i² + λ² δ_im) v_i u_iᵀ.
+    """
+    u, s, vt = np.linalg.svd(jacobian, full_matrices=False)
+    sigma_min = s[-1]
+    damping = (1.0 - (sigma_min / p.epsilon) ** 2) * p.lambda_max**2 if sigma_min <= p.epsilon else 0.0
+    denominators = s**2
+    denominators[-1] += damping
+    gains = np.where(denominators > 1e-20, s / np.where(denominators > 1e-20, denominators, 1.0), 0.0)
+    return (vt.T * gains) @ u.T
+
+
+def oriented_minor_direction(
+    jacobian_along: Callable[[float], np.ndarray], u_min: np.ndarray, v_min: np.ndarray, step: float = 1e-6
+) -> np.ndarray:
+    """u_m signed so that moving along it increases σ_m (see the module docstring).
+
+    ``jacobian_along(h)`` is the (projected) task Jacobian at θ + h·v_m.
+    """
+    derivative = (jacobian_along(step) - jacobian_along(-step)) / (2.0 * step)
+    growth = float(u_min @ derivative @ v_min)
+    return u_min if growth >= 0.0 else -u_min
+
+
+@dataclass(frozen=True)
+class Task:
+    """One priority level: a Jacobian function of θ and the commanded task rate ẋ_c (eq. 4.26)."""
+
+    jacobian: JacobianFunction
+    rate: np.ndarray
+
+
+@dataclass
+class LevelReport:
+    sigma_min: float  # smallest singular value of this level's projected Jacobian J̄_i
+    reconstructed: bool  # STR changed the task (σ_m ≤ σ_if)
+
+
+@dataclass
+class Solution:
+    joint_rate: np.ndarray
+    levels: list[LevelReport] = field(default_factory=list)
+
+
+def projected_jacobian(theta: np.ndarray, tasks: Sequence[Task]) -> np.ndarray:
+    """J̄_i = J_i J*_i of the last of ``tasks``, with J*_i rebuilt from the higher levels at θ."""
+    projector = np.eye(theta.shape[0])
+    for task in tasks[:-1]:
+        projected = task.jacobian(theta) @ projector
+        projector = projector - pseudo_inverse(projected) @ projected
+    return tasks[-1].jacobian(theta) @ projector
+
+
+def prioritized_velocities(
+    theta: np.ndarray,
+    tasks: Sequence[Task],
+    method: str = "str",
+    str_parameters: STRParameters | None = None,
+    dls_parameters: DLSParameters | None = None,
+) -> Solution:
+    """Eq. 4.21: θ̇ = Σ_i J̄_i⁺ x̂̇_ip, J̄_i = J_i J*_i, J*_i = J*_{i−1} − J̄⁺_{i−1} J̄_{i−1}.
+
+    ``method``: "pinv" (plain pseudo-inverse), "str" (eq. 4.23 at every level) or "dls" (eq. 4.24
+    at every level). x̂̇_i = ẋ_i − J_i Σ_{k<i} θ̇_k: the task rate left by the higher priorities
+    (the thesis writes J_i θ̇_{i−1}; the sum is what makes each level exact in turn).
+    """
+    if method not in ("pinv", "str", "dls"):
+        raise ValueError(f"unknown inverse kinematics method {method!r}")
+    str_p = str_parameters or STRParameters()
+    dls_p = dls_parameters or DLSParameters()
+    n = theta.shape[0]
+    projector = np.eye(n)  # J*_i
+    joint_rate = np.zeros(n)
+    levels: list[LevelReport] = []
+    for level, task in enumerate(tasks):
+        jacobian = task.jacobian(theta)
+        projected = jacobian @ projector
+        remaining = task.rate - jacobian @ joint_rate
+        u, s, vt = np.linalg.svd(projected, full_matrices=False)
+        sigma_min = float(s[-1])
+        reconstructed = False
+        if method == "dls":
+            inverse = dls_inverse(projected, dls_p)
+            rate = remaining
+        else:
+            inverse = pseudo_inverse(projected)
+            rate = remaining
+            if method == "str" and sigma_min <= str_p.sigma_influence:
+                levels_so_far = tasks[: level + 1]
+
+                def along(h: float, _v: np.ndarray = vt[-1], _tasks: Sequence[Task] = levels_so_far) -> np.ndarray:
+                    # The whole chain at θ + h v: an algorithmic singularity lives in the projector.
+                    return projected_jacobian(theta + h * _v, _tasks)
+
+                u_min = oriented_minor_direction(along, u[:, -1], vt[-1])
+                rate = singular_task_reconstruction(remaining, u_min, sigma_min, str_p)
+                reconstructed = True
+        level_rate = inverse @ rate
+        joint_rate = joint_rate + level_rate
+        projector = projector - pseudo_inverse(projected) @ projected
+        levels.append(LevelReport(sigma_min, reconstructed))
+    return Solution(joint_rate, levels)
