@@ -21,6 +21,7 @@ setup(
             "repro_str_dls_single = racoon_obdh.planning.repro_str_dls:main_single",
             "repro_str_dls_two_tasks = racoon_obdh.planning.repro_str_dls:main_two_tasks",
             "repro_str_dls_high_gain = racoon_obdh.planning.repro_str_dls:main_high_gain",
+            "repro_collision_10r = racoon_obdh.planning.repro_collision_10r:main",
         ]
     },
 )

@@ -1,0 +1,193 @@
+"""Collision avoidance with one or two control points (thesis §4.3).
+
+Control points come from coal: each link is a capsule, each obstacle a coal primitive. For a
+link and an obstacle, coal gives the nearest pair (P1 on the link, P1' on the obstacle) at
+distance d1, with the escape normal n1 = (P1 − P1')/‖P1 − P1'‖. The **maximum-projection-distance
+point** P2 is the end of the link's axis segment that lies farthest from the obstacle along n1,
+max_X n1ᵀ(X − P1') — the "other end" of the link facing the obstacle — with its own distance d2
+to the obstacle (coal, a sphere of the link's radius at P2). This replaces the segment–segment and
+segment–triangle Voronoi clipping of Table 4.1 on coal's primitives: when a link turns past an
+obstacle's face, its nearest point jumps from one end to the other (the obstacle is not strictly
+convex); P1 and P2 then swap roles, and the blend of eq. 4.32, symmetric in the two, moves the
+control point P0 continuously.
+
+Velocities (eq. 4.33–4.37): the primary task by J_e⁺ (weighted by α_e, which cancels it inside the
+unsafe distance), plus for each obstacle within the influence distance a one-dimensional escape in
+the null space of J_e along n0 = n1, weighted by α_d and w_i, with the escape rate α_c v_o.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+
+from racoon_obdh.planning.task_priority import pseudo_inverse
+
+
+@dataclass(frozen=True)
+class AvoidanceParameters:
+    """Thesis §4.3.3: d_if = 0.1 m, d_sr = 0.05 m, d_uf = 0.02 m, v_o = 5 m/s."""
+
+    influence: float = 0.10
+    security: float = 0.05
+    unsafe: float = 0.02
+    nominal_speed: float = 5.0
+
+
+def alpha_c(distance: float, p: AvoidanceParameters) -> float:
+    """Eq. 4.33: the escape gain, zero at the security distance, growing as the link closes in."""
+    return (p.security / distance) ** 2 - 1.0 if distance < p.security else 0.0
+
+
+def alpha_d(distance: float, p: AvoidanceParameters) -> float:
+    """Eq. 4.35: how much of the homogeneous (null-space) solution acts; a cosine ramp d_if → d_sr.
+
+    The thesis prints the ramp's interval as d_if ≤ d1 < d_sr; it is d_sr < d1 < d_if.
+    """
+    if distance >= p.influence:
+        return 0.0
+    if distance <= p.security:
+        return 1.0
+    return 0.5 * (1.0 + math.cos(math.pi * (distance - p.security) / (p.influence - p.security)))
+
+
+def alpha_e(distance: float, p: AvoidanceParameters) -> float:
+    """The primary task is cancelled when the link is within the unsafe distance (§4.3.2)."""
+    return 0.0 if distance <= p.unsafe else 1.0
+
+
+def blend_control_points(
+    point_1: np.ndarray, distance_1: float, point_2: np.ndarray, distance_2: float, influence: float
+) -> np.ndarray:
+    """Eq. 4.32: P0 = ((d_if − d1) P1 + (d_if − d2) P2) / (2 d_if − d1 − d2).
+
+    Weights are clamped at zero: a point beyond the influence distance does not pull P0 (the
+    printed formula would give it a negative weight).
+    """
+    weight_1 = max(influence - distance_1, 0.0)
+    weight_2 = max(influence - distance_2, 0.0)
+    if weight_1 + weight_2 == 0.0:
+        return point_1.copy()
+    return (weight_1 * point_1 + weight_2 * point_2) / (weight_1 + weight_2)
+
+
+@dataclass(frozen=True)
+class ControlPoint:
+    """Where and how a link must escape one obstacle."""
+
+    link: int
+    point: np.ndarray  # P0 (P1 for the one-point method), world [m]
+    normal: np.ndarray  # n0 = n1, unit, obstacle → link
+    distance: float  # d1 [m]
+    nearest: np.ndarray  # P1
+    mpd: np.ndarray | None  # P2, the maximum-projection-distance point (two-point method)
+    mpd_distance: float | None  # d2 [m]
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A link: the segment ``start``–``end`` swept by a sphere of ``radius``."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius: float
+
+
+def _transform(position: np.ndarray, rotation: np.ndarray | None = None) -> coal.Transform3s:
+    return coal.Transform3s(np.eye(3) if rotation is None else rotation, position)
+
+
+def capsule_placement(link: Capsule) -> tuple[coal.Capsule, coal.Transform3s]:
+    """coal's capsule lies along its local z: rotate z onto the link's axis."""
+    axis = link.end - link.start
+    length = float(np.linalg.norm(axis))
+    z = axis / length
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    rotation = np.column_stack([x, np.cross(z, x), z])
+    return coal.Capsule(link.radius, length), _transform(0.5 * (link.start + link.end), rotation)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    name: str
+    shape: coal.CollisionGeometry
+    placement: coal.Transform3s
+
+
+def distance_pair(
+    shape_a: coal.CollisionGeometry, placement_a: coal.Transform3s, obstacle: Obstacle
+) -> tuple[float, np.ndarray, np.ndarray]:
+    result = coal.DistanceResult()
+    coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, coal.DistanceRequest(), result)
+    return float(result.min_distance), np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+
+def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float) -> ControlPoint:
+    """The control point of the link closest to ``obstacle`` (one- or two-point method)."""
+    best: tuple[float, int, np.ndarray, np.ndarray] | None = None
+    for index, link in enumerate(links):
+        shape, placement = capsule_placement(link)
+        distance, on_link, on_obstacle = distance_pair(shape, placement, obstacle)
+        if best is None or distance < best[0]:
+            best = (distance, index, on_link, on_obstacle)
+    assert best is not None
+    distance, index, on_link, on_obstacle = best
+    gap = on_link - on_obstacle
+    norm = float(np.linalg.norm(gap))
+    if norm > 1e-12:
+        normal = gap / norm
+    else:  # touching or penetrating: escape from the obstacle's centre
+        normal = on_link - np.array(obstacle.placement.getTranslation())
+        normal /= max(float(np.linalg.norm(normal)), 1e-12)
+    # The nearest point on the link's axis (coal's point is on the capsule's surface).
+    link = links[index]
+    axis = link.end - link.start
+    s = float(np.clip((on_link - link.start) @ axis / (axis @ axis), 0.0, 1.0))
+    nearest = link.start + s * axis
+    if not two_points:
+        return ControlPoint(index, nearest, normal, distance, nearest, None, None)
+    mpd = link.start if normal @ (link.start - on_obstacle) >= normal @ (link.end - on_obstacle) else link.end
+    mpd_distance, _, _ = distance_pair(coal.Sphere(link.radius), _transform(mpd), obstacle)
+    blended = blend_control_points(nearest, distance, mpd, mpd_distance, influence)
+    return ControlPoint(index, blended, normal, distance, nearest, mpd.copy(), mpd_distance)
+
+
+def avoidance_velocities(
+    end_effector_jacobian: np.ndarray,
+    end_effector_rate: np.ndarray,
+    point_jacobians: Sequence[np.ndarray],
+    points: Sequence[ControlPoint],
+    p: AvoidanceParameters,
+) -> np.ndarray:
+    """Eq. 4.36–4.37: θ̇ = α_e J_e⁺ ẋ_e + Σ_i w_i α_di (J_di N_e)⁺ (α_ci v_o − J_di θ̇_e).
+
+    ``point_jacobians[i]`` is the positional Jacobian of ``points[i].point`` on its link;
+    J_di = n_iᵀ J_Pi, N_e = E − J_e⁺J_e. θ̇_e is the primary motion actually commanded
+    (α_e J_e⁺ ẋ_e); the thesis writes J_di J_e⁺ ẋ_d, its feed-forward part.
+    """
+    inverse = pseudo_inverse(end_effector_jacobian)
+    n = end_effector_jacobian.shape[1]
+    null_space = np.eye(n) - inverse @ end_effector_jacobian
+    active = [(point, jacobian) for point, jacobian in zip(points, point_jacobians, strict=True)
+              if point.distance < p.influence]  # fmt: skip
+    closest = min((point.distance for point, _ in active), default=math.inf)
+    primary = alpha_e(closest, p) * (inverse @ end_effector_rate)
+    rate = primary.copy()
+    total = sum(p.influence - point.distance for point, _ in active)
+    for point, jacobian in active:
+        weight = (p.influence - point.distance) / total  # eq. 4.37
+        distance_jacobian = point.normal @ jacobian  # J_d = n0ᵀ J_P0, 1 × n
+        projected = distance_jacobian @ null_space
+        norm2 = float(projected @ projected)
+        if norm2 < 1e-12:
+            continue  # no redundancy left to move this point without the primary task
+        projected_inverse = projected / norm2  # eq. 4.30: a scalar to invert
+        escape = alpha_c(point.distance, p) * p.nominal_speed - float(distance_jacobian @ primary)
+        rate = rate + weight * alpha_d(point.distance, p) * projected_inverse * escape
+    return rate
