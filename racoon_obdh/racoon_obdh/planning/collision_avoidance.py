@@ -138,6 +138,22 @@ def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool
             best = (distance, index, on_link, on_obstacle)
     assert best is not None
     distance, index, on_link, on_obstacle = best
+    return control_point_from_nearest(
+        links[index], index, obstacle, distance, on_link, on_obstacle, two_points, influence
+    )
+
+
+def control_point_from_nearest(
+    link: Capsule,
+    index: int,
+    obstacle: Obstacle,
+    distance: float,
+    on_link: np.ndarray,
+    on_obstacle: np.ndarray,
+    two_points: bool,
+    influence: float,
+) -> ControlPoint:
+    """The control point, given coal's nearest pair between ``link`` and ``obstacle``."""
     gap = on_link - on_obstacle
     norm = float(np.linalg.norm(gap))
     if norm > 1e-12:
@@ -146,7 +162,6 @@ def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool
         normal = on_link - np.array(obstacle.placement.getTranslation())
         normal /= max(float(np.linalg.norm(normal)), 1e-12)
     # The nearest point on the link's axis (coal's point is on the capsule's surface).
-    link = links[index]
     axis = link.end - link.start
     s = float(np.clip((on_link - link.start) @ axis / (axis @ axis), 0.0, 1.0))
     nearest = link.start + s * axis
@@ -164,12 +179,14 @@ def avoidance_velocities(
     point_jacobians: Sequence[np.ndarray],
     points: Sequence[ControlPoint],
     p: AvoidanceParameters,
+    primary_rate: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eq. 4.36–4.37: θ̇ = α_e J_e⁺ ẋ_e + Σ_i w_i α_di (J_di N_e)⁺ (α_ci v_o − J_di θ̇_e).
 
     ``point_jacobians[i]`` is the positional Jacobian of ``points[i].point`` on its link;
     J_di = n_iᵀ J_Pi, N_e = E − J_e⁺J_e. θ̇_e is the primary motion actually commanded
-    (α_e J_e⁺ ẋ_e); the thesis writes J_di J_e⁺ ẋ_d, its feed-forward part.
+    (α_e J_e⁺ ẋ_e); the thesis writes J_di J_e⁺ ẋ_d, its feed-forward part. ``primary_rate``
+    replaces J_e⁺ ẋ_e by a joint rate already solved for the primary task (for example by STR).
     """
     inverse = pseudo_inverse(end_effector_jacobian)
     n = end_effector_jacobian.shape[1]
@@ -177,7 +194,8 @@ def avoidance_velocities(
     active = [(point, jacobian) for point, jacobian in zip(points, point_jacobians, strict=True)
               if point.distance < p.influence]  # fmt: skip
     closest = min((point.distance for point, _ in active), default=math.inf)
-    primary = alpha_e(closest, p) * (inverse @ end_effector_rate)
+    solved = inverse @ end_effector_rate if primary_rate is None else primary_rate
+    primary = alpha_e(closest, p) * solved
     rate = primary.copy()
     total = sum(p.influence - point.distance for point, _ in active)
     for point, jacobian in active:

@@ -27,7 +27,11 @@ JacobianFunction = Callable[[np.ndarray], np.ndarray]
 
 def pseudo_inverse(jacobian: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
     """J⁺ by SVD; singular values below ``tolerance`` are treated as zero."""
-    u, s, vt = np.linalg.svd(jacobian, full_matrices=False)
+    return pseudo_inverse_from_svd(*np.linalg.svd(jacobian, full_matrices=False), tolerance)
+
+
+def pseudo_inverse_from_svd(u: np.ndarray, s: np.ndarray, vt: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
+    """J⁺ = V Σ⁻¹ Uᵀ from a thin SVD already computed."""
     inverse_s = np.where(s > tolerance, 1.0 / np.where(s > tolerance, s, 1.0), 0.0)
     return (vt.T * inverse_s) @ u.T
 
@@ -163,11 +167,12 @@ def prioritized_velocities(
         u, s, vt = np.linalg.svd(projected, full_matrices=False)
         sigma_min = float(s[-1])
         reconstructed = False
+        plain_inverse = pseudo_inverse_from_svd(u, s, vt)
         if method == "dls":
             inverse = dls_inverse(projected, dls_p)
             rate = remaining
         else:
-            inverse = pseudo_inverse(projected)
+            inverse = plain_inverse
             rate = remaining
             if method == "str" and sigma_min <= str_p.sigma_influence:
                 levels_so_far = tasks[: level + 1]
@@ -181,6 +186,7 @@ def prioritized_velocities(
                 reconstructed = True
         level_rate = inverse @ rate
         joint_rate = joint_rate + level_rate
-        projector = projector - pseudo_inverse(projected) @ projected
+        if level + 1 < len(tasks):
+            projector = projector - plain_inverse @ projected
         levels.append(LevelReport(sigma_min, reconstructed))
     return Solution(joint_rate, levels)

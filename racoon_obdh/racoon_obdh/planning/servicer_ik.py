@@ -1,0 +1,132 @@
+"""One velocity-level IK step of the 7-DOF servicer arm: STR on the tool task, collision avoidance in its null space.
+
+The tool task uses the generalized Jacobian (eq. 5.6) so the base's reaction is accounted for;
+STR (eq. 4.14) reshapes it near singularities; the two-control-point avoidance (eq. 4.32–4.37)
+against coal obstacles acts in the tool task's null space. The arm's links are the coal capsules of
+racoon_dynamics' model. This is what the planner runs each control period (and what
+``bench/planning`` times).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from racoon_dynamics.models import ARM_LINKS
+from racoon_obdh.planning.collision_avoidance import (
+    AvoidanceParameters,
+    Capsule,
+    ControlPoint,
+    Obstacle,
+    avoidance_velocities,
+    control_point_from_nearest,
+)
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
+from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities
+
+
+@dataclass(frozen=True)
+class IKResult:
+    joint_rate: np.ndarray
+    sigma_min: float
+    reconstructed: bool
+    control_points: tuple[ControlPoint, ...]
+
+
+class ServicerIK:
+    def __init__(
+        self,
+        kinematics: ServicerKinematics,
+        obstacles: Sequence[Obstacle] = (),
+        str_parameters: STRParameters | None = None,
+        avoidance: AvoidanceParameters | None = None,
+        two_points: bool = True,
+    ) -> None:
+        self.kinematics = kinematics
+        self.probe = ServicerKinematics(kinematics.servicer)  # for STR's look-ahead, leaves the main one intact
+        self.str_parameters = str_parameters or STRParameters()
+        self.avoidance = avoidance or AvoidanceParameters()
+        self.two_points = two_points
+        geometry = kinematics.servicer.geometry
+        ids = kinematics.servicer.link_geometry_ids
+        self.link_objects = [geometry.geometryObjects[ids[name]] for name in ARM_LINKS if name != "gripper"]
+        self.set_obstacles(obstacles)
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Links × obstacles as one Pinocchio geometry model: coal's distances in one C++ loop."""
+        self.obstacles = list(obstacles)
+        self.geometry = pin.GeometryModel()
+        for obj in self.link_objects:
+            self.geometry.addGeometryObject(pin.GeometryObject(obj))
+        n_links = len(self.link_objects)
+        for obstacle in self.obstacles:
+            placement = pin.SE3(obstacle.placement.getRotation(), obstacle.placement.getTranslation())
+            index = self.geometry.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, placement, obstacle.shape))
+            for link in range(n_links):
+                self.geometry.addCollisionPair(pin.CollisionPair(link, index))
+        self.geometry_data = pin.GeometryData(self.geometry)
+
+    def link_capsules(self) -> list[Capsule]:
+        """The arm links' capsules as world segments, from the current configuration."""
+        data = self.kinematics.data
+        capsules = []
+        for obj in self.link_objects:
+            placement = data.oMi[obj.parentJoint] * obj.placement
+            half = placement.rotation[:, 2] * obj.geometry.halfLength
+            centre = placement.translation
+            capsules.append(Capsule(centre - half, centre + half, obj.geometry.radius))
+        return capsules
+
+    def control_points(self) -> list[ControlPoint]:
+        """One control point per obstacle, on the link closest to it (kinematics already updated)."""
+        pin.updateGeometryPlacements(self.kinematics.model, self.kinematics.data, self.geometry, self.geometry_data)
+        pin.computeDistances(self.geometry, self.geometry_data)
+        results = self.geometry_data.distanceResults
+        n_links = len(self.link_objects)
+        capsules = self.link_capsules()
+        points = []
+        for k, obstacle in enumerate(self.obstacles):
+            pair_results = results[k * n_links : (k + 1) * n_links]
+            distances = [r.min_distance for r in pair_results]
+            link = int(np.argmin(distances))
+            nearest = pair_results[link]
+            points.append(control_point_from_nearest(
+                capsules[link], link, obstacle, float(distances[link]), nearest.getNearestPoint1(),
+                nearest.getNearestPoint2(), self.two_points, self.avoidance.influence,
+            ))  # fmt: skip
+        return points
+
+    def step(self, q: np.ndarray, tool_rate: np.ndarray) -> IKResult:
+        """Joint rates for a commanded tool twist ``tool_rate`` [v, ω] (world axes) at configuration q."""
+        kinematics = self.kinematics
+        kinematics.update(q)
+        jacobian = kinematics.tool_jacobian()
+        base = q[:7]
+
+        def jacobian_at(theta: np.ndarray) -> np.ndarray:
+            if np.array_equal(theta, q[7:]):
+                return jacobian
+            self.probe.update(np.concatenate([base, theta]))
+            return self.probe.tool_jacobian()
+
+        solution = prioritized_velocities(q[7:], [Task(jacobian_at, tool_rate)], "str", self.str_parameters)
+        points = self.control_points() if self.obstacles else []
+        joint_rate = solution.joint_rate
+        if any(p.distance < self.avoidance.influence for p in points):
+            point_jacobians = [
+                kinematics.point_jacobian(self.link_objects[p.link].parentJoint, p.point) for p in points
+            ]
+            joint_rate = avoidance_velocities(
+                jacobian, tool_rate, point_jacobians, points, self.avoidance, primary_rate=solution.joint_rate
+            )
+        level = solution.levels[0]
+        return IKResult(joint_rate, level.sigma_min, level.reconstructed, tuple(points))
+
+
+def sphere(name: str, centre: Sequence[float], radius: float) -> Obstacle:
+    import coal  # noqa: PLC0415
+
+    return Obstacle(name, coal.Sphere(radius), coal.Transform3s(np.eye(3), np.asarray(centre, dtype=float)))

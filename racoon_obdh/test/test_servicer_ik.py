@@ -1,0 +1,49 @@
+"""The 7-DOF IK step: tracks the tool task through the GJM, and escapes obstacles without disturbing it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from racoon_dynamics.models import load_servicer
+from racoon_obdh.planning.servicer_ik import ServicerIK, sphere
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
+
+THETA_1 = np.array([0.0, np.pi / 4, 0.0, 2 * np.pi / 5, 0.0, -np.pi / 6, 0.0])
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    return ServicerKinematics(load_servicer())
+
+
+def configuration(model, joints) -> np.ndarray:
+    q = pin.neutral(model)
+    q[7:] = joints
+    return q
+
+
+def test_free_of_obstacles_the_step_realises_the_tool_twist(kinematics) -> None:
+    ik = ServicerIK(kinematics)
+    q = configuration(kinematics.model, THETA_1)
+    twist = np.array([0.05, 0.0, -0.02, 0.0, 0.1, 0.0])
+    result = ik.step(q, twist)
+    assert not result.reconstructed and result.sigma_min > 0.05
+    assert np.allclose(kinematics.tool_jacobian() @ result.joint_rate, twist, atol=1e-10)
+
+
+def test_an_obstacle_near_the_elbow_is_escaped_in_the_null_space(kinematics) -> None:
+    q = configuration(kinematics.model, THETA_1)
+    kinematics.update(q)
+    ik = ServicerIK(kinematics)
+    elbow = kinematics.data.oMi[kinematics.model.getJointId("joint_4")].translation
+    obstacle = sphere("ball", elbow + np.array([0.0, 0.12, 0.0]), 0.03)  # 0.03 m from link 4's surface
+    ik.set_obstacles([obstacle])
+    twist = np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    result = ik.step(q, twist)
+    point = result.control_points[0]
+    assert point.distance < ik.avoidance.security  # inside the security distance: full escape
+    assert np.allclose(kinematics.tool_jacobian() @ result.joint_rate, twist, atol=1e-9)  # tool task kept
+    escape = point.normal @ kinematics.point_jacobian(ik.link_objects[point.link].parentJoint, point.point)
+    assert escape @ result.joint_rate > 0.0  # the control point moves away from the ball
