@@ -69,16 +69,13 @@ class ServicerIK:
                 self.geometry.addCollisionPair(pin.CollisionPair(link, index))
         self.geometry_data = pin.GeometryData(self.geometry)
 
-    def link_capsules(self) -> list[Capsule]:
-        """The arm links' capsules as world segments, from the current configuration."""
-        data = self.kinematics.data
-        capsules = []
-        for obj in self.link_objects:
-            placement = data.oMi[obj.parentJoint] * obj.placement
-            half = placement.rotation[:, 2] * obj.geometry.halfLength
-            centre = placement.translation
-            capsules.append(Capsule(centre - half, centre + half, obj.geometry.radius))
-        return capsules
+    def link_capsule(self, link: int) -> Capsule:
+        """Link ``link``'s capsule as a world segment, from the current configuration."""
+        obj = self.link_objects[link]
+        placement = self.geometry_data.oMg[link]  # placed by the last control_points()
+        half = placement.rotation[:, 2] * obj.geometry.halfLength
+        centre = placement.translation
+        return Capsule(centre - half, centre + half, obj.geometry.radius)
 
     def control_points(self) -> list[ControlPoint]:
         """One control point per obstacle, on the link closest to it (kinematics already updated)."""
@@ -86,15 +83,14 @@ class ServicerIK:
         pin.computeDistances(self.geometry, self.geometry_data)
         results = self.geometry_data.distanceResults
         n_links = len(self.link_objects)
-        capsules = self.link_capsules()
         points = []
         for k, obstacle in enumerate(self.obstacles):
-            pair_results = results[k * n_links : (k + 1) * n_links]
-            distances = [r.min_distance for r in pair_results]
+            first = k * n_links  # indexing, not slicing: a slice copies the results vector
+            distances = [results[first + link].min_distance for link in range(n_links)]
             link = int(np.argmin(distances))
-            nearest = pair_results[link]
+            nearest = results[first + link]
             points.append(control_point_from_nearest(
-                capsules[link], link, obstacle, float(distances[link]), nearest.getNearestPoint1(),
+                self.link_capsule(link), link, obstacle, float(distances[link]), nearest.getNearestPoint1(),
                 nearest.getNearestPoint2(), self.two_points, self.avoidance.influence,
             ))  # fmt: skip
         return points

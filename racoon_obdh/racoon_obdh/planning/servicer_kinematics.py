@@ -21,6 +21,9 @@ import pinocchio as pin
 from racoon_dynamics.models import NV_BASE, ServicerModel, load_servicer
 
 
+_UPPER_6 = np.triu(np.ones((NV_BASE, NV_BASE), dtype=bool))
+
+
 class ServicerKinematics:
     """Generalized Jacobians of the servicer's tool and of points on its links, for one configuration."""
 
@@ -39,8 +42,9 @@ class ServicerKinematics:
         """Set the full configuration (base pose and joints) and compute what the Jacobians need."""
         self.q = np.asarray(q, dtype=float)
         model, data = self.model, self.data
-        inertia = pin.crba(model, data, self.q)
-        h_b = np.triu(inertia[:NV_BASE, :NV_BASE]) + np.triu(inertia[:NV_BASE, :NV_BASE], 1).T
+        inertia = pin.crba(model, data, self.q)  # upper triangle only
+        upper = inertia[:NV_BASE, :NV_BASE]
+        h_b = np.where(_UPPER_6, upper, upper.T)
         h_bm = inertia[:NV_BASE, NV_BASE:]
         self._base_map = -np.linalg.solve(h_b, h_bm)  # ẋ_b = base_map θ̇ (eq. 5.5)
         pin.computeJointJacobians(model, data, self.q)
