@@ -17,11 +17,12 @@ CAN = [
     "run any installed executable like `ros2 run`: ./racoon exec PKG EXECUTABLE",
     "simulate the servicer, arm and tumbling target: ./racoon exec racoon_dynamics dynamics",
     "reproduce thesis §3.5 (CRBA/ABA costs): ./racoon repro crba-cost --out DIR",
-    "benchmark the simulation core: ./racoon bench dynamics",
+    "benchmark the simulation core and the planner: ./racoon bench dynamics planning",
+    "reproduce thesis ch. 4 (STR, DLS, collision avoidance): ./racoon repro str-dls-single (and others)",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "plan and control the arm: task-priority IK, STR, NMPC (racoon_obdh, issues 4-5)",
+    "control the arm: the NMPC and the RMAC baseline (racoon_obdh, issue 5)",
     "run the AMM mission state machine (racoon_obdh, issue 6)",
     "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",
     "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",

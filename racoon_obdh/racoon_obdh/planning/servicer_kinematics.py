@@ -20,7 +20,6 @@ import pinocchio as pin
 
 from racoon_dynamics.models import NV_BASE, ServicerModel, load_servicer
 
-
 _UPPER_6 = np.triu(np.ones((NV_BASE, NV_BASE), dtype=bool))
 
 
