@@ -6,7 +6,14 @@ import argparse
 import importlib
 import json
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
 
 def emit(event: str, **fields: Any) -> None:
@@ -27,3 +34,19 @@ def base_parser(description: str) -> argparse.ArgumentParser:
     parser.add_argument("--qos-kind", default="state", help="a kind of racoon_common.qos")
     parser.add_argument("--period", type=float, default=0.01, help="publication period [s]")
     return parser
+
+
+@contextmanager
+def ros_node(name: str, domain_id: int) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
+    """A node on its own context and domain, with an executor; shut down on exit."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = Node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)

@@ -13,11 +13,7 @@ import argparse
 import math
 import time
 
-import rclpy
-from _common import emit
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from _common import emit, ros_node
 from std_srvs.srv import Trigger
 
 from racoon_common import qos
@@ -41,69 +37,62 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=60.0)
     args = parser.parse_args()
 
-    context = Context()
-    rclpy.init(context=context, domain_id=args.domain_id)
-    node = Node("racoon_test_commander", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    publisher = node.create_publisher(JointCommand, "/servicer/joint_command", qos.joint_command(0.01))
-    reset = node.create_client(Trigger, "/dynamics/reset")
-    reset_done = False
-    last_seen = -1.0
-    answered = 0
-    observed = 0
+    with ros_node("racoon_test_commander", args.domain_id) as (node, executor):
+        publisher = node.create_publisher(JointCommand, "/servicer/joint_command", qos.joint_command(0.01))
+        reset = node.create_client(Trigger, "/dynamics/reset")
+        reset_done = False
+        last_seen = -1.0
+        answered = 0
+        observed = 0
 
-    def on_state(state: ServicerState) -> None:
-        nonlocal last_seen, answered, observed
-        stamp = state.header.stamp
-        t = stamp.sec + stamp.nanosec * 1e-9
-        if not reset_done or t <= last_seen:
-            return  # from before the reset, or a repeat of a state already answered
-        last_seen = t
-        observed += 1
-        emit(
-            "state", sim_time=t, command_state=state.command_state, reason=state.command_reason,
-            q=[float(x).hex() for x in state.joint_position],
-            base=[float(x).hex() for x in (state.base_pose.position.x, state.base_pose.position.y,
-                                           state.base_pose.position.z, state.base_pose.orientation.x)],
-            torque=list(state.joint_torque),
-        )  # fmt: skip
-        if answered >= args.periods:
-            return
-        command = JointCommand()
-        command.header.stamp = stamp
-        command.sequence = answered
-        command.joint_torque = torque_at(t, args.scale)
-        if args.bad and answered == args.bad_at:
-            if args.bad == "nan":
-                command.joint_torque[1] = math.nan
-            elif args.bad == "short":
-                command.joint_torque = command.joint_torque[:5]
-            else:
-                command.joint_torque[0] = 1e6
-            emit("sent_bad", kind=args.bad, sim_time=t)
-        publisher.publish(command)
-        answered += 1
+        def on_state(state: ServicerState) -> None:
+            nonlocal last_seen, answered, observed
+            stamp = state.header.stamp
+            t = stamp.sec + stamp.nanosec * 1e-9
+            if not reset_done or t <= last_seen:
+                return  # from before the reset, or a repeat of a state already answered
+            last_seen = t
+            observed += 1
+            emit(
+                "state", sim_time=t, command_state=state.command_state, reason=state.command_reason,
+                q=[float(x).hex() for x in state.joint_position],
+                base=[float(x).hex() for x in (state.base_pose.position.x, state.base_pose.position.y,
+                                               state.base_pose.position.z, state.base_pose.orientation.x)],
+                torque=list(state.joint_torque),
+            )  # fmt: skip
+            if answered >= args.periods:
+                return
+            command = JointCommand()
+            command.header.stamp = stamp
+            command.sequence = answered
+            command.joint_torque = torque_at(t, args.scale)
+            if args.bad and answered == args.bad_at:
+                if args.bad == "nan":
+                    command.joint_torque[1] = math.nan
+                elif args.bad == "short":
+                    command.joint_torque = command.joint_torque[:5]
+                else:
+                    command.joint_torque[0] = 1e6
+                emit("sent_bad", kind=args.bad, sim_time=t)
+            publisher.publish(command)
+            answered += 1
 
-    node.create_subscription(ServicerState, "/servicer/state", on_state, qos.state(0.01))
-    deadline = time.monotonic() + args.timeout
-    while not reset.wait_for_service(timeout_sec=0.1):
-        executor.spin_once(timeout_sec=0.05)
-        if time.monotonic() > deadline:
-            emit("error", reason="no /dynamics/reset service")
-            return
-    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-    future = reset.call_async(Trigger.Request())
-    executor.spin_until_future_complete(future, timeout_sec=10.0)
-    reset_done = True
-    emit("reset", success=bool(future.result() and future.result().success))
-    while observed < args.observe and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-    emit("done", observed=observed, answered=answered)
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+        node.create_subscription(ServicerState, "/servicer/state", on_state, qos.state(0.01))
+        deadline = time.monotonic() + args.timeout
+        while not reset.wait_for_service(timeout_sec=0.1):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                emit("error", reason="no /dynamics/reset service")
+                return
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        future = reset.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        reset_done = True
+        emit("reset", success=bool(future.result() and future.result().success))
+        while observed < args.observe and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        emit("done", observed=observed, answered=answered)
 
 
 if __name__ == "__main__":

@@ -8,11 +8,7 @@ from __future__ import annotations
 
 import time
 
-import rclpy
-from _common import base_parser, emit, message_class
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from _common import base_parser, emit, message_class, ros_node
 
 from racoon_common import qos
 
@@ -26,39 +22,32 @@ def main() -> None:
     parser.add_argument("--wait-for-subscriber", type=float, default=0.0, help="seconds to wait for a match")
     args = parser.parse_args()
 
-    context = Context()
-    rclpy.init(context=context, domain_id=args.domain_id)
-    node = Node("racoon_test_publisher", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    period = args.period if qos.SPECS[args.qos_kind].deadline_periods is not None else None
-    publisher = node.create_publisher(message_class(args.type), args.topic, qos.profile(args.qos_kind, period))
-    emit("ready", topic=args.topic)
+    with ros_node("racoon_test_publisher", args.domain_id) as (node, executor):
+        period = args.period if qos.SPECS[args.qos_kind].deadline_periods is not None else None
+        publisher = node.create_publisher(message_class(args.type), args.topic, qos.profile(args.qos_kind, period))
+        emit("ready", topic=args.topic)
 
-    waited_until = time.monotonic() + args.wait_for_subscriber
-    while publisher.get_subscription_count() == 0 and time.monotonic() < waited_until:
-        executor.spin_once(timeout_sec=0.05)
-    emit("matched", subscribers=publisher.get_subscription_count())
+        waited_until = time.monotonic() + args.wait_for_subscriber
+        while publisher.get_subscription_count() == 0 and time.monotonic() < waited_until:
+            executor.spin_once(timeout_sec=0.05)
+        emit("matched", subscribers=publisher.get_subscription_count())
 
-    message = message_class(args.type)()
-    message.header.frame_id = args.tag
-    sent = 0
-    start = time.monotonic()
-    next_send = start
-    while (sent < args.count) if args.count else (time.monotonic() - start < args.duration):
-        message.header.stamp = node.get_clock().now().to_msg()
-        publisher.publish(message)
-        sent += 1
-        next_send += args.period
-        executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
-    emit("stopped_publishing", sent=sent)
-    linger_until = time.monotonic() + args.linger
-    while time.monotonic() < linger_until:
-        executor.spin_once(timeout_sec=0.05)
-    emit("exit", sent=sent)
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+        message = message_class(args.type)()
+        message.header.frame_id = args.tag
+        sent = 0
+        start = time.monotonic()
+        next_send = start
+        while (sent < args.count) if args.count else (time.monotonic() - start < args.duration):
+            message.header.stamp = node.get_clock().now().to_msg()
+            publisher.publish(message)
+            sent += 1
+            next_send += args.period
+            executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
+        emit("stopped_publishing", sent=sent)
+        linger_until = time.monotonic() + args.linger
+        while time.monotonic() < linger_until:
+            executor.spin_once(timeout_sec=0.05)
+        emit("exit", sent=sent)
 
 
 if __name__ == "__main__":

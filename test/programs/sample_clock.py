@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-import rclpy
-from _common import emit
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from _common import emit, ros_node
 from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
@@ -21,27 +17,20 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=3.0, help="wall seconds after the first tick")
     parser.add_argument("--timeout", type=float, default=30.0)
     args = parser.parse_args()
-    context = Context()
-    rclpy.init(context=context, domain_id=args.domain_id)
-    node = Node("racoon_test_clock_sampler", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    first: list[float] = []
+    with ros_node("racoon_test_clock_sampler", args.domain_id) as (node, executor):
+        first: list[float] = []
 
-    def on_clock(msg: Clock) -> None:
-        now = time.monotonic()
-        if not first:
-            first.append(now)
-        emit("tick", wall=now, sim=msg.clock.sec + msg.clock.nanosec * 1e-9)
+        def on_clock(msg: Clock) -> None:
+            now = time.monotonic()
+            if not first:
+                first.append(now)
+            emit("tick", wall=now, sim=msg.clock.sec + msg.clock.nanosec * 1e-9)
 
-    node.create_subscription(Clock, "/clock", on_clock, qos.clock())
-    deadline = time.monotonic() + args.timeout
-    while time.monotonic() < deadline and not (first and time.monotonic() - first[0] > args.duration):
-        executor.spin_once(timeout_sec=0.05)
-    emit("done")
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+        node.create_subscription(Clock, "/clock", on_clock, qos.clock())
+        deadline = time.monotonic() + args.timeout
+        while time.monotonic() < deadline and not (first and time.monotonic() - first[0] > args.duration):
+            executor.spin_once(timeout_sec=0.05)
+        emit("done")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,257 @@
+"""The QP with prioritised constraints (thesis §5.4, eq. 5.52–5.54 and its six steps).
+
+Problem: min ½ zᵀPz + qᵀz subject to sets of linear inequalities G z ≤ g, each set labelled with
+its class (torque, joint limits, collision, singularity …), hard or soft, and a priority. The
+six steps of §5.4.2:
+
+1. solve with the hard sets only; if that is infeasible, go to 2, else to 3;
+2. keep only the hard rows of the current step (no prediction); if still infeasible, take the
+   unconstrained optimum and let the caller clip it into the hard limits (``fallback``);
+3. solve with every set as hard; done if feasible;
+4. add the soft sets one priority at a time until the first k that cannot be met;
+5. compute the least slack s ≥ 0 (min ‖s‖²) that makes S_k … S_ns feasible beside the hard sets
+   and S_1 … S_{k−1};
+6. solve the original cost with those sets relaxed by s.
+
+It always returns a control. Solvers: ProxQP (dense, PrimalDualLDLT, warm-started from the
+previous solution when the size allows) and Hildreth's procedure (§5.4.1, the thesis's solver),
+behind the same function.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from proxsuite import proxqp
+
+INFINITY = 1e20
+FEASIBILITY_TOLERANCE = 1e-7
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    name: str  # the constraint class, e.g. "torque", "joint_limits", "collision", "singularity"
+    matrix: np.ndarray  # G, m × nz
+    upper: np.ndarray  # g, m
+    hard: bool
+    priority: int = 0  # soft sets: lower number = more important
+    current_step: np.ndarray | None = None  # rows that constrain the current sample (step 2)
+
+    @property
+    def rows(self) -> int:
+        return self.matrix.shape[0]
+
+
+@dataclass
+class SolveOutcome:
+    solution: np.ndarray
+    feasible: bool
+    iterations: int
+    status: str
+    multipliers: np.ndarray | None = None  # λ of eq. 5.52 for G z ≤ g
+
+
+@dataclass
+class QPResult:
+    solution: np.ndarray
+    status: str  # solved | relaxed | current_step_only | fallback
+    relaxed: list[str] = field(default_factory=list)  # names of the soft sets relaxed in step 5
+    slack: dict[str, float] = field(default_factory=dict)  # their largest slack
+    iterations: int = 0
+    solves: int = 0
+    solve_time_ms: float = 0.0
+    active: dict[str, int] = field(default_factory=dict)  # binding rows per class
+
+
+def _stack(
+    sets: Sequence[ConstraintSet], size: int, relax: dict[str, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    if not sets:
+        return np.zeros((0, size)), np.zeros(0)
+    upper = [s.upper + (relax[s.name] if relax and s.name in relax else 0.0) for s in sets]
+    return np.vstack([s.matrix for s in sets]), np.concatenate(upper)
+
+
+class ProxQPSolver:
+    """Dense ProxQP, warm-started from its previous solution when the problem keeps its size."""
+
+    name = "proxqp"
+
+    def __init__(self, eps_abs: float = 1e-9, max_iter: int = 1000) -> None:
+        self.eps_abs = eps_abs
+        self.max_iter = max_iter
+        self._previous: dict[tuple[int, int], np.ndarray] = {}
+
+    def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
+        n, m = p.shape[0], g.shape[0]
+        problem = proxqp.dense.QP(
+            n, 0, m, False, proxqp.dense.HessianType.Dense, proxqp.dense.DenseBackend.PrimalDualLDLT
+        )
+        problem.settings.eps_abs = self.eps_abs
+        problem.settings.eps_rel = 0.0
+        problem.settings.max_iter = self.max_iter
+        problem.settings.verbose = False
+        # ProxQP's primal/dual residuals alone leave complementarity at ~1e-5 (x stops strictly inside
+        # active constraints); the duality-gap test brings the whole KKT residual to ~1e-9.
+        problem.settings.check_duality_gap = True
+        problem.settings.eps_duality_gap_abs = self.eps_abs
+        problem.settings.eps_duality_gap_rel = 0.0
+        key = (n, m)
+        if key in self._previous:
+            problem.settings.initial_guess = proxqp.InitialGuess.WARM_START
+        lower = np.full(m, -INFINITY)
+        problem.init(p, q, None, None, g if m else None, lower if m else None, upper if m else None)
+        if key in self._previous:
+            problem.solve(self._previous[key], None, None)
+        else:
+            problem.solve()
+        status = problem.results.info.status
+        x = np.array(problem.results.x)
+        feasible = status == proxqp.QPSolverOutput.PROXQP_SOLVED and (m == 0 or np.all(g @ x <= upper + 1e-6))
+        if feasible:
+            self._previous[key] = x.copy()
+        multipliers = np.maximum(np.array(problem.results.z), 0.0) if m else np.zeros(0)
+        return SolveOutcome(
+            x, bool(feasible), int(problem.results.info.iter), str(status).rsplit(".", 1)[-1], multipliers
+        )
+
+
+class HildrethSolver:
+    """Hildreth's quadratic programming procedure (dual coordinate ascent, thesis §5.4.1)."""
+
+    name = "hildreth"
+
+    def __init__(self, tolerance: float = 1e-13, max_iter: int = 50_000) -> None:
+        self.tolerance = tolerance
+        self.max_iter = max_iter
+
+    def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
+        x = -np.linalg.solve(p, q)
+        if g.shape[0] == 0 or np.all(g @ x <= upper + FEASIBILITY_TOLERANCE):
+            return SolveOutcome(x, True, 0, "unconstrained_optimum")
+        p_inv_gt = np.linalg.solve(p, g.T)
+        h = g @ p_inv_gt
+        k = upper + g @ np.linalg.solve(p, q)
+        multipliers = np.zeros(g.shape[0])
+        diagonal = np.diag(h).copy()
+        iterations = 0
+        for iterations in range(1, self.max_iter + 1):  # noqa: B007 - reported below
+            previous = multipliers.copy()
+            for i in range(g.shape[0]):
+                w = -(k[i] + h[i] @ multipliers - diagonal[i] * multipliers[i]) / diagonal[i]
+                multipliers[i] = max(0.0, w)
+            if np.linalg.norm(multipliers - previous) <= self.tolerance * max(1.0, np.linalg.norm(multipliers)):
+                break
+        x = x - p_inv_gt @ multipliers
+        feasible = bool(np.all(g @ x <= upper + 1e-6))
+        return SolveOutcome(x, feasible, iterations, "solved" if feasible else "infeasible_or_max_iter", multipliers)
+
+
+def solve_prioritized(
+    p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet], solver: ProxQPSolver | HildrethSolver
+) -> QPResult:
+    """The six steps of §5.4.2 (see the module docstring)."""
+    started = time.perf_counter()
+    size = p.shape[0]
+    hard = [s for s in sets if s.hard]
+    soft = sorted((s for s in sets if not s.hard), key=lambda s: s.priority)
+    solves = iterations = 0
+
+    def attempt(constraint_sets: Sequence[ConstraintSet], relax: dict[str, np.ndarray] | None = None) -> SolveOutcome:
+        nonlocal solves, iterations
+        g, upper = _stack(constraint_sets, size, relax)
+        outcome = solver.solve(p, q, g, upper)
+        solves += 1
+        iterations += outcome.iterations
+        return outcome
+
+    def result(
+        solution: np.ndarray, status: str, relaxed: list[str] | None = None, slack: dict[str, float] | None = None
+    ) -> QPResult:
+        active = {}
+        for s in sets:
+            active[s.name] = active.get(s.name, 0) + int(np.count_nonzero(np.abs(s.matrix @ solution - s.upper) < 1e-6))
+        return QPResult(solution, status, relaxed or [], slack or {}, iterations, solves,
+                        (time.perf_counter() - started) * 1000.0, active)  # fmt: skip
+
+    # Step 1: the hard sets alone.
+    hard_only = attempt(hard)
+    if not hard_only.feasible:
+        # Step 2: the current step's hard rows only.
+        current = [
+            ConstraintSet(s.name, s.matrix[s.current_step], s.upper[s.current_step], True)
+            for s in hard if s.current_step is not None and np.any(s.current_step)
+        ]  # fmt: skip
+        now = attempt(current)
+        if now.feasible:
+            return result(now.solution, "current_step_only")
+        return result(-np.linalg.solve(p, q), "fallback")
+    # Step 3: everything as hard.
+    if not soft:
+        return result(hard_only.solution, "solved")
+    everything = attempt(hard + soft)
+    if everything.feasible:
+        return result(everything.solution, "solved")
+    # Step 4: add the soft sets by priority until one cannot be met.
+    kept: list[ConstraintSet] = []
+    best = hard_only
+    first_unmet = len(soft)
+    for position, candidate in enumerate(soft):
+        trial = attempt(hard + kept + [candidate])
+        if not trial.feasible:
+            first_unmet = position
+            break
+        kept.append(candidate)
+        best = trial
+    if first_unmet == len(soft):  # pragma: no cover - step 3 would have succeeded
+        return result(best.solution, "solved")
+    violated = soft[first_unmet:]
+    # Step 5: the least slack for the sets that cannot be met (variables z and s ≥ 0).
+    slack_sizes = [s.rows for s in violated]
+    total_slack = sum(slack_sizes)
+    p_slack = np.zeros((size + total_slack, size + total_slack))
+    p_slack[:size, :size] = 1e-2 * np.eye(size)  # light regularisation: the slacks matter; keeps Hildreth conditioned
+    p_slack[size:, size:] = 2.0 * np.eye(total_slack)
+    rows, upper = [], []
+    for s in hard + kept:
+        rows.append(np.hstack([s.matrix, np.zeros((s.rows, total_slack))]))
+        upper.append(s.upper)
+    offset = 0
+    for s, count in zip(violated, slack_sizes, strict=True):
+        selector = np.zeros((count, total_slack))
+        selector[:, offset : offset + count] = -np.eye(count)
+        rows.append(np.hstack([s.matrix, selector]))
+        upper.append(s.upper)
+        offset += count
+    rows.append(np.hstack([np.zeros((total_slack, size)), -np.eye(total_slack)]))  # s ≥ 0
+    upper.append(np.zeros(total_slack))
+    slack_problem = solver.solve(p_slack, np.zeros(size + total_slack), np.vstack(rows), np.concatenate(upper))
+    solves += 1
+    iterations += slack_problem.iterations
+    if not slack_problem.feasible:
+        return result(best.solution, "relaxed", [s.name for s in violated], {})
+    slack = np.maximum(slack_problem.solution[size:], 0.0) + 1e-9
+    relax, offset = {}, 0
+    for s, count in zip(violated, slack_sizes, strict=True):
+        relax[s.name] = slack[offset : offset + count]
+        offset += count
+    # Step 6: the original cost with the relaxed sets.
+    final = attempt(hard + kept + violated, relax)
+    solution = final.solution if final.feasible else best.solution
+    relaxed = [s.name for s in violated if np.max(relax[s.name]) > 1e-6]
+    return result(solution, "relaxed", relaxed, {name: float(np.max(v)) for name, v in relax.items()})
+
+
+def kkt_residual(
+    p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray, x: np.ndarray, multipliers: np.ndarray
+) -> float:
+    """The natural residual of eq. 5.52 at (x, λ): stationarity ‖Px + q + Gᵀλ‖∞, primal infeasibility,
+    and complementarity with dual feasibility as max_i |min(λ_i, g_i − G_i x)|."""
+    stationarity = p @ x + q + g.T @ multipliers
+    slack = upper - g @ x
+    terms = [np.abs(stationarity).max(), np.maximum(-slack, 0.0).max(initial=0.0),
+             np.abs(np.minimum(multipliers, slack)).max(initial=0.0)]  # fmt: skip
+    return float(max(terms))

@@ -1,0 +1,86 @@
+"""The prioritised QP: ProxQP against Hildreth, KKT, and a control on every randomised problem."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, kkt_residual, solve_prioritized
+
+
+def random_problem(rng: np.random.Generator, n: int = 10, m: int = 15, feasible: bool = True):
+    a = rng.normal(size=(n, n))
+    p = a @ a.T + np.eye(n)
+    q = rng.normal(size=n)
+    g = rng.normal(size=(m, n))
+    upper = g @ rng.normal(size=n) + (rng.uniform(0.1, 1.0, m) if feasible else rng.normal(size=m))
+    return p, q, g, upper
+
+
+def test_proxqp_and_hildreth_agree_and_proxqp_meets_kkt() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        p, q, g, upper = random_problem(rng)
+        a = ProxQPSolver().solve(p, q, g, upper)
+        b = HildrethSolver().solve(p, q, g, upper)
+        assert a.feasible and b.feasible
+        assert np.abs(a.solution - b.solution).max() <= 1e-4
+        assert kkt_residual(p, q, g, upper, a.solution, a.multipliers) <= 1e-6
+
+
+def test_the_unconstrained_optimum_is_kept_when_it_is_feasible() -> None:
+    p, q = np.eye(2), np.array([1.0, -1.0])
+    outcome = HildrethSolver().solve(p, q, np.array([[1.0, 0.0]]), np.array([10.0]))
+    assert np.allclose(outcome.solution, [-1.0, 1.0]) and outcome.iterations == 0
+
+
+def box(n: int, bound: float) -> ConstraintSet:
+    rows = np.vstack([np.eye(n), -np.eye(n)])
+    return ConstraintSet("torque", rows, np.full(2 * n, bound), True, current_step=np.ones(2 * n, dtype=bool))
+
+
+@pytest.mark.parametrize("solver", [ProxQPSolver(), HildrethSolver()], ids=["proxqp", "hildreth"])
+def test_conflicting_soft_sets_relax_the_lower_priority(solver) -> None:
+    p, q = np.eye(3), np.zeros(3)
+    first = ConstraintSet("joint_limits", np.array([[1.0, 0.0, 0.0]]), np.array([-0.5]), False, priority=1)
+    second = ConstraintSet("collision", np.array([[-1.0, 0.0, 0.0]]), np.array([-0.2]), False, priority=2)
+    result = solve_prioritized(p, q, [box(3, 1.0), first, second], solver)
+    assert result.status == "relaxed" and result.relaxed == ["collision"]
+    assert result.solution[0] == pytest.approx(-0.5, abs=1e-6)  # the higher priority holds exactly
+    assert result.slack["collision"] == pytest.approx(0.7, abs=1e-4)
+
+
+def test_ten_thousand_randomised_problems_always_give_a_control_within_the_hard_limits() -> None:
+    rng = np.random.default_rng(7)
+    solver = ProxQPSolver()
+    statuses: dict[str, int] = {}
+    relaxed_sets = 0
+    for _ in range(10_000):
+        n = 4
+        p, q, _, _ = random_problem(rng, n, 0)
+        soft = []
+        for priority, name in enumerate(("joint_limits", "collision", "singularity")):
+            g = rng.normal(size=(2, n))
+            soft.append(ConstraintSet(name, g, rng.normal(size=2) - 1.0, False, priority))  # often infeasible together
+        result = solve_prioritized(p, 5.0 * q, [box(n, 1.0), *soft], solver)
+        assert np.all(np.isfinite(result.solution))
+        assert np.all(np.abs(result.solution) <= 1.0 + 1e-6)  # the hard box always holds
+        statuses[result.status] = statuses.get(result.status, 0) + 1
+        relaxed_sets += len(result.relaxed)
+    assert statuses.get("relaxed", 0) > 1000  # many problems were infeasible as posed …
+    assert relaxed_sets >= statuses["relaxed"]  # … and each says which soft sets it relaxed
+    assert "fallback" not in statuses  # the hard box alone is always feasible here
+
+
+def test_infeasible_hard_constraints_fall_back_to_the_current_step_or_the_clipped_optimum() -> None:
+    p, q = np.eye(2), np.array([-3.0, 0.0])
+    now = ConstraintSet("torque", np.array([[1.0, 0.0]]), np.array([1.0]), True, current_step=np.array([True]))
+    predicted = ConstraintSet(
+        "collision", np.array([[-1.0, 0.0]]), np.array([-2.0]), True, current_step=np.array([False])
+    )
+    result = solve_prioritized(p, q, [now, predicted], ProxQPSolver())
+    assert result.status == "current_step_only" and result.solution[0] == pytest.approx(1.0, abs=1e-6)
+    clash = ConstraintSet("torque", np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([1.0, -2.0]), True,
+                          current_step=np.array([True, True]))  # fmt: skip
+    fallback = solve_prioritized(p, q, [clash], ProxQPSolver())
+    assert fallback.status == "fallback" and np.allclose(fallback.solution, [3.0, 0.0])
