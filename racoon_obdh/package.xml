@@ -13,6 +13,8 @@
   <exec_depend>racoon_dynamics</exec_depend>  <!-- the robot description (URDF, capsules) -->
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- PyPI: proxsuite, filterpy (no rosdep keys) -->
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

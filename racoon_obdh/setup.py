@@ -22,6 +22,7 @@ setup(
             "repro_str_dls_two_tasks = racoon_obdh.planning.repro_str_dls:main_two_tasks",
             "repro_str_dls_high_gain = racoon_obdh.planning.repro_str_dls:main_high_gain",
             "repro_collision_10r = racoon_obdh.planning.repro_collision_10r:main",
+            "repro_unfold_rmac_nmpc = racoon_obdh.control.repro_unfold:main",
         ]
     },
 )

@@ -1,0 +1,156 @@
+"""The NMPC of thesis ch. 5 and the RMAC baseline behind one interface.
+
+Both take the estimated state (the full free-flyer configuration q and velocity v, whose joint
+part comes from the observer) and the joint reference over the horizon, and return joint torques
+with diagnostics. The NMPC step (Fig. 5.5): reduced dynamics and feedback linearisation
+(eq. 5.7, 5.12), the condensed prediction and cost (eq. 5.24–5.27), the constraint sets
+(eq. 5.29–5.37), the prioritised QP (§5.4.2), then τ = Ĥ(u(k−1) + Δu*(k)) + ĉ.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from racoon_obdh.control import constraints
+from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
+from racoon_obdh.control.prediction import Prediction
+from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, solve_prioritized
+
+
+@dataclass
+class Diagnostics:
+    controller: str
+    solve_time_ms: float = 0.0
+    model_time_ms: float = 0.0
+    condense_time_ms: float = 0.0
+    constraints_time_ms: float = 0.0
+    qp_time_ms: float = 0.0
+    qp_iterations: int = 0
+    qp_status: str = "not_used"
+    active: dict[str, int] = field(default_factory=dict)
+    softened: dict[str, int] = field(default_factory=dict)
+    requested_torque: np.ndarray | None = None  # before any clipping
+    predicted_positions: np.ndarray | None = None  # Np × n joint positions over the horizon
+
+
+@dataclass(frozen=True)
+class NMPCConfig:
+    """Thesis §5.5.1: Ts = 0.01 s, Np = 20, Nc = 5, Q = E, T = 0.05 E."""
+
+    sample_time: float = 0.01
+    horizon: int = 20
+    control_horizon: int = 5
+    position_weight: float = 1.0
+    rate_weight: float = 1.0
+    input_weight: float = 0.05
+    torque_form: str = "exact"  # "exact" (τ limits as rows in ΔU) or "box" (eq. 5.30–5.36)
+    solver: str = "proxqp"  # "proxqp" or "hildreth"
+    joint_limits: bool = True
+
+
+class NMPC:
+    name = "nmpc"
+
+    def __init__(
+        self,
+        model: pin.Model,
+        torque_limit: np.ndarray,
+        position_lower: np.ndarray,
+        position_upper: np.ndarray,
+        rate_limit: np.ndarray,
+        config: NMPCConfig | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.config = config or NMPCConfig()
+        if self.config.torque_form not in ("exact", "box"):
+            raise ValueError(f"torque_form must be 'exact' or 'box', got {self.config.torque_form!r}")
+        self.n = model.nv - 6
+        self.plant = DoubleIntegrator(self.n, self.config.sample_time)
+        self.prediction = Prediction.build(self.plant, self.config.horizon, self.config.control_horizon)
+        c = self.config
+        self.output_weight = np.diag([c.position_weight] * self.n + [c.rate_weight] * self.n)
+        self.input_weight = c.input_weight * np.eye(self.n)
+        self.torque_limit = torque_limit
+        self.position_lower, self.position_upper, self.rate_limit = position_lower, position_upper, rate_limit
+        self.solver = ProxQPSolver() if c.solver == "proxqp" else HildrethSolver()
+        self.last_input = np.zeros(self.n)
+
+    def reset(self) -> None:
+        self.last_input = np.zeros(self.n)
+
+    def step(self, q: np.ndarray, v: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, Diagnostics]:
+        """``reference``: Np × 2n rows of [θ_ref, θ̇_ref] for k+1 … k+Np."""
+        started = time.perf_counter()
+        diagnostics = Diagnostics(self.name)
+        dynamics = reduced_dynamics(self.model, self.data, q, v)
+        t_model = time.perf_counter()
+        state = np.concatenate([q[7:], v[6:]])
+        p, q_vec = self.prediction.cost(
+            state, self.last_input, reference.reshape(-1), self.output_weight, self.input_weight
+        )
+        t_condense = time.perf_counter()
+        build = constraints.torque_exact if self.config.torque_form == "exact" else constraints.torque_box
+        sets: list[ConstraintSet] = [build(dynamics, self.prediction, self.last_input, self.torque_limit)]
+        if self.config.joint_limits:
+            sets.append(constraints.output_limits(self.prediction, state, self.last_input, self.position_lower,
+                                                  self.position_upper, self.rate_limit))  # fmt: skip
+        t_constraints = time.perf_counter()
+        result = solve_prioritized(p, q_vec, sets, self.solver)
+        t_qp = time.perf_counter()
+        predicted = self.prediction.free_response(state, self.last_input) + self.prediction.theta @ result.solution
+        diagnostics.predicted_positions = predicted.reshape(self.config.horizon, 2 * self.n)[:, : self.n]
+        u = self.last_input + result.solution[: self.n]
+        torque = dynamics.torque(u)
+        diagnostics.requested_torque = torque.copy()
+        clipped = np.clip(torque, -self.torque_limit, self.torque_limit)
+        if not np.array_equal(clipped, torque):  # only on the fallback path: keep u consistent with τ
+            u = dynamics.acceleration(clipped)
+        self.last_input = u
+        diagnostics.model_time_ms = (t_model - started) * 1000
+        diagnostics.condense_time_ms = (t_condense - t_model) * 1000
+        diagnostics.constraints_time_ms = (t_constraints - t_condense) * 1000
+        diagnostics.qp_time_ms = (t_qp - t_constraints) * 1000
+        diagnostics.solve_time_ms = (time.perf_counter() - started) * 1000
+        diagnostics.qp_iterations = result.iterations
+        diagnostics.qp_status = result.status
+        diagnostics.active = result.active
+        diagnostics.softened = {name: 1 for name in result.relaxed}
+        return clipped, diagnostics
+
+
+@dataclass(frozen=True)
+class RMACConfig:
+    """Resolved-acceleration gains: θ̈ = θ̈_d + K_d(θ̇_d − θ̇) + K_p(θ_d − θ) (critically damped)."""
+
+    natural_frequency: float = 20.0  # [rad/s]: aggressive, as a baseline that ignores the limits
+    damping_ratio: float = 1.0
+
+
+class RMAC:
+    """Resolved motion acceleration control (Luh et al. 1980; Umetani and Yoshida 1989) in joint space:
+    τ = Ĥ(θ̈_d + K_d ė + K_p e) + ĉ with the free-floating reduced dynamics (eq. 5.7). It knows
+    no limit; the dynamics saturates what it requests."""
+
+    name = "rmac"
+
+    def __init__(self, model: pin.Model, config: RMACConfig | None = None) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.config = config or RMACConfig()
+
+    def step(self, q: np.ndarray, v: np.ndarray, position: np.ndarray, rate: np.ndarray,
+             acceleration: np.ndarray) -> tuple[np.ndarray, Diagnostics]:  # fmt: skip
+        started = time.perf_counter()
+        c = self.config
+        kp, kd = c.natural_frequency**2, 2.0 * c.damping_ratio * c.natural_frequency
+        dynamics = reduced_dynamics(self.model, self.data, q, v)
+        command = acceleration + kd * (rate - v[6:]) + kp * (position - q[7:])
+        torque = dynamics.torque(command)
+        diagnostics = Diagnostics(self.name, solve_time_ms=(time.perf_counter() - started) * 1000)
+        diagnostics.requested_torque = torque.copy()
+        return torque, diagnostics
