@@ -23,6 +23,8 @@ setup(
             "repro_str_dls_high_gain = racoon_obdh.planning.repro_str_dls:main_high_gain",
             "repro_collision_10r = racoon_obdh.planning.repro_collision_10r:main",
             "repro_unfold_rmac_nmpc = racoon_obdh.control.repro_unfold:main",
+            "repro_ring_obstacles = racoon_obdh.control.repro_tracking:ring_main",
+            "repro_line_singularity = racoon_obdh.control.repro_tracking:line_main",
         ]
     },
 )

@@ -135,3 +135,43 @@ def test_unfold_reproduction(tmp_path) -> None:
     assert metrics["nmpc"]["final_joint_error"] < np.radians(0.1)
     assert metrics["rmac"]["final_joint_error"] < np.radians(0.1)
     assert (tmp_path / metrics["figure"]).stat().st_size > 20_000
+
+
+def test_velocity_dampers_bound_the_next_joint_rates() -> None:
+    from racoon_obdh.control.constraints import DamperParameters, collision_damper, damper_sets, singularity_dampers
+
+    p = DamperParameters()
+    jacobian = np.vstack([np.eye(3, 7), np.zeros((0, 7))])
+    assert collision_damper(np.array([1.0, 0.0, 0.0]), jacobian, 0.2, p) is None  # outside d_if: λ = 0
+    damper = collision_damper(np.array([1.0, 0.0, 0.0]), jacobian, 0.04, p)
+    assert damper.hard  # inside d_sr
+    assert damper.lower == pytest.approx(-p.collision_gain * (0.04 - 0.02) / (0.10 - 0.02))
+    soft = singularity_dampers(np.ones((1, 7)), np.array([0.04]), p)[0]
+    assert not soft.hard and soft.lower < 0
+    prediction = Prediction.build(DoubleIntegrator(7, 0.01), 20, 5)
+    state = np.concatenate([np.zeros(7), np.full(7, 0.1)])
+    sets = damper_sets([damper, soft], prediction, state, np.zeros(7), 0.01, {"collision": 2, "singularity": 3})
+    collision = next(s for s in sets if s.name == "collision")
+    # aᵀ(θ̇ + Ts Δu0) ≥ b  ⇔  −Ts aᵀ Δu0 ≤ aᵀθ̇ − b
+    du = np.zeros(35)
+    du[0] = (damper.lower - 0.1) / 0.01  # exactly on the bound
+    assert collision.matrix @ du == pytest.approx(collision.upper)
+    assert {s.name for s in sets} == {"collision", "singularity"}
+
+
+@pytest.mark.parametrize("name", ["ring", "line"])
+def test_tracking_reproductions(tmp_path, name) -> None:
+    from racoon_obdh.control.repro_tracking import line_main, ring_main
+
+    assert (ring_main if name == "ring" else line_main)(["--out", str(tmp_path)]) == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    if name == "ring":
+        assert metrics["min_distance"] >= metrics["d_uf"] - 1e-3
+        assert metrics["unconstrained_min_distance"] < metrics["d_uf"]
+        assert metrics["anti_collision_activations"] > 0 and len(metrics["obstacles"]) == 3
+    else:
+        assert metrics["min_sigma"] >= metrics["sigma_uf"] - 1e-3
+        assert metrics["unconstrained_min_sigma"] < metrics["sigma_uf"]
+        assert metrics["anti_singularity_activations"] > 0
+    assert metrics["max_torque_ratio"] <= 1.0 + 1e-9
+    assert (tmp_path / metrics["figure"]).stat().st_size > 20_000

@@ -9,10 +9,15 @@ Every builder returns a labelled ``ConstraintSet`` (G ΔU ≤ g):
   extremes at the vertices). The box contains torques outside the limits (it bounds the
   parallelotope H⁻¹(τ − c) from outside), which is why the exact form is the default;
 - ``output_limits``: joint position and rate limits over the prediction horizon (eq. 5.37),
-  operational (soft).
+  operational (soft);
+- velocity dampers (eq. 5.38–5.50): anti-collision for each control point inside d_if and
+  anti-singularity for each singular value inside σ_if, passive: soft in the influence zone, hard
+  inside the security zone (§5.4.2). They bound the next joint rates θ̇(k+1).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -78,3 +83,78 @@ def output_limits(
     return ConstraintSet(
         "joint_limits", np.vstack([theta, -theta]), np.concatenate([y_max - free, free - y_min]), False, priority
     )
+
+
+@dataclass(frozen=True)
+class DamperParameters:
+    """Velocity dampers (eq. 5.38–5.45): influence, security and unsafe levels, damper gains η."""
+
+    distance_influence: float = 0.10  # d_if [m]
+    distance_security: float = 0.05  # d_sr [m]
+    distance_unsafe: float = 0.02  # d_uf [m]
+    collision_gain: float = 0.5  # η_ac [m/s]
+    sigma_influence: float = 0.05
+    sigma_security: float = 0.03
+    sigma_unsafe: float = 0.02
+    singularity_gain: float = 0.5  # η_as [1/s]
+
+
+@dataclass(frozen=True)
+class VelocityDamper:
+    """λ aᵀ θ̇(k+1) ≥ b: one passive constraint on the next joint rates (eq. 5.41 or 5.45)."""
+
+    kind: str  # "collision" or "singularity"
+    row: np.ndarray  # a: J_Pᵀ n (collision, eq. 5.41) or Jᵀ u_i (singularity, eq. 5.45)
+    lower: float  # b
+    hard: bool  # inside the security zone: a hard constraint (§5.4.2), else soft
+
+
+def collision_damper(
+    normal: np.ndarray, point_jacobian: np.ndarray, distance: float, p: DamperParameters,
+    obstacle_velocity: np.ndarray | None = None,
+) -> VelocityDamper | None:  # fmt: skip
+    """Eq. 5.41 for one control point inside the influence zone (None outside: λ_ac = 0, eq. 5.39)."""
+    if distance >= p.distance_influence:
+        return None
+    approach = 0.0 if obstacle_velocity is None else float(obstacle_velocity @ normal)
+    bound = approach - p.collision_gain * (distance - p.distance_unsafe) / (p.distance_influence - p.distance_unsafe)
+    return VelocityDamper("collision", point_jacobian.T @ normal, bound, distance < p.distance_security)
+
+
+def singularity_dampers(gradients: np.ndarray, sigmas: np.ndarray, p: DamperParameters) -> list[VelocityDamper]:
+    """Eq. 5.43 for each singular value inside the influence zone: σ̇_i ≥ −η (σ_i − σ_uf)/(σ_if − σ_uf).
+
+    σ̇_i = (∇_θ σ_i)ᵀ θ̇ with ``gradients[i]`` = ∇_θ σ_i. The thesis writes σ̇_i = ⟨Jθ̇, u_i⟩
+    (eq. 5.42), which is σ_i ⟨θ̇, v_i⟩: not the rate of σ_i, and a row that vanishes at the
+    singularity — measured here, its damper let σ_min reach zero on the line scenario.
+    """
+    dampers = []
+    for sigma, gradient in zip(sigmas, gradients, strict=True):
+        if sigma >= p.sigma_influence:
+            continue
+        bound = -p.singularity_gain * (sigma - p.sigma_unsafe) / (p.sigma_influence - p.sigma_unsafe)
+        dampers.append(VelocityDamper("singularity", gradient, bound, sigma < p.sigma_security))
+    return dampers
+
+
+def damper_sets(
+    dampers: list[VelocityDamper], prediction: Prediction, state: np.ndarray, last_input: np.ndarray,
+    sample_time: float, priorities: dict[str, int],
+) -> list[ConstraintSet]:  # fmt: skip
+    """Eq. 5.46–5.50: θ̇(k+1) = θ̇(k) + Ts (u(k−1) + Δu(k)), so aᵀθ̇(k+1) ≥ b is a row on Δu(k)."""
+    n = prediction.n
+    rate_next = state[n:] + sample_time * last_input  # C_vd (A x + B u(k−1))
+    sets = []
+    for kind in ("collision", "singularity"):
+        for hard in (True, False):
+            chosen = [d for d in dampers if d.kind == kind and d.hard == hard]
+            if not chosen:
+                continue
+            rows = np.zeros((len(chosen), prediction.control_horizon * n))
+            upper = np.zeros(len(chosen))
+            for i, damper in enumerate(chosen):
+                rows[i, :n] = -sample_time * damper.row
+                upper[i] = damper.row @ rate_next - damper.lower
+            current = np.ones(len(chosen), dtype=bool)
+            sets.append(ConstraintSet(kind, rows, upper, hard, priorities.get(kind, 2), current_step=current))
+    return sets

@@ -83,8 +83,15 @@ class NMPC:
     def reset(self) -> None:
         self.last_input = np.zeros(self.n)
 
-    def step(self, q: np.ndarray, v: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, Diagnostics]:
-        """``reference``: Np × 2n rows of [θ_ref, θ̇_ref] for k+1 … k+Np."""
+    def step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        reference: np.ndarray,
+        dampers: list[constraints.VelocityDamper] | None = None,
+    ) -> tuple[np.ndarray, Diagnostics]:
+        """``reference``: Np × 2n rows of [θ_ref, θ̇_ref] for k+1 … k+Np; ``dampers``: the passive
+        constraints active now (from the planner's control points and singular values)."""
         started = time.perf_counter()
         diagnostics = Diagnostics(self.name)
         dynamics = reduced_dynamics(self.model, self.data, q, v)
@@ -99,6 +106,11 @@ class NMPC:
         if self.config.joint_limits:
             sets.append(constraints.output_limits(self.prediction, state, self.last_input, self.position_lower,
                                                   self.position_upper, self.rate_limit))  # fmt: skip
+        if dampers:
+            priorities = {"joint_limits": 1, "collision": 2, "singularity": 3}
+            sets += constraints.damper_sets(
+                dampers, self.prediction, state, self.last_input, self.config.sample_time, priorities
+            )
         t_constraints = time.perf_counter()
         result = solve_prioritized(p, q_vec, sets, self.solver)
         t_qp = time.perf_counter()
@@ -106,10 +118,10 @@ class NMPC:
         diagnostics.predicted_positions = predicted.reshape(self.config.horizon, 2 * self.n)[:, : self.n]
         u = self.last_input + result.solution[: self.n]
         torque = dynamics.torque(u)
-        diagnostics.requested_torque = torque.copy()
         clipped = np.clip(torque, -self.torque_limit, self.torque_limit)
         if not np.array_equal(clipped, torque):  # only on the fallback path: keep u consistent with τ
             u = dynamics.acceleration(clipped)
+        diagnostics.requested_torque = clipped.copy()  # what the NMPC commands (step 2's clip included)
         self.last_input = u
         diagnostics.model_time_ms = (t_model - started) * 1000
         diagnostics.condense_time_ms = (t_condense - t_model) * 1000
