@@ -79,9 +79,8 @@ def output_limits(
     free = prediction.free_response(state, last_input)
     y_max = np.tile(np.concatenate([position_upper, rate_limit]), prediction.horizon)
     y_min = np.tile(np.concatenate([position_lower, -rate_limit]), prediction.horizon)
-    theta = prediction.theta
     return ConstraintSet(
-        "joint_limits", np.vstack([theta, -theta]), np.concatenate([y_max - free, free - y_min]), False, priority
+        "joint_limits", prediction.output_rows, np.concatenate([y_max - free, free - y_min]), False, priority
     )
 
 

@@ -78,6 +78,8 @@ class NMPC:
         self.torque_limit = torque_limit
         self.position_lower, self.position_upper, self.rate_limit = position_lower, position_upper, rate_limit
         self.solver = ProxQPSolver() if c.solver == "proxqp" else HildrethSolver()
+        # Θ, Q and T do not change: the Hessian and the gradient map are computed once.
+        self.hessian, self.gradient_map = self.prediction.cost_matrices(self.output_weight, self.input_weight)
         self.last_input = np.zeros(self.n)
 
     def reset(self) -> None:
@@ -97,9 +99,8 @@ class NMPC:
         dynamics = reduced_dynamics(self.model, self.data, q, v)
         t_model = time.perf_counter()
         state = np.concatenate([q[7:], v[6:]])
-        p, q_vec = self.prediction.cost(
-            state, self.last_input, reference.reshape(-1), self.output_weight, self.input_weight
-        )
+        p = self.hessian
+        q_vec = self.gradient_map @ (reference.reshape(-1) - self.prediction.free_response(state, self.last_input))
         t_condense = time.perf_counter()
         build = constraints.torque_exact if self.config.torque_form == "exact" else constraints.torque_box
         sets: list[ConstraintSet] = [build(dynamics, self.prediction, self.last_input, self.torque_limit)]

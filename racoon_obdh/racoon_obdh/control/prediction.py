@@ -14,6 +14,7 @@ writes ΔUᵀMΔU + ϑᵀΔU with M = ΘᵀQΘ + T, ϑ = −2ΘᵀQε: the same 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -63,11 +64,20 @@ class Prediction:
         input_weight: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """P and q of eq. 5.27 for the stacked reference R (Np·2n) and weights Q (per step), T (per step)."""
-        epsilon = reference - self.free_response(state, last_input)
+        hessian, gradient_map = self.cost_matrices(output_weight, input_weight)
+        return hessian, gradient_map @ (reference - self.free_response(state, last_input))
+
+    def cost_matrices(self, output_weight: np.ndarray, input_weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The constant parts of eq. 5.27: P = 2(ΘᵀQΘ + T) and the map ε ↦ q = −2ΘᵀQ ε."""
         q_big = np.kron(np.eye(self.horizon), output_weight)
         t_big = np.kron(np.eye(self.control_horizon), input_weight)
         weighted = self.theta.T @ q_big
-        return 2.0 * (weighted @ self.theta + t_big), -2.0 * weighted @ epsilon
+        return 2.0 * (weighted @ self.theta + t_big), -2.0 * weighted
+
+    @cached_property
+    def output_rows(self) -> np.ndarray:
+        """[Θ; −Θ]: the constant rows of the output limits (eq. 5.37)."""
+        return np.vstack([self.theta, -self.theta])
 
     def input_sum(self) -> np.ndarray:
         """Ψ of eq. 5.36: u(k+i) = u(k−1) + Σ_{j≤i} Δu(k+j) for i < Nc."""

@@ -87,6 +87,10 @@ class ProxQPSolver:
 
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         n, m = p.shape[0], g.shape[0]
+        # Most NMPC steps touch no constraint: the unconstrained optimum answers them exactly.
+        free = -np.linalg.solve(p, q)
+        if m == 0 or np.all(g @ free <= upper):
+            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
         problem = proxqp.dense.QP(
             n, 0, m, False, proxqp.dense.HessianType.Dense, proxqp.dense.DenseBackend.PrimalDualLDLT
         )
