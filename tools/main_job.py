@@ -17,13 +17,13 @@ CAN = [
     "run any installed executable like `ros2 run`: ./racoon exec PKG EXECUTABLE",
     "simulate the servicer, arm and tumbling target: ./racoon exec racoon_dynamics dynamics",
     "reproduce thesis §3.5 (CRBA/ABA costs): ./racoon repro crba-cost --out DIR",
-    "benchmark the simulation core and the planner: ./racoon bench dynamics planning",
+    "benchmark the simulation core, the planner and the NMPC: ./racoon bench dynamics planning nmpc",
+    "reproduce thesis ch. 5 (NMPC): ./racoon repro unfold-rmac-nmpc / ring-obstacles / line-singularity",
     "reproduce thesis ch. 4 (STR, DLS, collision avoidance): ./racoon repro str-dls-single (and others)",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "control the arm: the NMPC and the RMAC baseline (racoon_obdh, issue 5)",
-    "run the AMM mission state machine (racoon_obdh, issue 6)",
+    "run the AMM mission state machine and the obdh node that closes the loop over DDS (racoon_obdh, issue 6)",
     "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",
     "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",
     "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
