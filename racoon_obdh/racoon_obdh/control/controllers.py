@@ -137,6 +137,71 @@ class NMPC:
 
 
 @dataclass(frozen=True)
+class TaskRMACConfig:
+    """Gains of the task-space RMAC: K_p = ω², K_d = 2ζω on the tool pose; K_n damps the null space."""
+
+    natural_frequency: float = 20.0  # [rad/s]
+    damping_ratio: float = 1.0
+    null_space_damping: float = 5.0  # [1/s]
+    null_space_stiffness: float = 25.0  # [1/s²], towards the joint path when one is given
+
+
+class TaskRMAC:
+    """Resolved motion acceleration control with the generalized Jacobian (Umetani and Yoshida 1989;
+    thesis §5.5.2):
+
+        θ̈ = J_g⁺ (ẍ_d + K_d (ẋ_d − ẋ) + K_p e − J̇_g θ̇) + (E − J_g⁺ J_g)(K_s (θ_d − θ) − K_n θ̇),
+        τ = Ĥ θ̈ + ĉ
+
+    on the tool pose (e: position error and the orientation error log(R_d R_eᵀ)). J̇_g θ̇ is a central
+    difference of J_g along the current motion (q ± h v). The 7th degree of freedom follows the joint
+    path θ_d in the null space when one is given (else it is only damped): this is the baseline the
+    thesis compares against, and like the joint-space RMAC it knows no torque limit.
+    """
+
+    name = "rmac"
+
+    def __init__(self, kinematics: object, model: pin.Model, config: TaskRMACConfig | None = None) -> None:
+        self.kinematics = kinematics  # a racoon_obdh.planning.servicer_kinematics.ServicerKinematics
+        self.probe = type(kinematics)(kinematics.servicer)
+        self.model = model
+        self.data = model.createData()
+        self.config = config or TaskRMACConfig()
+
+    def _tool_jacobian_at(self, q: np.ndarray) -> np.ndarray:
+        self.probe.update(q)
+        return self.probe.tool_jacobian()
+
+    def step(self, q: np.ndarray, v: np.ndarray, pose: pin.SE3, twist: np.ndarray, acceleration: np.ndarray,
+             joint_path: np.ndarray | None = None) -> tuple[np.ndarray, Diagnostics]:  # fmt: skip
+        """``pose``, ``twist`` [v, ω] and ``acceleration`` of the tool reference, world axes."""
+        started = time.perf_counter()
+        c = self.config
+        kp, kd = c.natural_frequency**2, 2.0 * c.damping_ratio * c.natural_frequency
+        self.kinematics.update(q)
+        jacobian = self.kinematics.tool_jacobian()
+        tool = self.kinematics.tool_pose()
+        rates = v[6:]
+        error = np.concatenate([pose.translation - tool.translation, pin.log3(pose.rotation @ tool.rotation.T)])
+        h = 1e-6
+        drift = (
+            (self._tool_jacobian_at(pin.integrate(self.model, q, h * v)) - self._tool_jacobian_at(
+                pin.integrate(self.model, q, -h * v))) / (2 * h)
+        ) @ rates  # fmt: skip
+        inverse = np.linalg.pinv(jacobian)
+        command = inverse @ (acceleration + kd * (twist - jacobian @ rates) + kp * error - drift)
+        secondary = -c.null_space_damping * rates
+        if joint_path is not None:
+            secondary = secondary + c.null_space_stiffness * (joint_path - q[7:])
+        command += (np.eye(len(rates)) - inverse @ jacobian) @ secondary
+        dynamics = reduced_dynamics(self.model, self.data, q, v)
+        torque = dynamics.torque(command)
+        diagnostics = Diagnostics(self.name, solve_time_ms=(time.perf_counter() - started) * 1000)
+        diagnostics.requested_torque = torque.copy()
+        return torque, diagnostics
+
+
+@dataclass(frozen=True)
 class RMACConfig:
     """Resolved-acceleration gains: θ̈ = θ̈_d + K_d(θ̇_d − θ̇) + K_p(θ_d − θ) (critically damped)."""
 

@@ -3,8 +3,10 @@
 ``./racoon repro unfold-rmac-nmpc --out DIR``. Closed loop on the racoon_dynamics core (free
 floating, 1 kHz physics, 100 Hz control): the controllers see the noisy joint encoders through
 the Kalman observer (eq. 5.14–5.19) and the base pose; the reference is the quintic of eq. 5.55;
-the run lasts 5 s. Metrics per controller: the largest |τ|/τ_max requested before saturation,
-the samples requesting more than a limit, and the joint error and speed at the end.
+the run lasts 5 s. ``rmac`` is resolved motion acceleration control with the generalized Jacobian
+on the tool pose the quintic gives (the thesis's baseline); ``rmac_joint`` its joint-space form.
+Metrics per controller: the largest |τ|/τ_max requested before saturation, the samples
+requesting more than a limit, and the joint error and speed at the end.
 """
 
 from __future__ import annotations
@@ -14,21 +16,50 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
-from racoon_obdh.control.controllers import NMPC, RMAC, NMPCConfig
+from racoon_obdh.control.controllers import NMPC, RMAC, NMPCConfig, TaskRMAC
 from racoon_obdh.control.model import DoubleIntegrator
 from racoon_obdh.control.observer import JointKalmanFilter
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import Quintic
 
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 UNFOLD_S = 4.0
 RUN_S = 5.0
+
+
+@dataclass
+class ToolReference:
+    """The tool's pose, twist and acceleration along the quintic joint path, the base free floating."""
+
+    poses: list[pin.SE3]
+    twists: np.ndarray
+    accelerations: np.ndarray
+
+    @classmethod
+    def along(cls, path: Quintic, kinematics: ServicerKinematics, sample_time: float, steps: int) -> ToolReference:
+        q = pin.neutral(kinematics.model)
+        q[7:] = THETA_0
+        poses, twists = [], []
+        for k in range(steps + 1):
+            position, rate, _ = path(k * sample_time)
+            q[7:] = position
+            kinematics.update(q)
+            poses.append(kinematics.tool_pose().copy())
+            twists.append(kinematics.tool_jacobian() @ rate)
+            v = np.concatenate([kinematics.base_velocity_map @ rate, rate])
+            base = pin.integrate(kinematics.model, q, sample_time * v)
+            q[:7] = base[:7]
+        twists_array = np.array(twists)
+        return cls(poses, twists_array, np.gradient(twists_array, sample_time, axis=0))
 
 
 def run(controller_name: str, torque_form: str = "exact") -> dict[str, np.ndarray]:
@@ -40,6 +71,10 @@ def run(controller_name: str, torque_form: str = "exact") -> dict[str, np.ndarra
     if controller_name == "nmpc":
         controller = NMPC(servicer.model, servicer.torque_limit, servicer.position_lower, servicer.position_upper,
                           servicer.velocity_limit, NMPCConfig(torque_form=torque_form))  # fmt: skip
+    elif controller_name == "rmac":
+        kinematics = ServicerKinematics(servicer)
+        tool_reference = ToolReference.along(path, kinematics, sample_time, round(RUN_S / sample_time))
+        controller = TaskRMAC(kinematics, servicer.model)
     else:
         controller = RMAC(servicer.model)
     sim = core.simulator
@@ -55,10 +90,15 @@ def run(controller_name: str, torque_form: str = "exact") -> dict[str, np.ndarra
             reference = np.array([np.concatenate(path(t + i * sample_time)[:2]) for i in range(1, 21)])
             torque, diagnostics = controller.step(q, v, reference)
             last_input = controller.last_input
+        elif controller_name == "rmac":
+            torque, diagnostics = controller.step(
+                q, v, tool_reference.poses[k], tool_reference.twists[k], tool_reference.accelerations[k], path(t)[0]
+            )
+            last_input = path(t)[2]
         else:
             position, rate, acceleration = path(t)
             torque, diagnostics = controller.step(q, v, position, rate, acceleration)
-            last_input = np.clip(acceleration, -50, 50)
+            last_input = acceleration
         core.receive_command(ValidCommand(torque, 0, None))
         result = core.advance_period()
         measurement = result.joints
@@ -116,15 +156,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     torque_limit = DynamicsCore().servicer.torque_limit
     runs, metrics = {}, {}
-    for name, form in (("rmac", "exact"), ("nmpc", "exact"), ("nmpc_box", "box")):
+    for name, controller, form in (("rmac", "rmac", "exact"), ("rmac_joint", "rmac_joint", "exact"),
+                                   ("nmpc", "nmpc", "exact"), ("nmpc_box", "nmpc", "box")):  # fmt: skip
         print(f"closed loop, {name} ...", flush=True)
-        runs[name] = run("nmpc" if name.startswith("nmpc") else "rmac", form)
+        runs[name] = run(controller, form)
         metrics[name] = metrics_of(runs[name], torque_limit)
     figure = args.out / "fig_5_8_5_9.png"
     plot(runs, torque_limit, figure)
     metrics["figure"] = figure.name  # type: ignore[assignment]
     (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    for name in ("rmac", "nmpc", "nmpc_box"):
+    for name in ("rmac", "rmac_joint", "nmpc", "nmpc_box"):
         m = metrics[name]
         error_deg = np.degrees(m["final_joint_error"])
         print(f"  {name:8s} max |τ|/τ_max {m['max_torque_ratio']:.3f}, violations {m['torque_limit_violations']}, "
