@@ -1,0 +1,263 @@
+"""Autonomous mission management: the AMM's hierarchical state machine (thesis §2.3.2, Fig. 2.7/2.8).
+
+    station_keeping → robotic_operations { approach → tracking { align → close_in } → capture
+                                           → stabilisation } → complete
+
+plus the operator's interventions — soft stop (pause in place, resumable), hard stop (terminate to
+a safe hold; a new start is needed), abort (highest priority from anywhere: open the gripper if
+nothing is held, retreat, then safe hold) — and the guards: a link lost longer than its timeout, an
+unhealthy controller or a lost target track put robotic operations on hold, which lifts by itself
+when the guard clears; a failed grasp goes back to close-in up to ``max_grasp_retries`` times, then
+to safe hold. Manual mode hands the tool twist to the operator: the autonomous progress events no
+longer move the tracking sub-states, and the operator's ``grasp`` does.
+
+Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
+whole machine is one table of transitions, which is at once what ``fire`` executes, what decides
+which telecommand a state accepts (and the nack's reason), and what ``mermaid`` draws — so the
+diagram in the docs cannot drift from the code. States are dotted paths; a source ending in ``.*``
+matches every state below it.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+OPERATIONS = "robotic_operations"
+APPROACH = f"{OPERATIONS}.approach"
+ALIGN = f"{OPERATIONS}.tracking.align"
+CLOSE_IN = f"{OPERATIONS}.tracking.close_in"
+CAPTURE = f"{OPERATIONS}.capture"
+STABILISATION = f"{OPERATIONS}.stabilisation"
+STATION_KEEPING = "station_keeping"
+PAUSED = "paused"
+HOLD = "hold"
+ABORTING = "aborting"
+SAFE_HOLD = "safe_hold"
+COMPLETE = "complete"
+
+STATES = (STATION_KEEPING, APPROACH, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, PAUSED, HOLD, ABORTING, SAFE_HOLD,
+          COMPLETE)  # fmt: skip
+
+
+class Mode(enum.IntEnum):
+    """Values match racoon_msgs/MissionStatus."""
+
+    AUTONOMOUS = 0
+    MANUAL = 1
+
+
+@dataclass(frozen=True)
+class Rule:
+    source: str  # a state, or "prefix.*"
+    event: str
+    target: str  # a state, or "resume" (back to the state remembered when pausing or holding)
+    telecommand: bool = False  # the operator's command (else an internal event)
+    mode: Mode | None = None  # only in this mode
+
+    def covers(self, state: str) -> bool:
+        """Whether ``state`` is this rule's source (or below it, for a ``prefix.*`` source)."""
+        if self.source.endswith(".*"):
+            return state.startswith(self.source[:-1])
+        return state == self.source
+
+    def matches(self, state: str, event: str, mode: Mode) -> bool:
+        if event != self.event or (self.mode is not None and self.mode != mode):
+            return False
+        return self.covers(state)
+
+
+# The whole machine. Order matters only between rules with the same source and event (first wins).
+RULES: tuple[Rule, ...] = (
+    Rule(STATION_KEEPING, "start", APPROACH, telecommand=True),
+    Rule(SAFE_HOLD, "start", APPROACH, telecommand=True),
+    Rule(APPROACH, "unfolded", ALIGN),
+    Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
+    Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
+    Rule(f"{OPERATIONS}.tracking.*", "grasp", CAPTURE, telecommand=True, mode=Mode.MANUAL),
+    Rule(CAPTURE, "grasp_succeeded", STABILISATION),
+    Rule(CAPTURE, "grasp_failed", CLOSE_IN),  # guarded by the retry count (see fire)
+    Rule(STABILISATION, "stabilised", COMPLETE),
+    Rule(f"{OPERATIONS}.*", "soft_stop", PAUSED, telecommand=True),
+    Rule(HOLD, "soft_stop", PAUSED, telecommand=True),
+    Rule(PAUSED, "resume", "resume", telecommand=True),
+    Rule(f"{OPERATIONS}.*", "guard_failed", HOLD),
+    Rule(HOLD, "guards_clear", "resume"),
+    Rule(f"{OPERATIONS}.*", "hard_stop", SAFE_HOLD, telecommand=True),
+    Rule(PAUSED, "hard_stop", SAFE_HOLD, telecommand=True),
+    Rule(HOLD, "hard_stop", SAFE_HOLD, telecommand=True),
+    Rule(f"{OPERATIONS}.*", "abort", ABORTING, telecommand=True),
+    Rule(PAUSED, "abort", ABORTING, telecommand=True),
+    Rule(HOLD, "abort", ABORTING, telecommand=True),
+    Rule(STATION_KEEPING, "abort", ABORTING, telecommand=True),
+    Rule(ABORTING, "retreated", SAFE_HOLD),
+    Rule(f"{OPERATIONS}.*", "set_mode", "same", telecommand=True),
+    Rule(PAUSED, "set_mode", "same", telecommand=True),
+)
+
+TELECOMMANDS = tuple(sorted({rule.event for rule in RULES if rule.telecommand}))
+
+
+@dataclass(frozen=True)
+class Transition:
+    time: float  # simulated time [s]
+    source: str
+    target: str
+    event: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Decision:
+    accepted: bool
+    reason: str
+    transition: Transition | None = None
+
+
+@dataclass
+class Guards:
+    """What the AMM watches every tick (DESIGN: link, controller health, target track)."""
+
+    link_up: bool = True
+    link_down_for_s: float = 0.0
+    controller_healthy: bool = True
+    target_tracked: bool = True
+
+    def failure(self, link_timeout_s: float) -> str | None:
+        if not self.link_up and self.link_down_for_s > link_timeout_s:
+            return f"link lost for {self.link_down_for_s:.1f} s (> {link_timeout_s:g} s)"
+        if not self.controller_healthy:
+            return "controller unhealthy"
+        if not self.target_tracked:
+            return "target track lost"
+        return None
+
+
+@dataclass
+class MissionManager:
+    """The AMM. ``command`` takes telecommands, ``event`` internal events, ``watch`` the guards."""
+
+    link_timeout_s: float = 5.0
+    max_grasp_retries: int = 2
+    state: str = STATION_KEEPING
+    mode: Mode = Mode.AUTONOMOUS
+    resume_state: str | None = None
+    grasp_failures: int = 0
+    holding_target: bool = False
+    history: list[Transition] = field(default_factory=list)
+
+    @property
+    def phase(self) -> str:
+        """The top-level state (MissionStatus.phase)."""
+        return self.state.split(".")[0]
+
+    def allowed(self, event: str) -> bool:
+        return any(rule.matches(self.state, event, self.mode) for rule in RULES)
+
+    def allowed_telecommands(self) -> list[str]:
+        return sorted({r.event for r in RULES if r.telecommand and r.matches(self.state, r.event, self.mode)})
+
+    def command(self, name: str, arguments: dict[str, str] | None = None, now: float = 0.0) -> Decision:
+        """A verified telecommand: executed, or refused with the reason (the OBDH nacks it)."""
+        if name not in TELECOMMANDS:
+            return Decision(False, f"unknown command {name!r}; known: {', '.join(TELECOMMANDS)}")
+        arguments = arguments or {}
+        if name == "set_mode":
+            wanted = arguments.get("mode", "")
+            if wanted not in ("manual", "autonomous"):
+                return Decision(False, f"set_mode needs mode=manual or mode=autonomous, got {wanted!r}")
+            if not self.allowed(name):
+                return Decision(False, self._refusal(name))
+            self.mode = Mode.MANUAL if wanted == "manual" else Mode.AUTONOMOUS
+            return Decision(True, f"mode set to {wanted}")
+        if not self.allowed(name):
+            return Decision(False, self._refusal(name))
+        transition = self._fire(name, now, f"telecommand {name}")
+        return Decision(True, transition.reason, transition)
+
+    def event(self, name: str, now: float = 0.0, reason: str = "") -> Transition | None:
+        """An internal event (progress of the mission); ignored where the machine has no rule for it."""
+        if not self.allowed(name):
+            return None
+        return self._fire(name, now, reason or name.replace("_", " "))
+
+    def watch(self, guards: Guards, now: float = 0.0) -> Transition | None:
+        """Hold robotic operations while a guard fails; resume when they all clear."""
+        failure = guards.failure(self.link_timeout_s)
+        if failure is not None and self.state.startswith(OPERATIONS):
+            return self._fire("guard_failed", now, failure)
+        if failure is None and self.state == HOLD:
+            return self._fire("guards_clear", now, "guards clear: link, controller and target track nominal")
+        return None
+
+    def _refusal(self, name: str) -> str:
+        allowed = ", ".join(self.allowed_telecommands()) or "none"
+        mode = self.mode.name.lower()
+        return f"command {name!r} is not allowed in state {self.state!r} (mode {mode}; allowed: {allowed})"
+
+    def _fire(self, event: str, now: float, reason: str) -> Transition:
+        rule = next(r for r in RULES if r.matches(self.state, event, self.mode))
+        source = self.state
+        target = rule.target
+        if target == "same":
+            target = source
+        elif target == "resume":
+            target = self.resume_state or STATION_KEEPING
+            self.resume_state = None
+        if target in (PAUSED, HOLD) and source not in (PAUSED, HOLD):
+            self.resume_state = source
+        if event == "grasp_failed":
+            self.grasp_failures += 1
+            if self.grasp_failures > self.max_grasp_retries:
+                target = SAFE_HOLD
+                reason = f"{reason}; {self.grasp_failures} failed grasps (> {self.max_grasp_retries} retries)"
+            else:
+                reason = f"{reason}; retry {self.grasp_failures} of {self.max_grasp_retries}"
+        if event == "grasp_succeeded":
+            self.holding_target = True
+        if event == "start":
+            self.grasp_failures = 0
+        if target == ABORTING:
+            reason = f"{reason}; {'keep holding the target' if self.holding_target else 'open the gripper'}, retreat"
+        self.state = target
+        transition = Transition(now, source, target, event, reason)
+        self.history.append(transition)
+        return transition
+
+
+def mermaid(rules: Iterable[Rule] = RULES) -> str:
+    """The machine as a mermaid state diagram, generated from the rules (docs/amm.md holds it)."""
+    lines = ["stateDiagram-v2", f"    [*] --> {STATION_KEEPING}"]
+    for rule in rules:
+        if rule.target == "same":
+            continue  # mode changes stay in place: not drawn
+        for source in (state for state in STATES if rule.covers(state)):
+            target = "previous state" if rule.target == "resume" else rule.target
+            label = rule.event + (" (telecommand)" if rule.telecommand else "")
+            if rule.mode is not None:
+                label += f" [{rule.mode.name.lower()}]"
+            lines.append(f"    {_node(source)} --> {_node(target)} : {label}")
+    lines.append(f"    {COMPLETE} --> [*]")
+    return "\n".join(lines) + "\n"
+
+
+def _node(state: str) -> str:
+    return state.replace(".", "__").replace(" ", "_")
+
+
+DIAGRAM_HEADER = (
+    "# The AMM state machine\n\n"
+    "Generated from `racoon_obdh/racoon_obdh/amm.py` by `./racoon exec racoon_obdh amm_diagram > docs/amm.md`;\n"
+    "a test fails when the two differ. Thesis §2.3.2, Fig. 2.7/2.8.\n\n"
+)
+
+
+def diagram_document() -> str:
+    return DIAGRAM_HEADER + "```mermaid\n" + mermaid() + "```\n"
+
+
+def main() -> int:
+    """Print docs/amm.md."""
+    print(diagram_document(), end="")
+    return 0

@@ -1,0 +1,122 @@
+"""The AMM: the nominal mission, the operator's interventions, the guards, retries, and its diagram."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from racoon_obdh import amm
+from racoon_obdh.amm import Guards, MissionManager
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "amm.md"
+
+
+def through_to_close_in() -> MissionManager:
+    manager = MissionManager()
+    assert manager.command("start").accepted
+    manager.event("unfolded", 4.0)
+    manager.event("aligned", 20.0)
+    assert manager.state == amm.CLOSE_IN
+    return manager
+
+
+def test_the_nominal_mission_and_its_reasons() -> None:
+    manager = through_to_close_in()
+    manager.event("within_capture_tolerance", 30.0)
+    manager.event("grasp_succeeded", 30.5)
+    manager.event("stabilised", 80.0)
+    assert manager.state == amm.COMPLETE and manager.phase == "complete"
+    assert [t.target for t in manager.history] == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE,
+                                                   amm.STABILISATION, amm.COMPLETE]  # fmt: skip
+    assert all(t.reason for t in manager.history)
+    assert manager.event("unfolded") is None  # no rule: ignored, no transition
+
+
+def test_soft_stop_pauses_in_place_and_resume_returns_there() -> None:
+    manager = through_to_close_in()
+    assert manager.command("soft_stop", now=21.0).transition.target == amm.PAUSED
+    assert manager.event("within_capture_tolerance") is None  # paused: progress does not advance
+    assert manager.command("resume", now=25.0).transition.target == amm.CLOSE_IN
+
+
+def test_hard_stop_ends_in_safe_hold_and_needs_a_new_start() -> None:
+    manager = through_to_close_in()
+    assert manager.command("hard_stop").transition.target == amm.SAFE_HOLD
+    refused = manager.command("resume")
+    assert not refused.accepted and "not allowed in state 'safe_hold'" in refused.reason
+    assert manager.command("start").transition.target == amm.APPROACH
+
+
+@pytest.mark.parametrize("where", ["station_keeping", "approach", "close_in", "paused", "hold"])
+def test_abort_wins_from_anywhere(where: str) -> None:
+    manager = MissionManager()
+    if where != "station_keeping":
+        manager.command("start")
+    if where in ("close_in", "paused", "hold"):
+        manager = through_to_close_in()
+    if where == "paused":
+        manager.command("soft_stop")
+    if where == "hold":
+        manager.watch(Guards(controller_healthy=False))
+    decision = manager.command("abort")
+    assert decision.accepted and manager.state == amm.ABORTING
+    assert "open the gripper" in decision.reason
+    manager.event("retreated")
+    assert manager.state == amm.SAFE_HOLD
+
+
+def test_abort_while_holding_the_target_keeps_it() -> None:
+    manager = through_to_close_in()
+    manager.event("within_capture_tolerance")
+    manager.event("grasp_succeeded")
+    assert "keep holding the target" in manager.command("abort").reason
+
+
+def test_refusals_name_the_state_and_what_is_allowed() -> None:
+    manager = MissionManager()
+    decision = manager.command("resume")
+    assert not decision.accepted
+    assert (
+        decision.reason
+        == "command 'resume' is not allowed in state 'station_keeping' (mode autonomous; allowed: abort, start)"
+    )
+    assert "unknown command 'fly'" in manager.command("fly").reason
+    manager.command("start")
+    assert "mode=manual or mode=autonomous" in manager.command("set_mode", {"mode": "auto"}).reason
+
+
+def test_manual_mode_hands_the_tracking_to_the_operator() -> None:
+    manager = through_to_close_in()
+    assert manager.command("set_mode", {"mode": "manual"}).accepted
+    assert manager.event("within_capture_tolerance") is None  # autonomy does not advance in manual
+    assert manager.command("grasp").transition.target == amm.CAPTURE
+    manager.command("set_mode", {"mode": "autonomous"})
+    assert not manager.command("grasp").accepted  # grasp is the operator's only in manual mode
+
+
+def test_failed_grasps_retry_then_safe_hold() -> None:
+    manager = through_to_close_in()
+    for attempt in range(1, 3):
+        manager.event("within_capture_tolerance")
+        transition = manager.event("grasp_failed")
+        assert transition.target == amm.CLOSE_IN and f"retry {attempt} of 2" in transition.reason
+    manager.event("within_capture_tolerance")
+    assert manager.event("grasp_failed").target == amm.SAFE_HOLD
+
+
+def test_guards_hold_and_release() -> None:
+    manager = through_to_close_in()
+    assert manager.watch(Guards(link_up=False, link_down_for_s=2.0)) is None  # within the link timeout
+    hold = manager.watch(Guards(link_up=False, link_down_for_s=6.0), now=40.0)
+    assert hold.target == amm.HOLD and "link lost for 6.0 s" in hold.reason
+    assert manager.watch(Guards(link_up=False, link_down_for_s=9.0)) is None  # already holding
+    assert manager.watch(Guards(), now=45.0).target == amm.CLOSE_IN
+    assert manager.watch(Guards(target_tracked=False)).reason == "target track lost"
+
+
+def test_the_diagram_in_the_docs_is_the_one_the_code_draws() -> None:
+    assert DOCS.read_text() == amm.diagram_document(), "regenerate: ./racoon exec racoon_obdh amm_diagram > docs/amm.md"
+    drawn = amm.mermaid()
+    for state in amm.STATES:
+        assert amm._node(state) in drawn, state
