@@ -1,0 +1,125 @@
+"""Estimating the tumbling target's motion from the relative-navigation measurement (issue 6, §5.5.4).
+
+The target is un-cooperative — it does not help — but its design may be known. With its inertia
+(``inertia``, the target model's) the filter propagates the torque-free Euler equations
+ω̇ = I⁻¹(−ω × Iω); without it, a constant body rate driven by process noise, which lags an
+asymmetric tumbler (measured: 0.15–0.25 °/s rate error at 2.3 °/s, against < 0.05 °/s with the
+inertia). An unscented Kalman filter (filterpy) runs on
+the error state x = [p, v, φ, ω]: position and velocity of the centre in world, a small rotation φ
+with R = R_ref exp(φ), and the body rate ω. After each step the rotation is folded into R_ref and φ
+reset to zero (a multiplicative, error-state filter), so φ never nears the rotation vector's
+singularity. A measurement is the target pose in the servicer's base frame (racoon_dynamics
+sensors), taken to world with the base pose; dropouts simply skip the update.
+
+``predict(t)`` gives the pose and twist of the target and of its capture point t seconds ahead:
+the end-effector reference over the MPC horizon comes from it, not from ground truth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+
+class TargetEstimator:
+    def __init__(
+        self,
+        capture_point: pin.SE3,
+        inertia: np.ndarray | None = None,
+        position_noise: float = 0.005,
+        attitude_noise: float = np.radians(0.5),
+        acceleration_noise: float = 1e-4,  # [m/s²] process noise on the centre's velocity
+        angular_acceleration_noise: float = 1e-4,  # [rad/s²]; without the inertia use ~3e-3 (ω drifts ~ω²)
+    ) -> None:
+        self.capture_point = capture_point
+        self.inertia = None if inertia is None else np.asarray(inertia, dtype=float)
+        self.inertia_inv = None if inertia is None else np.linalg.inv(self.inertia)
+        self.reference_rotation = np.eye(3)
+        points = MerweScaledSigmaPoints(12, alpha=1e-3, beta=2.0, kappa=0.0)
+        self.filter = UnscentedKalmanFilter(12, 6, 1.0, hx=self._measure, fx=self._transition, points=points)
+        self.filter.R = np.diag([position_noise**2] * 3 + [attitude_noise**2] * 3)
+        self.acceleration_noise = acceleration_noise
+        self.angular_acceleration_noise = angular_acceleration_noise
+        self.initialised = False
+        self.time = 0.0
+
+    def _rate_derivative(self, omega: np.ndarray) -> np.ndarray:
+        if self.inertia is None:
+            return np.zeros(3)
+        return self.inertia_inv @ (-np.cross(omega, self.inertia @ omega))
+
+    def _transition(self, x: np.ndarray, dt: float) -> np.ndarray:
+        p, v, phi, omega = x[:3], x[3:6], x[6:9], x[9:]
+        midpoint = omega + 0.5 * dt * self._rate_derivative(omega)  # Euler's equations, midpoint rule
+        new_omega = omega + dt * self._rate_derivative(midpoint)
+        rotated = pin.log3(pin.exp3(phi) @ pin.exp3(midpoint * dt))  # R exp(ω dt), relative to R_ref
+        return np.concatenate([p + v * dt, v, rotated, new_omega])
+
+    @staticmethod
+    def _measure(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[:3], x[6:9]])
+
+    def _process_noise(self, dt: float) -> np.ndarray:
+        q = np.zeros((12, 12))
+        for block, sigma in ((0, self.acceleration_noise), (6, self.angular_acceleration_noise)):
+            # Discrete white-acceleration model for (position, rate) pairs.
+            for axis in range(3):
+                i, j = block + axis, block + 3 + axis
+                q[i, i] = sigma**2 * dt**3 / 3
+                q[i, j] = q[j, i] = sigma**2 * dt**2 / 2
+                q[j, j] = sigma**2 * dt
+        return q
+
+    def initialise(self, pose_world: pin.SE3, time: float) -> None:
+        self.reference_rotation = pose_world.rotation.copy()
+        self.filter.x = np.concatenate([pose_world.translation, np.zeros(9)])
+        self.filter.P = np.diag([1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3)
+        self.time = time
+        self.initialised = True
+
+    def _fold(self) -> None:
+        """Move the estimated small rotation into R_ref (the error-state reset)."""
+        self.reference_rotation = self.reference_rotation @ pin.exp3(self.filter.x[6:9])
+        self.filter.x[6:9] = 0.0
+
+    def step(self, time: float, base_pose: pin.SE3, measurement_in_base: pin.SE3 | None) -> None:
+        """Take a measurement made at ``time`` (None: a dropout, nothing to do).
+
+        The filter runs at the sensor's rate; between measurements ``predict`` extrapolates its
+        mean, which is all the controller needs each period (the UKF step costs milliseconds here).
+        """
+        if measurement_in_base is None:
+            return
+        if not self.initialised:
+            self.initialise(base_pose * measurement_in_base, time)
+            return
+        dt = time - self.time
+        if dt > 0.0:
+            self.filter.Q = self._process_noise(dt)
+            self.filter.predict(dt=dt)
+            self._fold()
+            self.time = time
+        pose = base_pose * measurement_in_base
+        z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
+        self.filter.update(z)
+        self._fold()
+
+    def predict(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
+        """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,
+        extrapolated from the last measurement's estimate along the model (used over the MPC horizon)."""
+        state = self.filter.x.copy()
+        remaining = max(0.0, time - self.time)
+        while remaining > 1e-12:  # the model's own steps keep Euler's equations accurate
+            dt = min(0.01, remaining)
+            state = self._transition(state, dt)
+            remaining -= dt
+        rotation = self.reference_rotation @ pin.exp3(state[6:9])
+        target = pin.SE3(rotation, state[:3])
+        omega_world = rotation @ state[9:]
+        x = state
+        capture = target * self.capture_point
+        offset = capture.translation - target.translation
+        twist = np.concatenate([x[3:6], omega_world])
+        capture_twist = np.concatenate([x[3:6] + np.cross(omega_world, offset), omega_world])
+        return target, twist, capture, capture_twist

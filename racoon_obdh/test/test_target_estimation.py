@@ -1,0 +1,63 @@
+"""The target estimator on the simulator's tumbling target seen through the noisy, dropping sensor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from racoon_dynamics.models import load_target
+from racoon_dynamics.rigid_body import TorqueFreeBody
+from racoon_dynamics.sensors import SensorConfig, SensorSuite
+from racoon_obdh.target_estimation import TargetEstimator
+
+
+@pytest.fixture(scope="module")
+def run():
+    target = load_target()
+    body = TorqueFreeBody(target.mass, target.inertia)
+    rotation = pin.rpy.rpyToMatrix(0.0, np.radians(-147.0), 0.0)
+    state = body.state_from_rate(np.array([-1.0, 0.0, 2.35]), rotation, np.array([0.002, 0.0, -0.001]),
+                                 rotation @ np.radians([0.5, 2.0, 1.0]))  # fmt: skip
+    sensors = SensorSuite(SensorConfig(seed=3, navigation_loss_probability=0.05))
+    base = pin.SE3(pin.rpy.rpyToMatrix(0.01, -0.02, 0.03), np.array([0.01, 0.0, 0.0]))
+    estimator = TargetEstimator(target.capture_point, target.inertia)
+    errors = []
+    dropped = 0
+    for k in range(6000):  # 60 s at 100 Hz
+        t = k * 0.01
+        true_pose = pin.SE3(state.rotation, state.position)
+        measurement = sensors.navigation(t, base, true_pose)
+        dropped += measurement is None and abs(t * 20 - round(t * 20)) < 1e-6
+        estimator.step(t, base, None if measurement is None else measurement.pose_in_base)
+        if estimator.initialised and t > 20.0:
+            estimate, twist, capture, _capture_twist = estimator.predict(t)
+            true_capture = true_pose * target.capture_point
+            errors.append((
+                np.linalg.norm(estimate.translation - true_pose.translation),
+                np.degrees(np.linalg.norm(pin.log3(estimate.rotation.T @ true_pose.rotation))),
+                np.degrees(np.linalg.norm(twist[3:] - body.world_rate(state))),
+                np.linalg.norm(capture.translation - true_capture.translation),
+            ))  # fmt: skip
+        state = body.step(state, 0.01)
+    return np.array(errors), dropped, estimator, body, state, target
+
+
+def test_the_estimate_beats_the_raw_measurement(run) -> None:
+    errors, dropped, *_ = run
+    assert dropped > 20  # the sensor did drop measurements
+    position, attitude, rate, capture = errors.T
+    assert np.percentile(position, 95) < 0.003  # raw position noise: 5 mm per axis
+    assert np.percentile(attitude, 95) < 0.3  # raw attitude noise: 0.5° per axis (≈ 1.4° p95 as a 3-D angle)
+    assert np.percentile(rate, 95) < 0.05  # body rate to within 0.05 °/s of the truth
+    assert np.percentile(capture, 95) < 0.005
+
+
+def test_prediction_over_the_horizon_follows_the_true_motion(run) -> None:
+    _, _, estimator, body, state, _target = run
+    predicted, _, _, _ = estimator.predict(60.0 + 0.2)  # the MPC horizon: 20 periods of 10 ms
+    future = state  # ``state`` is the truth at t = 60 s
+    for _ in range(20):
+        future = body.step(future, 0.01)
+    assert np.linalg.norm(predicted.translation - future.position) < 0.005
+    assert np.degrees(np.linalg.norm(pin.log3(predicted.rotation.T @ future.rotation))) < 0.5
