@@ -42,8 +42,9 @@ class DynamicsConfig:
     base_force_limit: float = 20.0
     base_torque_limit: float = 2.0
     initial_joint_position: tuple[float, ...] = FOLDED_ARM
-    # Target placement: its capture point 0.5 m beyond the tool of the unfolded arm θ1, facing it.
-    target_position: tuple[float, float, float] = (-1.0, 0.0, 2.35)
+    # Target placement: its capture point 0.25 m beyond the tool of the unfolded arm θ1, facing it
+    # (0.97 m from the shoulder: within the arm's 1.07 m reach; at 0.5 m it was out of reach).
+    target_position: tuple[float, float, float] = (-0.80, 0.0, 2.21)
     target_orientation_rpy_deg: tuple[float, float, float] = (0.0, -147.0, 0.0)
     target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     target_omega_deg_s: tuple[float, float, float] = (0.5, 2.0, 1.0)  # body frame, DESIGN §6

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -76,6 +77,16 @@ class ServicerIK:
         half = placement.rotation[:, 2] * obj.geometry.halfLength
         centre = placement.translation
         return Capsule(centre - half, centre + half, obj.geometry.radius)
+
+    def move_obstacles(self, placements: Sequence[pin.SE3]) -> None:
+        """New world placements for the obstacles (a moving target), same order as set_obstacles."""
+        first = len(self.link_objects)
+        for index, placement in enumerate(placements):
+            self.geometry.geometryObjects[first + index].placement = placement
+        self.obstacles = [
+            Obstacle(o.name, o.shape, coal.Transform3s(p.rotation, p.translation))
+            for o, p in zip(self.obstacles, placements, strict=True)
+        ]
 
     def control_points(self) -> list[ControlPoint]:
         """One control point per obstacle, on the link closest to it (kinematics already updated)."""

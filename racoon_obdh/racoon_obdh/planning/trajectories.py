@@ -125,6 +125,9 @@ def capture_point_twist(
     velocity, rate = capture_twist[:3].copy(), capture_twist[3:].copy()
     if phase == "align":
         goal = capture.translation - gains.standoff * approach
+        # Feed forward the motion of the approach axis where the tool is on it (the axis turns).
+        on_axis = ((tool.translation - capture.translation) @ approach) * approach
+        velocity += np.cross(capture_twist[3:], on_axis)
         error = capture.rotation.T @ (goal - tool.translation)  # in the capture frame
         error[axis] = 0.0  # translation along the approach axis is free in this subtask
         velocity += gains.position * (capture.rotation @ error)
