@@ -11,7 +11,6 @@ thesis's two claims.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.reproduction import pyplot, write_metrics
 from racoon_dynamics import graph_tools as g
 from racoon_dynamics.models import load_servicer
 
@@ -155,10 +155,7 @@ def _d2_one_node(parents: Sequence[int]) -> int:
 
 
 def plot(series: dict[str, list[float]], out: Path) -> list[str]:
-    import matplotlib  # noqa: PLC0415 - only the reproduction draws
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    plt = pyplot()
 
     n = series["n_dof"]
     figure, axes = plt.subplots(figsize=(7, 4.5))
@@ -212,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     metrics["series"] = series
     metrics["claims"] = claims(series)
     metrics["figures"] = plot(series, args.out)
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_metrics(args.out, metrics)
     c = metrics["claims"]
     print(f"modified CRBA vs pinocchio.crba: max |error| = {metrics['modified_crba_max_abs_error']:.2e}")
     print(f"JSIM zero pattern equals the IMM's: {metrics['sparsity_pattern_matches_imm']}")

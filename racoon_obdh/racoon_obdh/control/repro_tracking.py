@@ -19,8 +19,6 @@ the reference blindly hits it, while the arm starts more than d_if away from all
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -31,6 +29,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.reproduction import output_folder, pyplot, write_metrics
 from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
@@ -212,10 +211,7 @@ def closed_loop(reference: Reference, obstacles: list[Obstacle], collision: bool
 
 
 def plot(runs: dict[str, dict], quantity: str, limit: float, label: str, path: Path) -> None:
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    plt = pyplot()
 
     figure, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     t = np.arange(len(runs["constrained"][quantity])) * TS
@@ -236,10 +232,7 @@ def plot(runs: dict[str, dict], quantity: str, limit: float, label: str, path: P
 
 
 def ring_main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Reproduce thesis Fig. 5.10: the ring past three obstacles.")
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out = output_folder("Reproduce thesis Fig. 5.10: the ring past three obstacles.", argv)
     kinematics = ServicerKinematics()
     centre = start_tool_position(kinematics)
     print("planning the joint reference for the figure eight ...", flush=True)
@@ -262,21 +255,18 @@ def ring_main(argv: Sequence[str] | None = None) -> int:
         "obstacles": [o.name for o in obstacles],
         "figure": "fig_5_10.png",
     }
-    plot(runs, "min_distance", DAMPERS.distance_unsafe, "min distance [m]", args.out / metrics["figure"])
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    plot(runs, "min_distance", DAMPERS.distance_unsafe, "min distance [m]", out / metrics["figure"])
+    write_metrics(out, metrics)
     print(f"  min distance {metrics['min_distance'] * 1000:.1f} mm (d_uf {DAMPERS.distance_unsafe * 1000:.0f} mm); "
           f"without the dampers {metrics['unconstrained_min_distance'] * 1000:.1f} mm; "
           f"{metrics['anti_collision_activations']} periods with anti-collision active; tracking RMSE "
           f"{metrics['tracking_rmse'] * 1000:.1f} mm; max |τ|/τ_max {metrics['max_torque_ratio']:.2f}")  # fmt: skip
-    print(f"wrote {args.out / 'metrics.json'} and {metrics['figure']}")
+    print(f"wrote {out / 'metrics.json'} and {metrics['figure']}")
     return 0
 
 
 def line_main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Reproduce thesis Fig. 5.11: a line into a singularity.")
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out = output_folder("Reproduce thesis Fig. 5.11: a line into a singularity.", argv)
     kinematics = ServicerKinematics()
     start = start_tool_position(kinematics)
     shoulder = np.array([0.0, 0.0, 0.96])
@@ -299,12 +289,12 @@ def line_main(argv: Sequence[str] | None = None) -> int:
         "nmpc_solve_ms_median": float(np.median(c["solve_ms"])),
         "figure": "fig_5_11.png",
     }
-    plot(runs, "sigma", DAMPERS.sigma_unsafe, "min singular value", args.out / metrics["figure"])
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    plot(runs, "sigma", DAMPERS.sigma_unsafe, "min singular value", out / metrics["figure"])
+    write_metrics(out, metrics)
     print(f"  min σ {metrics['min_sigma']:.4f} (σ_uf {DAMPERS.sigma_unsafe}); without the dampers "
           f"{metrics['unconstrained_min_sigma']:.4f}; {metrics['anti_singularity_activations']} periods with "
           f"anti-singularity active; max |τ|/τ_max {metrics['max_torque_ratio']:.2f}")  # fmt: skip
-    print(f"wrote {args.out / 'metrics.json'} and {metrics['figure']}")
+    print(f"wrote {out / 'metrics.json'} and {metrics['figure']}")
     return 0
 
 

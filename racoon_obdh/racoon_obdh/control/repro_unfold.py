@@ -11,8 +11,6 @@ requesting more than a limit, and the joint error and speed at the end.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 from collections.abc import Sequence
@@ -22,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.reproduction import output_folder, pyplot, write_metrics
 from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_obdh.control.controllers import NMPC, RMAC, NMPCConfig, TaskRMAC
@@ -123,10 +122,7 @@ def metrics_of(run_data: dict[str, np.ndarray], torque_limit: np.ndarray) -> dic
 
 
 def plot(runs: dict[str, dict[str, np.ndarray]], torque_limit: np.ndarray, path: Path) -> None:
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    plt = pyplot()
 
     figure, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
     for column, name in enumerate(("rmac", "nmpc")):
@@ -150,10 +146,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], torque_limit: np.ndarray, path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Reproduce thesis §5.5.2: unfolding, RMAC against NMPC.")
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out = output_folder("Reproduce thesis §5.5.2: unfolding, RMAC against NMPC.", argv)
     torque_limit = DynamicsCore().servicer.torque_limit
     runs, metrics = {}, {}
     for name, controller, form in (("rmac", "rmac", "exact"), ("rmac_joint", "rmac_joint", "exact"),
@@ -161,17 +154,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"closed loop, {name} ...", flush=True)
         runs[name] = run(controller, form)
         metrics[name] = metrics_of(runs[name], torque_limit)
-    figure = args.out / "fig_5_8_5_9.png"
+    figure = out / "fig_5_8_5_9.png"
     plot(runs, torque_limit, figure)
     metrics["figure"] = figure.name  # type: ignore[assignment]
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_metrics(out, metrics)
     for name in ("rmac", "rmac_joint", "nmpc", "nmpc_box"):
         m = metrics[name]
         error_deg = np.degrees(m["final_joint_error"])
         print(f"  {name:8s} max |τ|/τ_max {m['max_torque_ratio']:.3f}, violations {m['torque_limit_violations']}, "
               f"final error {error_deg:.3f} deg, final speed {m['final_joint_speed']:.4f} rad/s, "
               f"solve {m['solve_ms_median']:.2f} ms")  # fmt: skip
-    print(f"wrote {args.out / 'metrics.json'} and {figure.name}")
+    print(f"wrote {out / 'metrics.json'} and {figure.name}")
     return 0
 
 

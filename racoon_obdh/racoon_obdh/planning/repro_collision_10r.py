@@ -14,8 +14,6 @@ Both start outside the security distance.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,6 +21,7 @@ from pathlib import Path
 import coal
 import numpy as np
 
+from racoon_common.reproduction import output_folder, pyplot, write_metrics
 from racoon_obdh.planning.collision_avoidance import (
     AvoidanceParameters,
     Capsule,
@@ -105,10 +104,7 @@ def metrics_of(run: dict[str, np.ndarray]) -> dict[str, float]:
 
 
 def plot(runs: dict[str, dict[str, np.ndarray]], path: Path) -> None:
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    plt = pyplot()
 
     modes = ("none", "one_point", "two_points")
     figure, axes = plt.subplots(3, 3, figsize=(13, 9))
@@ -154,10 +150,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Reproduce thesis §4.3.3: 10R collision avoidance.")
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out = output_folder("Reproduce thesis §4.3.3: 10R collision avoidance.", argv)
     runs = {}
     obstacles = {
         o.name: {"centre": o.placement.getTranslation()[:2].tolist(), "size": (2 * o.shape.halfSide[:2]).tolist()}
@@ -181,10 +174,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     one = metrics["one_point"]["max_joint_velocity_step"]  # type: ignore[index]
     two = metrics["two_points"]["max_joint_velocity_step"]  # type: ignore[index]
     metrics["two_over_one_max_joint_velocity_step"] = two / one
-    figure = args.out / "fig_4_18_4_20.png"
+    figure = out / "fig_4_18_4_20.png"
     plot(runs, figure)
     metrics["figures"] = [figure.name, "fig_4_17_postures.png"]
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_metrics(out, metrics)
     for mode in ("none", "one_point", "two_points"):
         m = metrics[mode]
         print(
@@ -192,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{m['max_joint_velocity_step']:.3f} rad/s, max task error {m['max_task_error'] * 1000:.2f} mm"
         )  # type: ignore[index]
     print(f"  two points / one point, largest joint-rate step: {metrics['two_over_one_max_joint_velocity_step']:.2f}")
-    print(f"wrote {args.out / 'metrics.json'} and {', '.join(metrics['figures'])}")  # type: ignore[arg-type]
+    print(f"wrote {out / 'metrics.json'} and {', '.join(metrics['figures'])}")  # type: ignore[arg-type]
     return 0
 
 

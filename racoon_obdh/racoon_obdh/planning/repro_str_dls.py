@@ -13,8 +13,6 @@ STR: α0 = 20, σ_if = 0.05, σ_uf = 0.02; DLS: ε = 0.05, λ_max = 0.1 (DESIGN 
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 from collections.abc import Sequence
@@ -23,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from racoon_common.reproduction import output_folder, pyplot, write_metrics
 from racoon_obdh.planning.planar import PlanarArm, solve_position
 from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities
 
@@ -119,10 +118,7 @@ def metrics_of(run: dict[str, np.ndarray], two_tasks: bool, sigma_influence: flo
 
 
 def plot(runs: dict[str, dict[str, np.ndarray]], case: Case, path: Path) -> None:
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    plt = pyplot()
 
     figure, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     for column, method in enumerate(("str", "dls")):
@@ -152,7 +148,6 @@ def plot(runs: dict[str, dict[str, np.ndarray]], case: Case, path: Path) -> None
 
 
 def run_case(case: Case, out: Path) -> dict[str, object]:
-    out.mkdir(parents=True, exist_ok=True)
     runs = {}
     metrics: dict[str, object] = {"case": case.name, "gains": {"K1": case.gain_1, "K2": case.gain_2}}
     for method in ("str", "dls"):
@@ -165,7 +160,7 @@ def run_case(case: Case, out: Path) -> dict[str, object]:
     figure = out / f"{case.figure}.png"
     plot(runs, case, figure)
     metrics["figure"] = figure.name
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_metrics(out, metrics)
     s, d = metrics["str"], metrics["dls"]
     print(f"  min σ: STR {s['min_sigma']:.4f}, DLS {d['min_sigma']:.4f} (σ_uf = 0.02)")  # type: ignore[index]
     print(f"  peak joint speed near the singularity: STR {str_speed:.2f}, DLS {dls_speed:.2f} rad/s "
@@ -176,10 +171,7 @@ def run_case(case: Case, out: Path) -> dict[str, object]:
 
 
 def _main(case_name: str, argv: Sequence[str] | None) -> int:
-    parser = argparse.ArgumentParser(description=f"Reproduce thesis §4.2.4, case {case_name}.")
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args(argv)
-    run_case(CASES[case_name], args.out)
+    run_case(CASES[case_name], output_folder(f"Reproduce thesis §4.2.4, case {case_name}.", argv))
     return 0
 
 

@@ -1,0 +1,38 @@
+"""What every thesis reproduction (``./racoon repro NAME --out DIR``) shares: its folder, its metrics, its plots.
+
+No rclpy here: the reproductions run the pure cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+
+def output_folder(description: str, argv: Sequence[str] | None) -> Path:
+    """Parse ``--out DIR`` and create the folder."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--out", type=Path, required=True, help="output folder (metrics.json and PNG figures)")
+    out = parser.parse_args(argv).out
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def write_metrics(out: Path, metrics: dict[str, Any]) -> Path:
+    path = out / "metrics.json"
+    path.write_text(json.dumps(metrics, indent=2) + "\n")
+    return path
+
+
+def pyplot() -> ModuleType:
+    """matplotlib's pyplot on the file-only Agg backend (no display on a lab machine or in CI)."""
+    import matplotlib  # noqa: PLC0415 - only the reproductions draw
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    return plt
