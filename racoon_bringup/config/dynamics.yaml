@@ -11,8 +11,8 @@ dynamics:
     base_force_limit: 20.0        # [N] per axis, auto-flying
     base_torque_limit: 2.0        # [N·m] per axis, free- and auto-flying
     initial_joint_position: [0.0, -1.5707963267948966, 0.0, 0.0, 0.0, 0.0, 0.0]  # θ0, folded
-    target_position: [-0.80, 0.0, 2.21]           # [m] capture point 0.25 m beyond the unfolded tool
-    target_orientation_rpy_deg: [0.0, -147.0, 0.0]
+    target_position: [-0.2, 0.95, 1.8]            # [m] beside the unfolding plane; capture point in reach
+    target_orientation_rpy_deg: [180.0, 0.0, 90.0]
     target_velocity: [0.0, 0.0, 0.0]              # [m/s]
     target_omega_deg_s: [0.5, 2.0, 1.0]           # [deg/s] body frame, DESIGN §6
     deadline_periods: 2.0         # no command for this many periods → safe command

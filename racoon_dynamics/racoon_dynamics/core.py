@@ -42,10 +42,11 @@ class DynamicsConfig:
     base_force_limit: float = 20.0
     base_torque_limit: float = 2.0
     initial_joint_position: tuple[float, ...] = FOLDED_ARM
-    # Target placement: its capture point 0.25 m beyond the tool of the unfolded arm θ1, facing it
-    # (0.97 m from the shoulder: within the arm's 1.07 m reach; at 0.5 m it was out of reach).
-    target_position: tuple[float, float, float] = (-0.80, 0.0, 2.21)
-    target_orientation_rpy_deg: tuple[float, float, float] = (0.0, -147.0, 0.0)
+    # Target placement: beside the plane the arm unfolds in, so the unfolding sweeps clear of it
+    # (7 cm at worst, the arm's own wrist), with the capture point at (−0.2, 0.35, 1.8) m facing −y:
+    # 0.93 m from the shoulder, inside the arm's 1.07 m reach; its panels lie along world x.
+    target_position: tuple[float, float, float] = (-0.2, 0.95, 1.8)
+    target_orientation_rpy_deg: tuple[float, float, float] = (180.0, 0.0, 90.0)
     target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     target_omega_deg_s: tuple[float, float, float] = (0.5, 2.0, 1.0)  # body frame, DESIGN §6
     deadline_periods: float = 2.0

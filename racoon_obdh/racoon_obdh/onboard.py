@@ -17,11 +17,11 @@ within tolerance; stabilisation — joints held, the compound detumbled by the b
 wheels (free-flying mode). The target's bus and panels, placed from the estimate, give the NMPC its
 anti-collision dampers in every phase.
 
-Measured on the default scenario (``test_onboard.py``): capture after ~18 s with 2.6 mm, 0.8° and
-1.4 mm/s at the grasp (the simulator's truth; the OBDH saw only its sensors). Not yet right: the
-unfolding path sweeps the gripper through the target's bus (~9 cm deep at t ≈ 2 s) faster than the
-dampers can stop it within the torque limits, and the stabilisation leaves the target turning at
-~0.2 °/s (the wrist's roll joints, whose limits are 1 and 0.5 N·m, give way). Manual mode, the
+Measured on the default scenario (``test_onboard.py``): capture at 10.7 s with 1.2 mm, 0.76° and
+1.2 mm/s at the grasp (the simulator's truth; the OBDH saw only its sensors), closest approach
+7 cm, no torque saturation. Not yet right: the stabilisation leaves the target turning at
+~0.07 °/s after 60 s whatever the wheels' gain (200–1500 N·m·s/rad): the residual is the target
+turning on the wrist, whose roll joints (limits 1 and 0.5 N·m) give way. Manual mode, the
 ``obdh`` node and the telecommands' path come next (issue 6).
 """
 

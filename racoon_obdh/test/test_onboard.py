@@ -51,9 +51,7 @@ def test_the_grasp_meets_the_capture_tolerances_from_estimated_state(mission) ->
     assert grasp.relative_speed_mps <= 0.005
 
 
-def test_no_torque_saturation(mission) -> None:
-    _, _, saturated, _, _ = mission
+def test_no_torque_saturation_and_no_contact(mission) -> None:
+    _, _, saturated, min_distance, _ = mission
     assert saturated == 0  # the NMPC kept every request inside the limits
-    # Not yet asserted: the distance to the target. The default unfolding path sweeps the gripper
-    # through the target's bus (about 9 cm deep at t ≈ 2 s) faster than the 10-cm dampers can stop
-    # it within the torque limits — the scenario's approach has to change (issue 6).
+    assert min_distance >= 0.02  # d_uf: links, servicer bus, target bus and panels never closer
