@@ -11,6 +11,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import workspace
 
+ROOT_VENV = Path(__file__).resolve().parents[2] / ".venv"
+
 
 @pytest.fixture
 def venv(tmp_path: Path) -> Path:
@@ -73,3 +75,15 @@ def test_build_inputs_leave_python_sources_and_tests_out(tmp_path: Path) -> None
     assert workspace.sha256_of_files(workspace.build_inputs(tmp_path), tmp_path) == before
     (package / "config" / "demo.yaml").write_text("changed")
     assert workspace.sha256_of_files(workspace.build_inputs(tmp_path), tmp_path) != before
+
+
+def test_the_import_probe_reports_what_is_missing(tmp_path: Path) -> None:
+    fake = tmp_path / ".venv"
+    (fake / "bin").mkdir(parents=True)
+    python = fake / "bin" / "python"
+    python.write_text(
+        "#!/bin/sh\necho 'Traceback ...' >&2\necho \"ModuleNotFoundError: No module named 'rclpy'\" >&2\nexit 1\n"
+    )
+    python.chmod(0o755)
+    assert workspace.probe_venv(fake) == "ModuleNotFoundError: No module named 'rclpy'"
+    assert workspace.probe_venv(ROOT_VENV) is None  # the project's own venv imports the whole stack
