@@ -36,3 +36,13 @@ def pyplot() -> ModuleType:
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
     return plt
+
+
+def save_figure(figure: Any, path: Path, dpi: int = 110) -> Path:
+    """Lay out, write the PNG and free the figure (pyplot keeps every open figure otherwise)."""
+    figure.tight_layout()
+    figure.savefig(path, dpi=dpi)
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - pyplot() has loaded it already
+
+    plt.close(figure)
+    return path

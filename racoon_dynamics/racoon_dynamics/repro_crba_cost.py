@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from racoon_common.reproduction import pyplot, write_metrics
+from racoon_common.reproduction import pyplot, save_figure, write_metrics
 from racoon_dynamics import graph_tools as g
 from racoon_dynamics.models import load_servicer
 
@@ -170,10 +170,7 @@ def plot(series: dict[str, list[float]], out: Path) -> list[str]:
     axes.set_title("Operation counts (thesis Fig. 3.6)")
     axes.grid(True, alpha=0.3)
     axes.legend()
-    figure.tight_layout()
-    first = out / "fig_3_6_operations.png"
-    figure.savefig(first, dpi=120)
-    plt.close(figure)
+    first = save_figure(figure, out / "fig_3_6_operations.png", 120)
 
     figure, axes = plt.subplots(figsize=(7, 4.5))
     mp = np.array
@@ -190,10 +187,7 @@ def plot(series: dict[str, list[float]], out: Path) -> list[str]:
     axes.set_title("Cost ratios (thesis Fig. 3.7)")
     axes.grid(True, alpha=0.3)
     axes.legend()
-    figure.tight_layout()
-    second = out / "fig_3_7_cost_ratios.png"
-    figure.savefig(second, dpi=120)
-    plt.close(figure)
+    second = save_figure(figure, out / "fig_3_7_cost_ratios.png", 120)
     return [first.name, second.name]
 
 

@@ -29,7 +29,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from racoon_common.reproduction import output_folder, pyplot, write_metrics
+from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
 from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
@@ -226,9 +226,7 @@ def plot(runs: dict[str, dict], quantity: str, limit: float, label: str, path: P
     axes[2].axhline(1.0, color="r", lw=0.8, ls=":")
     axes[2].set_ylabel("max |τ|/τ_max")
     axes[2].set_xlabel("time [s]")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, 110)
 
 
 def ring_main(argv: Sequence[str] | None = None) -> int:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from racoon_common.reproduction import output_folder, pyplot, write_metrics
+from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
 from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_obdh.control.controllers import NMPC, RMAC, NMPCConfig, TaskRMAC
@@ -140,9 +140,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], torque_limit: np.ndarray, path:
         axes[2, column].set_ylabel("torque [N·m]")
         axes[2, column].set_xlabel("time [s]")
         axes[2, column].legend(loc="upper right")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, 110)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

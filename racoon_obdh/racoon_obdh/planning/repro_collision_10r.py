@@ -21,7 +21,7 @@ from pathlib import Path
 import coal
 import numpy as np
 
-from racoon_common.reproduction import output_folder, pyplot, write_metrics
+from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
 from racoon_obdh.planning.collision_avoidance import (
     AvoidanceParameters,
     Capsule,
@@ -123,9 +123,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], path: Path) -> None:
             axes[2, column].axhline(level, color="gray", ls=style, lw=0.8)
         axes[2, column].set_ylabel("min link–obstacle distance [m]")
         axes[2, column].set_xlabel("time [s]")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, 110)
 
     figure, axes = plt.subplots(1, 3, figsize=(13, 4.5))
     for column, mode in enumerate(modes):
@@ -144,9 +142,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], path: Path) -> None:
         axes[column].plot([START[0]] * 2, [START[1], START[1] + VELOCITY[1] * DURATION], "r--", lw=1)
         axes[column].set_aspect("equal")
         axes[column].set_title(f"{mode.replace('_', ' ')} (postures every 0.5 s)")
-    figure.tight_layout()
-    figure.savefig(path.with_name("fig_4_17_postures.png"), dpi=110)
-    plt.close(figure)
+    save_figure(figure, path.with_name("fig_4_17_postures.png"), 110)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

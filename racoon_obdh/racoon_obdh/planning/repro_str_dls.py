@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from racoon_common.reproduction import output_folder, pyplot, write_metrics
+from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
 from racoon_obdh.planning.planar import PlanarArm, solve_position
 from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities
 
@@ -142,9 +142,7 @@ def plot(runs: dict[str, dict[str, np.ndarray]], case: Case, path: Path) -> None
         axes[2, column].set_ylabel("min singular value")
         axes[2, column].set_xlabel("time [s]")
         axes[2, column].legend(loc="upper left")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, 110)
 
 
 def run_case(case: Case, out: Path) -> dict[str, object]:
