@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerStatus.msg"
   "msg/LinkStatus.msg"
   "msg/CollisionStatus.msg"
+  "msg/GripperState.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

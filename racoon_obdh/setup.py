@@ -18,6 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "obdh = racoon_obdh.node:main",
             "amm_diagram = racoon_obdh.amm:main",
             "repro_str_dls_single = racoon_obdh.planning.repro_str_dls:main_single",
             "repro_str_dls_two_tasks = racoon_obdh.planning.repro_str_dls:main_two_tasks",

@@ -7,7 +7,8 @@ dynamics:
     lockstep_timeout_s: 0.5       # lockstep: wall time to wait for the period's command
     control_rate_hz: 100.0        # thesis Ts = 0.01 s
     physics_rate_hz: 1000.0       # RK4 at 1 kHz inside each control period
-    flying_mode: free_floating    # free_floating | free_flying | auto_flying (thesis §2.1)
+    flying_mode: free_flying      # free_floating | free_flying | auto_flying (thesis §2.1); the OBDH
+                                  # applies base torque only to detumble after capture (free-floating before)
     base_force_limit: 20.0        # [N] per axis, auto-flying
     base_torque_limit: 2.0        # [N·m] per axis, free- and auto-flying
     initial_joint_position: [0.0, -1.5707963267948966, 0.0, 0.0, 0.0, 0.0, 0.0]  # θ0, folded

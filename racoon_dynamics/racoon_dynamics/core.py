@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.parameters import from_parameters
 from racoon_dynamics.collision import CollisionMonitor, CollisionReport
 from racoon_dynamics.commands import GRIPPER_CLOSE, GRIPPER_OPEN, ValidCommand, safe_torque
 from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
@@ -107,19 +108,7 @@ class DynamicsConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> DynamicsConfig:
         """Build from parameter names → values; unknown names are an error, not ignored."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown dynamics parameters {unknown}")
-        config = cls()
-        for name, raw in values.items():
-            default = getattr(config, name)
-            value: object = raw
-            if isinstance(default, tuple):
-                value = tuple(float(x) for x in raw)  # type: ignore[union-attr]
-            elif isinstance(default, float):
-                value = float(raw)  # type: ignore[arg-type]
-            setattr(config, name, value)
+        config = from_parameters(cls, values, "dynamics")
         config.validate()
         return config
 
@@ -187,6 +176,8 @@ class DynamicsCore:
         self.last_grasp: GraspResult | None = None
         self.pending_gripper: int | None = None
         self.rejected_commands = 0
+        # What the controller sees before the first period: sampled once, so re-sending it is identical.
+        self.initial_result = self._observe(COMMAND_SAFE_DEADLINE, "no joint command received yet")
 
     # --- commands ------------------------------------------------------------------------------
 
@@ -241,10 +232,15 @@ class DynamicsCore:
         torque, wrench, state, reason = self._choose_torque()
         sim.apply_command(torque, wrench)
         sim.step(self.config.steps_per_period)
+        return self._observe(state, reason, grasp)
+
+    def _observe(self, command_state: int, command_reason: str, grasp: GraspResult | None = None) -> PeriodResult:
+        """The period's outcome at the simulator's current time: collisions and one sample of every sensor."""
+        sim = self.simulator
         return PeriodResult(
             time=sim.time,
-            command_state=state,
-            command_reason=reason,
+            command_state=command_state,
+            command_reason=command_reason,
             grasp=grasp,
             collisions=self.check_collisions(),
             joints=self.sensors.joints(sim.joint_position, sim.joint_velocity),

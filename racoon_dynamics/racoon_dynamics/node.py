@@ -15,7 +15,7 @@ Pacing (parameter ``pacing``):
 Runs on the space segment's domain (``RACOON_SPACE_DOMAIN``, default 22). Topics: ``/clock``,
 ``/servicer/state``, ``/servicer/joint_states``,
 ``/target/state``, ``/servicer/collisions``, ``/sensors/joint_encoders``, ``/sensors/base_imu``,
-``/sensors/target_relative_pose``; subscribes ``/servicer/joint_command``; service
+``/sensors/target_relative_pose``, ``/sensors/gripper``; subscribes ``/servicer/joint_command``; service
 ``/dynamics/reset`` (std_srvs/Trigger).
 """
 
@@ -27,8 +27,7 @@ from collections.abc import Sequence
 
 import pinocchio as pin
 import rclpy
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseWithCovarianceStamped, Twist
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -37,42 +36,14 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from racoon_common import qos
+from racoon_common.conversions import point_msg, pose_msg, seconds_of, stamp_of, twist_msg
 from racoon_common.domains import segment_domain
+from racoon_common.parameters import check_known
 from racoon_dynamics.commands import CommandError, validate_command
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
-from racoon_msgs.msg import CollisionStatus, JointCommand, ServicerState, TargetState
+from racoon_msgs.msg import CollisionStatus, GripperState, JointCommand, ServicerState, TargetState
 
 NODE_PARAMETERS = ("pacing", "real_time_factor", "lockstep_timeout_s")
-
-
-def stamp_of(seconds: float) -> Time:
-    nanoseconds = round(seconds * 1e9)
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
-
-
-def seconds_of(stamp: Time) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def pose_msg(placement: pin.SE3) -> Pose:
-    pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(x) for x in placement.translation)
-    x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
-        float(x), float(y), float(z), float(w),
-    )  # fmt: skip
-    return pose
-
-
-def twist_msg(twist: Sequence[float]) -> Twist:
-    msg = Twist()
-    msg.linear.x, msg.linear.y, msg.linear.z = (float(x) for x in twist[:3])
-    msg.angular.x, msg.angular.y, msg.angular.z = (float(x) for x in twist[3:])
-    return msg
-
-
-def point_msg(point: Sequence[float]) -> Point:
-    return Point(x=float(point[0]), y=float(point[1]), z=float(point[2]))
 
 
 class DynamicsNode(Node):
@@ -86,6 +57,8 @@ class DynamicsNode(Node):
         self.declare_parameter("pacing", "realtime")
         self.declare_parameter("real_time_factor", 1.0)
         self.declare_parameter("lockstep_timeout_s", 0.5)
+        # rclpy keeps overrides and declarations in private dicts; there is no public accessor.
+        check_known(self._parameter_overrides, self._parameters, "dynamics")
         values = {name: self.get_parameter(name).value for name in vars(defaults)}
         self.config = DynamicsConfig.from_mapping(values)  # ValueError names a bad parameter
         self.pacing = str(self.get_parameter("pacing").value)
@@ -105,6 +78,7 @@ class DynamicsNode(Node):
         self.collision_pub = self.create_publisher(CollisionStatus, "/servicer/collisions", qos.state(period))
         self.encoder_pub = self.create_publisher(JointState, "/sensors/joint_encoders", qos.state(period))
         self.imu_pub = self.create_publisher(Imu, "/sensors/base_imu", qos.state(period))
+        self.gripper_pub = self.create_publisher(GripperState, "/sensors/gripper", qos.state(period))
         nav_period = 1.0 / self.config.navigation_rate_hz
         self.nav_pub = self.create_publisher(
             PoseWithCovarianceStamped, "/sensors/target_relative_pose", qos.state(nav_period)
@@ -123,11 +97,12 @@ class DynamicsNode(Node):
         self.waiting_for_first_command = True
         self.period_published_at = time.monotonic()
         self.last_state_reason = ""
-        self.publish(None)
+        self.publish(self.core.initial_result)
         if self.pacing == "realtime":
             self.timer = self.create_timer(period / self.real_time_factor, self.tick)
         else:
-            self.timer = self.create_timer(0.0005, self.lockstep_poll)
+            # The command's arrival advances the period (on_command); the timer only catches timeouts.
+            self.timer = self.create_timer(min(0.01, self.lockstep_timeout / 10), self.lockstep_poll)
         self.get_logger().info(
             f"dynamics up: {self.pacing} pacing, {self.config.physics_rate_hz:g} Hz physics, "
             f"{self.config.control_rate_hz:g} Hz control, {self.config.flying_mode}"
@@ -149,8 +124,12 @@ class DynamicsNode(Node):
         else:
             self.core.receive_command(command)
         self.last_command_stamp = seconds_of(msg.header.stamp)
+        if self.pacing == "lockstep":
+            self.lockstep_poll()
 
     def on_command_deadline(self, info: object) -> None:
+        if self.pacing == "lockstep":
+            return  # wall-clock deadlines mean nothing in lockstep: its own timeout decides (lockstep_poll)
         self.get_logger().warning(
             f"joint command deadline missed ({info.total_count} in all): the watchdog applies the safe command"
         )
@@ -159,7 +138,7 @@ class DynamicsNode(Node):
         self.core.reset()
         self.last_command_stamp = -1.0
         self.waiting_for_first_command = True
-        self.publish(None)
+        self.publish(self.core.initial_result)
         response.success = True
         response.message = "dynamics reset to the scenario's initial state"
         self.get_logger().info(response.message)
@@ -178,18 +157,18 @@ class DynamicsNode(Node):
             self.waiting_for_first_command = False
             self.publish(self.core.advance_period())
         elif timed_out and self.waiting_for_first_command:
-            self.publish(None)  # hold at the start; re-send the state for late joiners
+            self.publish(self.core.initial_result)  # hold at the start; re-send the state for late joiners
         elif timed_out:
             self.publish(self.core.advance_period())
 
     # --- publishing ----------------------------------------------------------------------------
 
-    def publish(self, result: PeriodResult | None) -> None:
+    def publish(self, result: PeriodResult) -> None:
         sim = self.core.simulator
         stamp = stamp_of(sim.time)
         self.clock_pub.publish(Clock(clock=stamp))
-        command_state = 1 if result is None else result.command_state
-        command_reason = "no joint command received yet" if result is None else result.command_reason
+        command_state = result.command_state
+        command_reason = result.command_reason
         if command_reason != self.last_state_reason and command_reason:
             self.get_logger().warning(f"safe command: {command_reason}")
         self.last_state_reason = command_reason
@@ -218,7 +197,7 @@ class DynamicsNode(Node):
         grasp = self.core.last_grasp
         state.grasp_result = "" if grasp is None else ("captured" if grasp.captured else f"failed: {grasp.reason}")
         self.state_pub.publish(state)
-        if result is not None and result.grasp is not None:
+        if result.grasp is not None:
             level = self.get_logger().info if result.grasp.captured else self.get_logger().warning
             level(f"grasp attempt {self.core.grasp_attempts}: {state.grasp_result}")
 
@@ -242,7 +221,7 @@ class DynamicsNode(Node):
         target.estimated = False
         self.target_pub.publish(target)
 
-        report = self.core.check_collisions() if result is None else result.collisions
+        report = result.collisions
         collisions = CollisionStatus()
         collisions.header.stamp = stamp
         collisions.header.frame_id = "world"
@@ -259,31 +238,35 @@ class DynamicsNode(Node):
         collisions.contacts = [f"{p.name_a}/{p.name_b}" for p in report.contacts]
         self.collision_pub.publish(collisions)
 
-        if result is not None:
-            encoders = JointState()
-            encoders.header.stamp = stamp
-            encoders.name = list(self.core.joint_names)
-            encoders.position = result.joints.position.tolist()
-            encoders.velocity = result.joints.velocity.tolist()
-            self.encoder_pub.publish(encoders)
-            imu = Imu()
-            imu.header.stamp = stamp
-            imu.header.frame_id = "base"
-            x, y, z, w = pin.Quaternion(result.attitude.rotation).coeffs()
-            imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
-                float(x), float(y), float(z), float(w),
-            )  # fmt: skip
-            rate = result.attitude.rate_body
-            imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(v) for v in rate)
-            imu.linear_acceleration_covariance[0] = -1.0  # no accelerometer (REP 145)
-            self.imu_pub.publish(imu)
-            if result.navigation is not None:
-                nav = PoseWithCovarianceStamped()
-                nav.header.stamp = stamp
-                nav.header.frame_id = "base"
-                nav.pose.pose = pose_msg(result.navigation.pose_in_base)
-                nav.pose.covariance = result.navigation.covariance.flatten().tolist()
-                self.nav_pub.publish(nav)
+        encoders = JointState()
+        encoders.header.stamp = stamp
+        encoders.name = list(self.core.joint_names)
+        encoders.position = result.joints.position.tolist()
+        encoders.velocity = result.joints.velocity.tolist()
+        self.encoder_pub.publish(encoders)
+        imu = Imu()
+        imu.header.stamp = stamp
+        imu.header.frame_id = "base"
+        x, y, z, w = pin.Quaternion(result.attitude.rotation).coeffs()
+        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
+            float(x), float(y), float(z), float(w),
+        )  # fmt: skip
+        rate = result.attitude.rate_body
+        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(v) for v in rate)
+        imu.linear_acceleration_covariance[0] = -1.0  # no accelerometer (REP 145)
+        self.imu_pub.publish(imu)
+        gripper = GripperState()
+        gripper.header.stamp = stamp
+        gripper.fingers = int(sim.gripper)
+        gripper.latched = bool(sim.attached)  # the latch switch closes on the fixture only
+        self.gripper_pub.publish(gripper)
+        if result.navigation is not None:
+            nav = PoseWithCovarianceStamped()
+            nav.header.stamp = stamp
+            nav.header.frame_id = "base"
+            nav.pose.pose = pose_msg(result.navigation.pose_in_base)
+            nav.pose.covariance = result.navigation.covariance.flatten().tolist()
+            self.nav_pub.publish(nav)
         self.period_published_at = time.monotonic()
 
 

@@ -1,6 +1,7 @@
 # Servicer state: bus (free-flyer base), 7-DOF arm and gripper, as simulated or estimated.
-# Frames: "world" is the inertial frame of the simulation (origin at the servicer's initial
-# centre of mass); "base" is the bus body frame at its geometric centre.
+# Frames: "world" is the inertial frame of the simulation (origin and axes: the bus frame at t = 0;
+# in OBDH telemetry: origin at the servicer's centre of mass, which zero momentum keeps fixed);
+# "base" is the bus body frame at its geometric centre.
 
 uint8 FREE_FLOATING = 0          # no base force or torque (thesis §2.1)
 uint8 FREE_FLYING = 1            # base torque only

@@ -9,4 +9,4 @@ geometry_msgs/Pose capture_point_pose   # pose of "capture_point" in "world" [m,
 geometry_msgs/Twist capture_point_twist # capture point velocity, linear [m/s] and angular [rad/s], in "world"
 bool attached                           # true while rigidly attached to the servicer's tool frame
 bool estimated                          # false: simulator ground truth; true: on-board estimate
-float64[36] pose_covariance             # row-major 6x6 covariance of (x, y, z, rot_x, rot_y, rot_z) [m², rad²]; zeros for ground truth
+float64[36] pose_covariance             # row-major 6x6 covariance of (x, y, z, rot_x, rot_y, rot_z) [m², rad²]; zeros for ground truth; [0] = -1: no estimate yet (REP 145)

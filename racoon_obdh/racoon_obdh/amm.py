@@ -9,7 +9,8 @@ nothing is held, retreat, then safe hold) — and the guards: a link lost longer
 unhealthy controller or a lost target track put robotic operations on hold, which lifts by itself
 when the guard clears; a failed grasp goes back to close-in up to ``max_grasp_retries`` times, then
 to safe hold. Manual mode hands the tool twist to the operator: the autonomous progress events no
-longer move the tracking sub-states, and the operator's ``grasp`` does.
+longer move the tracking sub-states; the operator's ``teleop`` twists move the tool and ``grasp``
+closes the gripper.
 
 Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
 whole machine is one table of transitions, which is at once what ``fire`` executes, what decides
@@ -92,6 +93,7 @@ RULES: tuple[Rule, ...] = (
     Rule(HOLD, "abort", ABORTING, telecommand=True),
     Rule(STATION_KEEPING, "abort", ABORTING, telecommand=True),
     Rule(ABORTING, "retreated", SAFE_HOLD),
+    Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),
     Rule(f"{OPERATIONS}.*", "set_mode", "same", telecommand=True),
     Rule(PAUSED, "set_mode", "same", telecommand=True),
 )
@@ -113,6 +115,7 @@ class Decision:
     accepted: bool
     reason: str
     transition: Transition | None = None
+    refusal: str = ""  # why not: "unknown" command, bad "arguments", or not allowed in this "state"
 
 
 @dataclass
@@ -161,18 +164,23 @@ class MissionManager:
     def command(self, name: str, arguments: dict[str, str] | None = None, now: float = 0.0) -> Decision:
         """A verified telecommand: executed, or refused with the reason (the OBDH nacks it)."""
         if name not in TELECOMMANDS:
-            return Decision(False, f"unknown command {name!r}; known: {', '.join(TELECOMMANDS)}")
+            return Decision(False, f"unknown command {name!r}; known: {', '.join(TELECOMMANDS)}", refusal="unknown")
         arguments = arguments or {}
         if name == "set_mode":
             wanted = arguments.get("mode", "")
             if wanted not in ("manual", "autonomous"):
-                return Decision(False, f"set_mode needs mode=manual or mode=autonomous, got {wanted!r}")
+                return Decision(
+                    False, f"set_mode needs mode=manual or mode=autonomous, got {wanted!r}", refusal="arguments"
+                )
             if not self.allowed(name):
-                return Decision(False, self._refusal(name))
+                return Decision(False, self._refusal(name), refusal="state")
             self.mode = Mode.MANUAL if wanted == "manual" else Mode.AUTONOMOUS
-            return Decision(True, f"mode set to {wanted}")
+            transition = self._fire(name, now, f"telecommand set_mode: mode set to {wanted}")
+            return Decision(True, transition.reason, transition)
         if not self.allowed(name):
-            return Decision(False, self._refusal(name))
+            return Decision(False, self._refusal(name), refusal="state")
+        if name == "teleop":  # stays in place; the OBDH takes the twist (racoon_obdh.teleop)
+            return Decision(True, "twist accepted")
         transition = self._fire(name, now, f"telecommand {name}")
         return Decision(True, transition.reason, transition)
 

@@ -2,27 +2,35 @@
 
 Each control period ``OnboardComputer.step`` takes the servicer's sensor readings (joint
 encoders, base attitude and rate, the relative-navigation pose of the target when one came, the
-gripper's contact) and returns the joint torques, the gripper command and the base wrench.
+gripper's latch sensor) and returns the joint torques, the gripper command and the base wrench;
+``telecommand`` takes a verified operator command (racoon_obdh.telecommands verifies it first).
 
-Frames. The OBDH's world is the inertial frame at the system's centre of mass: with zero momentum
-that point does not move, so the base position follows from the joint angles and the base
-attitude (c = 0). Base velocity follows from zero momentum too (eq. 5.5). The target's estimate
-lives in the same frame, from the base pose and the relative measurement.
+Frames. The OBDH's world is the inertial frame at the servicer's centre of mass: with zero
+momentum that point does not move, so the base position follows from the joint angles and the
+base attitude. Base velocity follows from zero momentum too (eq. 5.5). The target's estimate lives
+in the same frame, from the base pose and the relative measurement.
 
-Phases (racoon_obdh.amm): approach — the thesis's unfolding, a quintic in joint space (eq. 5.55);
-tracking — the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57), turned into joint
-rates by the planner (STR on the generalized Jacobian) and into a joint reference over the horizon
-for the NMPC; capture — the gripper closes when position, orientation and relative speed are all
-within tolerance; stabilisation — joints held, the compound detumbled by the base's reaction
-wheels (free-flying mode). The target's bus and panels, placed from the estimate, give the NMPC its
-anti-collision dampers in every phase.
+What each AMM state does (racoon_obdh.amm):
 
-Measured on the default scenario (``test_onboard.py``): capture at 10.7 s with 1.2 mm, 0.76° and
-1.2 mm/s at the grasp (the simulator's truth; the OBDH saw only its sensors), closest approach
-7 cm, no torque saturation. Not yet right: the stabilisation leaves the target turning at
-~0.07 °/s after 60 s whatever the wheels' gain (200–1500 N·m·s/rad): the residual is the target
-turning on the wrist, whose roll joints (limits 1 and 0.5 N·m) give way. Manual mode, the
-``obdh`` node and the telecommands' path come next (issue 6).
+- station keeping, paused, hold, safe hold: the NMPC holds the joints where the state was entered
+  (paused "in place"); with the target held, the compound hold of stabilisation instead;
+- approach — the thesis's unfolding, a quintic in joint space (eq. 5.55), re-planned from where
+  the arm is whenever the state is (re-)entered;
+- tracking — the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
+  estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
+  collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
+  the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays;
+- capture — the gripper closes; the latch sensor says whether the fixture is held (else open,
+  retry through close-in, up to the AMM's limit);
+- stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
+  detumbled by the base's reaction wheels (free-flying); the thesis leaves this to future work;
+- aborting — open the gripper (unless the target is held), retreat along a quintic to the stowed
+  pose with the anti-collision dampers active, then safe hold.
+
+The target's bus and panels, placed from the estimate, give the NMPC its anti-collision dampers in
+every phase. Guards for the AMM each period: the target track (no relative-navigation fix for
+``track_timeout_s`` while tracking), controller health (``unhealthy_periods`` QP fallbacks in a
+row) and the link (set by the node from LinkStatus).
 """
 
 from __future__ import annotations
@@ -37,17 +45,21 @@ import pinocchio as pin
 from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper
-from racoon_obdh.control.controllers import NMPC, NMPCConfig
-from racoon_obdh.control.model import DoubleIntegrator
+from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
+from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning.collision_avoidance import Obstacle
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
 from racoon_obdh.target_estimation import TargetEstimator
+from racoon_obdh.teleop import TeleopError, TeleopTwist, parse_teleop
 
+THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), DESIGN §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
+TRACKING = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
+HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
 
 
 @dataclass(frozen=True)
@@ -55,6 +67,8 @@ class OnboardConfig:
     sample_time: float = 0.01
     unfold_duration: float = 4.0
     unfolded_pose: tuple[float, ...] = tuple(THETA_1)
+    stowed_pose: tuple[float, ...] = tuple(THETA_0)
+    retreat_duration: float = 4.0
     capture_gains: CaptureGains = field(default_factory=lambda: CaptureGains(2.0, 2.0, 2, 0.15))
     aligned_position_m: float = 0.005
     aligned_angle_deg: float = 1.0
@@ -62,11 +76,30 @@ class OnboardConfig:
     capture_angle_deg: float = 1.0
     capture_speed_mps: float = 0.005
     settle_periods: int = 20  # a condition must hold this many periods
+    grasp_wait_s: float = 0.05  # the latch sensor answers within this after the gripper closed
+    track_timeout_s: float = 2.0  # no navigation fix for this long while tracking: track lost
+    unhealthy_periods: int = 10  # QP fallbacks in a row: controller unhealthy
+    link_timeout_s: float = 5.0  # link down for longer: hold (the AMM's guard)
+    max_grasp_retries: int = 2
     stabilised_rate_deg_s: float = 0.05
     detumble_gain: float = 500.0  # [N·m·s/rad] base torque per rate of the compound (~1000 kg·m²)
     base_torque_limit: float = 2.0
-    hold_stiffness: float = 100.0  # [N·m/rad] joints held where the grasp left them …
-    hold_damping: float = 15.0  # [N·m·s/rad] … so that servicer and target turn as one body
+    hold_bandwidth: float = 2.0  # [rad/s] joints held, critically damped, on the compound's inertia
+
+    def __post_init__(self) -> None:
+        """Raise ValueError naming the first bad value (they come from ROS parameters)."""
+        for name, value in vars(self).items():
+            if isinstance(value, tuple):
+                if len(value) != 7 or not all(math.isfinite(x) for x in value):
+                    raise ValueError(f"parameter {name} must be 7 finite joint angles [rad], got {list(value)!r}")
+            elif (
+                isinstance(value, (int, float))
+                and name != "max_grasp_retries"
+                and not (math.isfinite(value) and value > 0)
+            ):
+                raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
+        if self.max_grasp_retries < 0:
+            raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
 
 
 @dataclass
@@ -76,26 +109,28 @@ class Readings:
     base_rotation: np.ndarray  # from the star tracker
     base_rate: np.ndarray  # base frame [rad/s], gyro
     target_in_base: pin.SE3 | None  # relative navigation, None on a dropout
-    holding: bool = False  # gripper contact: the target is held
+    holding: bool = False  # gripper latch sensor: the fixture is held
+    target_fix_time: float | None = None  # when the relative-navigation fix was taken (None: this period)
 
 
 @dataclass
 class Command:
     joint_torque: np.ndarray
     gripper: int = GRIPPER_KEEP
-    base_wrench: np.ndarray | None = None
+    base_wrench: np.ndarray | None = None  # None: free-floating (no base actuation)
 
 
 @dataclass
-class Telemetry:
+class PeriodReport:
     """What one period tells the ground (MissionStatus, ControllerStatus, the capture errors)."""
 
     state: str
     position_error_m: float = math.nan
     angle_error_deg: float = math.nan
     relative_speed_mps: float = math.nan
-    solve_time_ms: float = 0.0
-    reason: str = ""
+    diagnostics: Diagnostics | None = None  # None when the NMPC did not run (compound hold)
+    min_distance_m: float = math.inf  # closest arm–target distance the planner saw (estimate)
+    min_singular_value: float = math.nan  # of the tool task's generalized Jacobian, while tracking
 
 
 class OnboardComputer:
@@ -108,12 +143,23 @@ class OnboardComputer:
         self.nmpc = NMPC(servicer.model, servicer.torque_limit, servicer.position_lower, servicer.position_upper,
                          servicer.velocity_limit, NMPCConfig(sample_time=c.sample_time))  # fmt: skip
         self.observer = JointKalmanFilter(DoubleIntegrator(7, c.sample_time), 1e-5, 1e-4, 0.5)
+        self.observer_input = np.zeros(7)  # the joint acceleration last commanded (eq. 5.16's u(k−1))
         self.estimator = TargetEstimator(target.capture_point, target.inertia)
-        self.mission = amm.MissionManager()
-        self.unfold: Quintic | None = None
-        self.unfold_start = 0.0
+        self.mission = amm.MissionManager(link_timeout_s=c.link_timeout_s, max_grasp_retries=c.max_grasp_retries)
+        self.guards = amm.Guards()
+        self.entered: str | None = None  # the state whose entry action ran
+        self.trajectory: Quintic | None = None  # unfold or retreat
+        self.trajectory_start = 0.0
+        self.hold_position = np.zeros(7)
+        self.grasp_closed_at: float | None = None
+        self.teleop: TeleopTwist | None = None
+        self.teleop_until = -math.inf
         self.settled = 0
-        self.hold_position: np.ndarray | None = None
+        self.qp_fallbacks = 0
+        self.nmpc_ran_last = False
+        self.time = 0.0
+        self.closest_distance = math.inf
+        self.last_q = pin.neutral(servicer.model)
         # The target's bus and panels, placed each period from the estimate: passive constraints.
         self.target_shapes = target.obstacles
         self.dampers = DamperParameters()
@@ -121,12 +167,38 @@ class OnboardComputer:
             Obstacle(f"target_{o.name}", o.shape, coal.Transform3s(np.eye(3), np.zeros(3))) for o in target.obstacles
         ])  # fmt: skip
         self.data = servicer.model.createData()
+        self.target_model = target
+        self.compound: pin.Model | None = None  # servicer + held target, built at the grasp
+        self.compound_data: pin.Data | None = None
+
+    # --- operator --------------------------------------------------------------------------------
+
+    def telecommand(self, name: str, arguments: dict[str, str], now: float) -> amm.Decision:
+        """A verified telecommand: executed, or refused with the reason (the node nacks it)."""
+        teleop = None
+        if name == "teleop":
+            try:
+                teleop = parse_teleop(arguments)
+            except TeleopError as error:
+                return amm.Decision(False, str(error), refusal="arguments")
+        decision = self.mission.command(name, arguments, now)
+        if decision.accepted and teleop is not None:
+            self.teleop, self.teleop_until = teleop, now + teleop.duration_s
+        return decision
+
+    def start(self, time: float) -> None:
+        decision = self.telecommand("start", {}, time)
+        if not decision.accepted:
+            raise RuntimeError(decision.reason)
+
+    def set_link(self, up: bool, down_for_s: float) -> None:
+        self.guards.link_up, self.guards.link_down_for_s = up, down_for_s
 
     # --- state estimation ----------------------------------------------------------------------
 
     def configuration(self, readings: Readings) -> tuple[np.ndarray, np.ndarray]:
-        """Full q, v in the OBDH's world (origin at the system's centre of mass)."""
-        joints = self.observer.update(readings.joint_position, readings.joint_velocity, self.nmpc.last_input)
+        """Full q, v in the OBDH's world (origin at the servicer's centre of mass)."""
+        joints = self.observer.update(readings.joint_position, readings.joint_velocity, self.observer_input)
         model, data = self.servicer.model, self.data
         q = pin.neutral(model)
         q[3:7] = pin.Quaternion(readings.base_rotation).coeffs()
@@ -138,21 +210,79 @@ class OnboardComputer:
         v[3:6] = readings.base_rate  # the gyro, in the base frame
         return q, v
 
+    def target_estimate(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray] | None:
+        """(target pose, twist, capture-point pose, twist) in the OBDH's world, or None before the first fix."""
+        return self.estimator.predict(time) if self.estimator.initialised else None
+
     # --- one period --------------------------------------------------------------------------------
 
-    def step(self, time: float, readings: Readings) -> tuple[Command, Telemetry]:
+    def step(self, time: float, readings: Readings) -> tuple[Command, PeriodReport]:
+        self.time = time
+        self.closest_distance = math.inf
         q, v = self.configuration(readings)
+        self.last_q = q
         base = pin.XYZQUATToSE3(q[:7])
-        self.estimator.step(time, base, readings.target_in_base)
+        fix_time = time if readings.target_fix_time is None else readings.target_fix_time
+        self.estimator.step(fix_time, base, readings.target_in_base)
+        self._watch_guards(time)
         state = self.mission.state
-        telemetry = Telemetry(state)
+        if state != self.entered:
+            self._enter(state, time, q)
+        report = PeriodReport(state)
         if state == amm.APPROACH:
-            return self._approach(time, q, v), telemetry
-        if state in (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE) and self.estimator.initialised:
-            return self._track(time, q, v, readings, telemetry)
-        if state == amm.STABILISATION:
-            return self._stabilise(time, q, v, readings), telemetry
-        return self._hold(q, v), telemetry
+            command = self._follow_trajectory(time, q, v, report, "unfolded")
+        elif state == amm.ABORTING:
+            command = self._abort(time, q, v, readings, report)
+        elif state in TRACKING and self.estimator.initialised:
+            command = self._track(time, q, v, readings, report)
+        elif state in (amm.STABILISATION, amm.COMPLETE):
+            command = self._stabilise(time, q, v, readings, report)
+        else:
+            command = self._hold(q, v, readings, report)
+        self.nmpc_ran_last = report.diagnostics is not None
+        report.min_distance_m = self.closest_distance
+        if report.diagnostics is not None:
+            self.observer_input = self.nmpc.last_input.copy()
+            failed = report.diagnostics.qp_status == "fallback"
+            self.qp_fallbacks = self.qp_fallbacks + 1 if failed else 0
+        else:
+            self.observer_input = np.zeros(7)  # compound hold: no acceleration model, zero is the prior
+        return command, report
+
+    def _watch_guards(self, time: float) -> None:
+        state = self.mission.state
+        waiting_on = self.mission.resume_state if state == amm.HOLD else state
+        needs_track = waiting_on in TRACKING and not self.mission.holding_target
+        fix_age = time - self.estimator.time if self.estimator.initialised else math.inf
+        self.guards.target_tracked = not needs_track or fix_age <= self.config.track_timeout_s
+        self.guards.controller_healthy = self.qp_fallbacks < self.config.unhealthy_periods
+        self.mission.watch(self.guards, time)
+
+    def _enter(self, state: str, time: float, q: np.ndarray) -> None:
+        """Entry actions: where to hold, which path to follow."""
+        c = self.config
+        self.entered = state
+        self.settled = 0
+        self.hold_position = q[7:].copy()
+        if state == amm.APPROACH:
+            self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
+        elif state == amm.ABORTING:
+            self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)
+        elif state == amm.CAPTURE:
+            self.grasp_closed_at = None
+        if state not in TRACKING:
+            self.teleop, self.teleop_until = None, -math.inf
+
+    def _plan(self, time: float, q: np.ndarray, goal: np.ndarray, duration: float) -> None:
+        self.trajectory = Quintic.between(q[7:].copy(), goal, duration)
+        self.trajectory_start = time
+
+    def _nmpc(self, q: np.ndarray, v: np.ndarray, reference: np.ndarray, dampers: list[VelocityDamper],
+              report: PeriodReport) -> np.ndarray:  # fmt: skip
+        if not self.nmpc_ran_last:
+            self.nmpc.reset()  # u(k−1) of a period the NMPC did not command is unknown: start from rest
+        torque, report.diagnostics = self.nmpc.step(q, v, reference, dampers)
+        return torque
 
     def collision_dampers(self, time: float) -> list[VelocityDamper]:
         """Anti-collision dampers (eq. 5.41) between the arm and the estimated target, two points per obstacle."""
@@ -161,7 +291,9 @@ class OnboardComputer:
         target, _, _, _ = self.estimator.predict(time)
         self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
         dampers = []
-        for point in self.ik.control_points():
+        points = self.ik.control_points()
+        self.closest_distance = min([self.closest_distance, *(p.distance for p in points)])
+        for point in points:
             joint = self.ik.link_objects[point.link].parentJoint
             candidates = [(point.nearest, point.distance)]
             if point.mpd is not None and point.mpd_distance is not None:
@@ -173,46 +305,59 @@ class OnboardComputer:
                     dampers.append(damper)
         return dampers
 
-    def start(self, time: float) -> None:
-        decision = self.mission.command("start", now=time)
-        if not decision.accepted:
-            raise RuntimeError(decision.reason)
-
     def _reference_hold(self, position: np.ndarray) -> np.ndarray:
         return np.tile(np.concatenate([position, np.zeros(7)]), (self.nmpc.config.horizon, 1))
 
-    def _hold(self, q: np.ndarray, v: np.ndarray) -> Command:
-        torque, _ = self.nmpc.step(q, v, self._reference_hold(q[7:]))
-        return Command(torque)
+    def _hold(self, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport) -> Command:
+        if self.mission.holding_target:
+            return self._compound_hold(q, v, readings)
+        return Command(self._nmpc(q, v, self._reference_hold(self.hold_position), self.collision_dampers(self.time),
+                                  report))  # fmt: skip
 
-    def _approach(self, time: float, q: np.ndarray, v: np.ndarray) -> Command:
-        c = self.config
-        if self.unfold is None:
-            self.unfold = Quintic.between(q[7:].copy(), np.array(c.unfolded_pose), c.unfold_duration)
-            self.unfold_start = time
-        elapsed = time - self.unfold_start
-        ts = c.sample_time
-        reference = np.array([np.concatenate(self.unfold(elapsed + i * ts)[:2]) for i in range(1, 21)])
-        torque, _ = self.nmpc.step(q, v, reference, self.collision_dampers(time))
-        # Done when the arm has come to rest after the path: at θ1, or where the target's bus stopped it.
-        if elapsed > c.unfold_duration and np.abs(v[6:]).max() < 0.01:
-            error = np.degrees(np.abs(q[7:] - np.array(c.unfolded_pose)).max())
-            self.mission.event("unfolded", time, f"arm unfolded ({error:.1f} deg from θ1)")
+    def _follow_trajectory(self, time: float, q: np.ndarray, v: np.ndarray, report: PeriodReport, done: str
+                           ) -> Command:  # fmt: skip
+        """Track the planned quintic; fire ``done`` once the arm is at rest after it."""
+        assert self.trajectory is not None
+        elapsed = time - self.trajectory_start
+        ts = self.config.sample_time
+        steps = range(1, self.nmpc.config.horizon + 1)
+        reference = np.array([np.concatenate(self.trajectory(elapsed + i * ts)[:2]) for i in steps])
+        torque = self._nmpc(q, v, reference, self.collision_dampers(time), report)
+        # Done at rest after the path: at the goal, or where the dampers stopped it short of the target.
+        if elapsed > self.trajectory.duration and np.abs(v[6:]).max() < 0.01:
+            error = np.degrees(np.abs(q[7:] - self.trajectory(self.trajectory.duration)[0]).max())
+            self.mission.event(done, time, f"{done.replace('_', ' ')}: {error:.1f} deg from the planned pose")
         return Command(torque, GRIPPER_OPEN if elapsed < ts else GRIPPER_KEEP)
 
-    def _track(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, telemetry: Telemetry
-               ) -> tuple[Command, Telemetry]:  # fmt: skip
+    def _abort(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
+               ) -> Command:  # fmt: skip
+        if self.mission.holding_target:  # never let go of a 200 kg tumbling body: hold it, then safe hold
+            self.mission.event("retreated", time, "target held: the compound is held, no retreat")
+            return self._compound_hold(q, v, readings)
+        command = self._follow_trajectory(time, q, v, report, "retreated")
+        command.gripper = GRIPPER_OPEN
+        return command
+
+    def _track(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
+               ) -> Command:  # fmt: skip
         c = self.config
         tool = self.kinematics.tool_pose().copy()
         tool_twist = self.kinematics.tool_jacobian() @ v[6:]
         _, _, capture, capture_twist = self.estimator.predict(time)
-        phase = "align" if self.mission.state == amm.ALIGN else "close_in"
-        twist = capture_point_twist(tool, capture, capture_twist, phase, c.capture_gains)
+        state = self.mission.state
+        if self.mission.mode == amm.Mode.MANUAL:
+            operator = self.teleop if self.teleop is not None and time < self.teleop_until else None
+            twist = np.zeros(6) if operator is None else operator.in_world(tool.rotation)
+        elif state == amm.ALIGN:
+            twist = capture_point_twist(tool, capture, capture_twist, "align", c.capture_gains)
+        else:
+            twist = capture_point_twist(tool, capture, capture_twist, "close_in", c.capture_gains)
         result = self.ik.step(q, twist)
+        report.min_singular_value = result.sigma_min
         ts = c.sample_time
-        position = q[7:] + np.outer(np.arange(1, 21) * ts, result.joint_rate)
-        reference = np.hstack([position, np.tile(result.joint_rate, (20, 1))])
-        torque, diagnostics = self.nmpc.step(q, v, reference, self.collision_dampers(time))
+        position = q[7:] + np.outer(np.arange(1, self.nmpc.config.horizon + 1) * ts, result.joint_rate)
+        reference = np.hstack([position, np.tile(result.joint_rate, (self.nmpc.config.horizon, 1))])
+        torque = self._nmpc(q, v, reference, self.collision_dampers(time), report)
         # Capture errors in the capture frame.
         axis = c.capture_gains.approach_axis
         offset = capture.rotation.T @ (tool.translation - capture.translation)
@@ -220,30 +365,37 @@ class OnboardComputer:
         angle = math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))))
         distance = float(np.linalg.norm(offset))
         speed = float(np.linalg.norm(tool_twist[:3] - capture_twist[:3]))
-        telemetry.position_error_m, telemetry.angle_error_deg, telemetry.relative_speed_mps = distance, angle, speed
-        telemetry.solve_time_ms = diagnostics.solve_time_ms
+        report.position_error_m, report.angle_error_deg, report.relative_speed_mps = distance, angle, speed
         gripper = GRIPPER_KEEP
-        state = self.mission.state
         if state == amm.ALIGN:
             axis_angle = math.degrees(math.acos(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1, 1)))
-            done = lateral < c.aligned_position_m and axis_angle < c.aligned_angle_deg
-            if self._held(done):
+            if self._held(lateral < c.aligned_position_m and axis_angle < c.aligned_angle_deg):
                 reason = f"on the approach axis: {lateral * 1000:.1f} mm, {axis_angle:.2f} deg"
                 self.mission.event("aligned", time, reason)
         elif state == amm.CLOSE_IN:
             done = distance < c.capture_position_m and angle < c.capture_angle_deg and speed < c.capture_speed_mps
             if self._held(done):
                 reason = f"within capture tolerance: {distance * 1000:.1f} mm, {angle:.2f} deg, {speed * 1000:.1f} mm/s"
-                self.mission.event("within_capture_tolerance", time, reason)
-                telemetry.reason = reason
-                gripper = GRIPPER_CLOSE
+                if self.mission.event("within_capture_tolerance", time, reason) is not None:
+                    self._enter(amm.CAPTURE, time, q)
+                    gripper = self._grasp(time, readings)
         elif state == amm.CAPTURE:
-            if readings.holding:
-                self.mission.event("grasp_succeeded", time, "gripper closed on the fixture: target held")
-            else:
-                self.mission.event("grasp_failed", time, "gripper closed on nothing")
-                gripper = GRIPPER_OPEN
-        return Command(torque, gripper), telemetry
+            gripper = self._grasp(time, readings)
+        return Command(torque, gripper)
+
+    def _grasp(self, time: float, readings: Readings) -> int:
+        """Close the gripper, then ask the latch sensor; a miss opens it again (the AMM retries)."""
+        if self.grasp_closed_at is None:
+            self.grasp_closed_at = time
+            return GRIPPER_CLOSE
+        if readings.holding:
+            self.mission.event("grasp_succeeded", time, "gripper latched on the fixture: target held")
+            self._build_compound()
+            return GRIPPER_KEEP
+        if time - self.grasp_closed_at >= self.config.grasp_wait_s - 1e-9:
+            self.mission.event("grasp_failed", time, "gripper closed on nothing")
+            return GRIPPER_OPEN
+        return GRIPPER_KEEP
 
     def _held(self, condition: bool) -> bool:
         self.settled = self.settled + 1 if condition else 0
@@ -252,21 +404,44 @@ class OnboardComputer:
             return True
         return False
 
-    def _stabilise(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings) -> Command:
+    def _build_compound(self) -> None:
+        """The servicer with the target on joint 7 at the nominal grasp (tool frame = capture point)."""
+        model = self.servicer.model
+        tool = model.frames[self.servicer.tool_frame_id].placement  # in the joint-7 frame
+        attachment = tool * self.target_model.capture_point.inverse()  # target body in the joint-7 frame
+        compound = pin.Model(model)
+        inertia = pin.Inertia(self.target_model.mass, np.zeros(3), self.target_model.inertia)
+        compound.appendBodyToJoint(self.servicer.last_joint_id, inertia, attachment)
+        self.compound, self.compound_data = compound, compound.createData()
+
+    def _compound_hold(self, q: np.ndarray, v: np.ndarray, readings: Readings) -> Command:
         """Hold the joints (the compound moves as one) and brake the base rotation with its wheels.
 
-        The NMPC's model does not hold the 200 kg target, so the joints are held by a stiff PD
-        within the torque limits; the thesis leaves this phase to future work.
+        The joints are held by feedback linearisation on the compound's free-floating reduced
+        dynamics (eq. 5.7, 5.12 with the target's inertia on joint 7): u = ω² e − 2ω θ̇, τ = Ĥu + ĉ,
+        scaled as a whole into the torque limits. A plain joint PD fails here: the wrist's
+        counter-rotating mode (joints 5 and 7) has little inertia and a damping gain that suits the
+        target's modes drives it into a limit cycle at the control rate. The thesis leaves this
+        phase to future work.
         """
         c = self.config
-        if self.hold_position is None:
-            self.hold_position = q[7:].copy()
-        torque = c.hold_stiffness * (self.hold_position - q[7:]) - c.hold_damping * v[6:]
-        # Scale the whole vector into the limits rather than clipping joint by joint: clipped
-        # neighbours with unequal limits (joints 5 and 7) pump a counter-rotation of the wrist.
+        if self.compound is None:
+            self._build_compound()
+        assert self.compound is not None and self.compound_data is not None
+        dynamics = reduced_dynamics(self.compound, self.compound_data, q, v)
+        omega = c.hold_bandwidth
+        torque = dynamics.torque(omega**2 * (self.hold_position - q[7:]) - 2.0 * omega * v[6:])
+        # Scale the whole vector into the limits rather than clipping joint by joint, so that its direction holds.
         torque = torque * min(1.0, float(np.min(self.servicer.torque_limit / np.maximum(np.abs(torque), 1e-12))))
         base_torque = np.clip(-c.detumble_gain * readings.base_rate, -c.base_torque_limit, c.base_torque_limit)
-        rate_deg = math.degrees(float(np.linalg.norm(readings.base_rate)))
-        if self._held(rate_deg < c.stabilised_rate_deg_s and np.abs(v[6:]).max() < 1e-3):
-            self.mission.event("stabilised", time, f"compound rate {rate_deg:.3f} deg/s")
         return Command(torque, GRIPPER_KEEP, np.concatenate([np.zeros(3), base_torque]))
+
+    def _stabilise(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
+                   ) -> Command:  # fmt: skip
+        command = self._compound_hold(q, v, readings)
+        rate_deg = math.degrees(float(np.linalg.norm(readings.base_rate)))
+        if self.mission.state == amm.STABILISATION and self._held(
+            rate_deg < self.config.stabilised_rate_deg_s and np.abs(v[6:]).max() < 1e-3
+        ):
+            self.mission.event("stabilised", time, f"compound rate {rate_deg:.3f} deg/s")
+        return command

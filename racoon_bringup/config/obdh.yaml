@@ -1,0 +1,21 @@
+# Parameters of the `obdh` node (racoon_obdh). Every name below key_file … replay_window is the
+# node's own; the rest are fields of racoon_obdh.onboard.OnboardConfig (its comments give units).
+# Unknown names are an error. key_file has no default: the telecommand key never lives in the
+# repository (racoon_obdh/README.md says how to make one).
+obdh:
+  ros__parameters:
+    telemetry_rate_hz: 10.0         # downlink frames per simulated second
+    telemetry_deadline_s: 1.0       # telemetry QoS deadline: the ground calls the link lost after this
+    telecommand_max_age_s: 30.0     # older time tags are refused (expired)
+    telecommand_max_future_s: 2.0   # time tags further ahead are refused
+    replay_window: 64               # sequences this far behind the newest are refused
+    sample_time: 0.01               # [s] control period, the dynamics' control_rate_hz
+    unfold_duration: 4.0            # [s] approach: the thesis's 4-s quintic unfolding
+    retreat_duration: 4.0           # [s] abort: back to the stowed pose
+    capture_position_m: 0.005       # close the gripper within 5 mm …
+    capture_angle_deg: 1.0          # … 1° …
+    capture_speed_mps: 0.005        # … and 5 mm/s of the capture point
+    track_timeout_s: 2.0            # no relative-navigation fix this long while tracking: hold
+    link_timeout_s: 5.0             # link down this long: hold
+    max_grasp_retries: 2            # failed grasps before safe hold
+    stabilised_rate_deg_s: 0.05     # detumbled below this compound rate: complete
