@@ -1,6 +1,6 @@
 """``./racoon run``: the main job, the full capture mission (issue 9).
 
-The mission needs the dynamics, OBDH, relay and MCC nodes, which do not exist yet. Until they
+The mission needs the dynamics, OBDH, relay and MCC nodes; the relay and MCC do not exist yet. Until they
 do, this says plainly what the lab can and cannot do, and exits non-zero: there is no fake mission.
 """
 
@@ -20,10 +20,11 @@ CAN = [
     "benchmark the simulation core, the planner and the NMPC: ./racoon bench dynamics planning nmpc",
     "reproduce thesis ch. 5 (NMPC): ./racoon repro unfold-rmac-nmpc / ring-obstacles / line-singularity",
     "reproduce thesis ch. 4 (STR, DLS, collision avoidance): ./racoon repro str-dls-single (and others)",
+    "fly the capture mission on the space segment: the dynamics and obdh nodes (racoon_obdh/README.md),\n"
+    "    commanded by signed telecommands; test/test_obdh_node.py runs it end to end in lockstep",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "run the AMM mission state machine and the obdh node that closes the loop over DDS (racoon_obdh, issue 6)",
     "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",
     "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",
     "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
@@ -32,7 +33,7 @@ EXIT_NOT_AVAILABLE = 3
 
 
 def main() -> int:
-    print("RACOON: the capture mission cannot run yet; its nodes are not built.\n")
+    print("RACOON: the whole lab cannot run yet; the relay and mission control are not built.\n")
     print("What works today:")
     for line in CAN:
         print(f"  + {line}")

@@ -21,15 +21,12 @@ Runs on the space segment's domain (``RACOON_SPACE_DOMAIN``, default 22). Topics
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Sequence
 
 import pinocchio as pin
-import rclpy
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -37,7 +34,7 @@ from std_srvs.srv import Trigger
 
 from racoon_common import qos
 from racoon_common.conversions import point_msg, pose_msg, seconds_of, stamp_of, twist_msg
-from racoon_common.domains import segment_domain
+from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known
 from racoon_dynamics.commands import CommandError, validate_command
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
@@ -271,22 +268,4 @@ class DynamicsNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    # A space-segment node: its domain is RACOON_SPACE_DOMAIN (default 22), DESIGN §2.
-    rclpy.init(args=args, domain_id=segment_domain("space"))
-    try:
-        node = DynamicsNode()
-    except (ValueError, TypeError) as error:
-        print(f"dynamics: bad configuration: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(DynamicsNode, "dynamics", "space", args)  # a space-segment node: RACOON_SPACE_DOMAIN, DESIGN §2

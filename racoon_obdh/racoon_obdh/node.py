@@ -29,17 +29,14 @@ from __future__ import annotations
 import contextlib
 import math
 import queue
-import sys
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import rclpy
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
@@ -54,7 +51,7 @@ from racoon_common.conversions import (
     stamp_of,
     twist_msg,
 )
-from racoon_common.domains import segment_domain
+from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known, from_parameters, scalar_fields
 from racoon_dynamics.models import load_servicer, load_target
 from racoon_msgs.msg import (
@@ -446,22 +443,4 @@ class ObdhNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    # A space-segment node: its domain is RACOON_SPACE_DOMAIN (default 22), DESIGN §2.
-    rclpy.init(args=args, domain_id=segment_domain("space"))
-    try:
-        node = ObdhNode()
-    except (ValueError, TypeError, telecommands.TelecommandKeyError) as error:
-        print(f"obdh: bad configuration: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ObdhNode, "obdh", "space", args)  # a space-segment node: RACOON_SPACE_DOMAIN, DESIGN §2

@@ -1,57 +1,187 @@
-"""The OBDH's period loop on the simulator, no ROS: from the folded arm to the grasp of the tumbling target."""
+"""The OBDH's period loop on the simulator, no ROS: from the folded arm to the grasp and the detumble,
+and what the operator and the guards do to it (manual mode, a lost track, failed grasps)."""
 
 from __future__ import annotations
+
+import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 from racoon_dynamics.commands import ValidCommand
-from racoon_dynamics.core import DynamicsConfig, DynamicsCore
+from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_obdh import amm
-from racoon_obdh.onboard import OnboardComputer, Readings
+from racoon_obdh.onboard import OnboardComputer, OnboardConfig, PeriodReport, Readings
+from racoon_obdh.teleop import TeleopTwist
+
+
+class Loop:
+    """The simulator and the OBDH, one control period at a time (what the two nodes do over DDS)."""
+
+    def __init__(self, dynamics: DynamicsConfig | None = None) -> None:
+        self.core = DynamicsCore(dynamics or DynamicsConfig(flying_mode="free_flying"))
+        self.sim = self.core.simulator
+        self.computer = OnboardComputer(self.core.servicer, self.core.target)
+        self.result = self.core.advance_period()
+        self.report: PeriodReport | None = None
+        self.navigation_blocked = False
+        self.saturated = 0
+        self.min_distance = math.inf
+        self.grasp = None
+        self.computer.start(self.sim.time)
+
+    def readings(self, result: PeriodResult) -> Readings:
+        navigation = None if result.navigation is None or self.navigation_blocked else result.navigation.pose_in_base
+        return Readings(result.joints.position, result.joints.velocity, result.attitude.rotation,
+                        result.attitude.rate_body, navigation, self.sim.attached)  # fmt: skip
+
+    def step(self) -> None:
+        command, self.report = self.computer.step(self.sim.time, self.readings(self.result))
+        self.core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
+        self.result = self.core.advance_period()
+        self.saturated += int(np.any(self.sim.applied.saturated))
+        if not self.sim.attached:
+            self.min_distance = min(self.min_distance, self.result.collisions.min_distance)
+        if self.result.grasp is not None and self.result.grasp.captured:
+            self.grasp = self.result.grasp
+
+    def run_until(self, done: Callable[[], bool], limit_s: float) -> None:
+        end = self.sim.time + limit_s
+        while not done():
+            assert self.sim.time < end, f"not done within {limit_s} s; state {self.computer.mission.state}"
+            self.step()
+
+    def in_state(self, state: str) -> Callable[[], bool]:
+        return lambda: self.computer.mission.state == state
+
+    @property
+    def target_rate_deg_s(self) -> float:
+        return math.degrees(float(np.linalg.norm(self.sim.target_twist_world()[3:])))
 
 
 @pytest.fixture(scope="module")
-def mission():
-    core = DynamicsCore(DynamicsConfig(flying_mode="free_flying"))  # base torque for the stabilisation
-    computer = OnboardComputer(core.servicer, core.target)
-    sim = core.simulator
-    result = core.advance_period()
-    computer.start(0.0)
-    grasp = None
-    saturated = 0
-    min_distance = np.inf
-    while sim.time < 40.0 and not (grasp is not None and computer.mission.state == amm.STABILISATION):
-        readings = Readings(
-            result.joints.position, result.joints.velocity, result.attitude.rotation, result.attitude.rate_body,
-            None if result.navigation is None else result.navigation.pose_in_base, sim.attached,
-        )  # fmt: skip
-        command, _ = computer.step(sim.time, readings)
-        core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
-        result = core.advance_period()
-        saturated += int(np.any(sim.applied.saturated))
-        min_distance = min(min_distance, result.collisions.min_distance)
-        grasp = result.grasp if result.grasp is not None and result.grasp.captured else grasp
-    return computer, grasp, saturated, min_distance, sim
+def mission() -> Loop:
+    loop = Loop()
+    loop.run_until(loop.in_state(amm.STABILISATION), 40.0)
+    loop.capture_time = loop.sim.time
+    loop.run_until(lambda: loop.sim.time > loop.capture_time + 60.0 or loop.target_rate_deg_s < 0.05, 60.0)
+    loop.stabilised_after = loop.sim.time - loop.capture_time
+    loop.run_until(loop.in_state(amm.COMPLETE), 60.0)
+    return loop
 
 
-def test_the_mission_runs_approach_align_close_in_and_captures(mission) -> None:
-    computer, grasp, _, _, sim = mission
-    states = [t.target for t in computer.mission.history]
-    assert states[:5] == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE, amm.STABILISATION]
-    assert all(t.reason for t in computer.mission.history)
-    assert sim.attached and grasp is not None
+def test_the_mission_runs_approach_align_close_in_capture_stabilisation_complete(mission: Loop) -> None:
+    states = [t.target for t in mission.computer.mission.history]
+    assert states == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE, amm.STABILISATION, amm.COMPLETE]
+    assert all(t.reason for t in mission.computer.mission.history)
+    assert mission.sim.attached and mission.grasp is not None
 
 
-def test_the_grasp_meets_the_capture_tolerances_from_estimated_state(mission) -> None:
-    _, grasp, _, _, _ = mission
+def test_the_grasp_meets_the_capture_tolerances_from_estimated_state(mission: Loop) -> None:
     # Measured by the simulator (ground truth) while the OBDH saw only noisy, dropping sensors.
-    assert grasp.position_error_m <= 0.005
-    assert grasp.orientation_error_deg <= 1.0
-    assert grasp.relative_speed_mps <= 0.005
+    assert mission.grasp.position_error_m <= 0.005
+    assert mission.grasp.orientation_error_deg <= 1.0
+    assert mission.grasp.relative_speed_mps <= 0.005
 
 
-def test_no_torque_saturation_and_no_contact(mission) -> None:
-    _, _, saturated, min_distance, _ = mission
-    assert saturated == 0  # the NMPC kept every request inside the limits
-    assert min_distance >= 0.02  # d_uf: links, servicer bus, target bus and panels never closer
+def test_no_torque_saturation_and_no_contact(mission: Loop) -> None:
+    assert mission.saturated == 0  # the NMPC (and the compound hold) kept every request inside the limits
+    assert mission.min_distance >= 0.02  # d_uf: links, servicer bus, target bus and panels never closer
+
+
+def test_the_compound_is_detumbled_within_60_s_of_the_capture(mission: Loop) -> None:
+    assert mission.stabilised_after < 60.0
+    assert mission.target_rate_deg_s < 0.05
+    assert np.abs(mission.sim.joint_velocity).max() < 1e-3  # held as one body
+
+
+def test_the_compound_hold_without_the_target_model_would_not_detumble() -> None:
+    """The hold's feedback linearisation must know the target is on the wrist: give it the bare arm instead."""
+    loop = Loop()
+    loop.run_until(loop.in_state(amm.STABILISATION), 40.0)
+    loop.computer.compound = loop.computer.servicer.model
+    loop.computer.compound_data = loop.computer.servicer.model.createData()
+    start = loop.sim.time
+    loop.run_until(lambda: loop.sim.time > start + 15.0, 20.0)
+    assert loop.target_rate_deg_s > 0.05 or loop.saturated > 0
+
+
+@pytest.fixture(scope="module")
+def tracking() -> Loop:
+    loop = Loop()
+    loop.run_until(loop.in_state(amm.ALIGN), 10.0)
+    return loop
+
+
+def test_manual_mode_moves_the_tool_by_the_operators_twist_then_stops(tracking: Loop) -> None:
+    loop, computer = tracking, tracking.computer
+    assert computer.telecommand("set_mode", {"mode": "manual"}, loop.sim.time).accepted
+    refused = computer.telecommand("teleop", {"linear": "0.2,0,0"}, loop.sim.time)
+    assert not refused.accepted and refused.refusal == "arguments" and "exceeds the manual-mode limit" in refused.reason
+    start = loop.sim.tool_pose().translation.copy()
+    backward = TeleopTwist(np.array([0.0, 0.0, -0.03]), np.zeros(3), "tool", 1.0)
+    assert computer.telecommand("teleop", dict(a.split("=") for a in backward.arguments()), loop.sim.time).accepted
+    axis = loop.sim.tool_pose().rotation[:, 2]
+    loop.run_until(lambda: loop.sim.time > computer.teleop_until + 1.0, 5.0)
+    moved = loop.sim.tool_pose().translation - start
+    assert moved @ axis == pytest.approx(-0.03, abs=0.008)  # 3 cm/s for 1 s, back along the approach axis
+    assert np.linalg.norm(moved - (moved @ axis) * axis) < 0.01  # and little else
+    assert np.linalg.norm(loop.sim.tool_twist_world()[:3]) < 0.002  # the dead man: no twist, no motion
+    assert computer.mission.state == amm.ALIGN  # autonomous progress no longer moves the sub-states
+
+
+def test_manual_mode_keeps_the_anti_collision_constraints(tracking: Loop) -> None:
+    loop, computer = tracking, tracking.computer
+    computer.telecommand("set_mode", {"mode": "manual"}, loop.sim.time)
+    forward = {"linear": "0,0,0.05", "frame": "tool", "duration": "2"}  # straight at the target's bus
+    for _ in range(3):
+        assert computer.telecommand("teleop", forward, loop.sim.time).accepted
+        loop.run_until(lambda: loop.sim.time > computer.teleop_until - 0.01, 3.0)
+    assert loop.min_distance >= 0.02  # 30 cm asked for; the dampers stopped the arm short of d_uf
+    assert not loop.sim.attached
+
+
+def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
+    loop = Loop()
+    loop.run_until(loop.in_state(amm.ALIGN), 10.0)
+    loop.navigation_blocked = True
+    loop.run_until(loop.in_state(amm.HOLD), 3.0)
+    assert loop.computer.mission.history[-1].reason == "target track lost"
+    loop.navigation_blocked = False
+    loop.run_until(lambda: loop.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 2.0)
+    assert loop.computer.mission.history[-1].event == "guards_clear"
+
+
+def test_a_link_lost_past_its_timeout_holds_until_it_is_back(tracking: Loop) -> None:
+    loop, computer = tracking, tracking.computer
+    computer.set_link(False, 4.0)  # within the 5 s timeout: carry on
+    loop.step()
+    assert computer.mission.state != amm.HOLD
+    computer.set_link(False, 5.5)
+    loop.step()
+    assert computer.mission.state == amm.HOLD
+    assert "link lost for 5.5 s" in computer.mission.history[-1].reason
+    computer.set_link(True, 0.0)
+    loop.step()
+    assert computer.mission.state in (amm.ALIGN, amm.CLOSE_IN)
+
+
+def test_failed_grasps_are_retried_then_the_mission_ends_in_safe_hold() -> None:
+    # A simulator whose fixture can never latch (tolerance 1 µm): every closing is a miss.
+    loop = Loop(DynamicsConfig(flying_mode="free_flying", capture_position_m=1e-6))
+    loop.run_until(loop.in_state(amm.SAFE_HOLD), 60.0)
+    events = [t.event for t in loop.computer.mission.history]
+    assert events.count("grasp_failed") == 3  # the first try and two retries
+    assert "3 failed grasps (> 2 retries)" in loop.computer.mission.history[-1].reason
+    assert loop.core.grasp_attempts == 3 and not loop.sim.attached
+    assert loop.min_distance >= 0.02
+
+
+def test_configuration_values_are_checked() -> None:
+    with pytest.raises(ValueError, match="track_timeout_s must be a finite number > 0"):
+        OnboardConfig(track_timeout_s=0.0)
+    with pytest.raises(ValueError, match="unfolded_pose must be 7 finite joint angles"):
+        OnboardConfig(unfolded_pose=(0.0, 1.0))
+    with pytest.raises(ValueError, match="max_grasp_retries must be ≥ 0"):
+        OnboardConfig(max_grasp_retries=-1)
