@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/config", ["config/topics.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -16,5 +17,5 @@ setup(
     maintainer_email="racoon-dev@example.org",
     description="RACOON TM/TC relay through a simulated GEO satellite between the ground and space DDS domains.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["relay = racoon_relay.node:main"]},
 )

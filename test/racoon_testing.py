@@ -145,3 +145,25 @@ class ProcessGroup:
     def stop_all(self) -> None:
         for process in reversed(self.processes):
             process.stop()
+
+
+CONFIG = ROOT / "racoon_bringup" / "config"
+
+
+def executable(package: str, name: str) -> Path:
+    """An installed entry point, where ``ros2 run package name`` finds it."""
+    return ROOT / "install" / package / "lib" / package / name
+
+
+def start_space_segment(processes: ProcessGroup, key: Path, obdh_parameters: Sequence[str] = ()) -> ManagedProcess:
+    """The dynamics (lockstep) and the OBDH with the lab's configuration and the given key; returns the OBDH."""
+    processes.start("dynamics", [
+        str(executable("racoon_dynamics", "dynamics")), "--ros-args", "--params-file", str(CONFIG / "dynamics.yaml"),
+        "-p", "pacing:=lockstep",
+        "-p", "lockstep_timeout_s:=5.0",  # never advance without the OBDH: the run stays deterministic
+    ])  # fmt: skip
+    parameters = [p for name in obdh_parameters for p in ("-p", name)]
+    return processes.start("obdh", [
+        str(executable("racoon_obdh", "obdh")), "--ros-args", "--params-file", str(CONFIG / "obdh.yaml"),
+        "-p", f"key_file:={key}", *parameters,
+    ])  # fmt: skip

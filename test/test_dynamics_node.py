@@ -6,11 +6,11 @@ import itertools
 
 import pytest
 
-from racoon_testing import ROOT, ProcessGroup
+from racoon_testing import ROOT, ProcessGroup, executable
 
 pytestmark = pytest.mark.system
 
-DYNAMICS = ROOT / "install" / "racoon_dynamics" / "lib" / "racoon_dynamics" / "dynamics"
+DYNAMICS = executable("racoon_dynamics", "dynamics")
 PARAMS = ROOT / "racoon_bringup" / "config" / "dynamics.yaml"
 PERIOD = 0.01
 COMMAND_NOMINAL, COMMAND_SAFE_DEADLINE, COMMAND_SAFE_INVALID = 0, 1, 2

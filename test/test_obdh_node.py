@@ -17,13 +17,11 @@ import numpy as np
 import pytest
 
 from racoon_obdh.telecommands import write_key
-from racoon_testing import ROOT, ManagedProcess, ProcessGroup
+from racoon_testing import ManagedProcess, ProcessGroup, executable, start_space_segment
 
 pytestmark = pytest.mark.system
 
-DYNAMICS = ROOT / "install" / "racoon_dynamics" / "lib" / "racoon_dynamics" / "dynamics"
-OBDH = ROOT / "install" / "racoon_obdh" / "lib" / "racoon_obdh" / "obdh"
-CONFIG = ROOT / "racoon_bringup" / "config"
+OBDH = executable("racoon_obdh", "obdh")
 ACCEPTED, NACK_MALFORMED, NACK_AUTH, NACK_REPLAY, NACK_EXPIRED, NACK_STATE, NACK_UNKNOWN = range(7)
 STOWED = [0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0]
 D_UF = 0.02  # [m] the unconditional-safety distance
@@ -56,14 +54,7 @@ def run_mission(processes: ProcessGroup, tmp_path: Path, script: list[dict], unt
                 timeout_s: float = 200.0, obdh_parameters: tuple[str, ...] = ()) -> Mission:  # fmt: skip
     key = tmp_path / "telecommand.key"
     write_key(key)
-    processes.start("dynamics", [
-        str(DYNAMICS), "--ros-args", "--params-file", str(CONFIG / "dynamics.yaml"), "-p", "pacing:=lockstep",
-        "-p", "lockstep_timeout_s:=5.0",  # never advance without the OBDH: the run stays deterministic
-    ])  # fmt: skip
-    parameters = [p for name in obdh_parameters for p in ("-p", name)]
-    obdh = processes.start("obdh", [
-        str(OBDH), "--ros-args", "--params-file", str(CONFIG / "obdh.yaml"), "-p", f"key_file:={key}", *parameters,
-    ])  # fmt: skip
+    obdh = start_space_segment(processes, key, obdh_parameters)
     operator = processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", json.dumps(script),
         "--until", until, "--linger", str(linger), "--timeout", str(timeout_s),

@@ -12,44 +12,71 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 
-def scalar_fields(cls: type) -> dict[str, Any]:
-    """The fields of ``cls`` that are parameters (numbers, strings, booleans, tuples of numbers) with defaults."""
-    defaults = cls()
-    return {
-        f.name: getattr(defaults, f.name)
-        for f in dataclasses.fields(cls)
-        if isinstance(getattr(defaults, f.name), (bool, int, float, str, tuple))
-    }
+def _is_parameter(value: object) -> bool:
+    if isinstance(value, tuple):  # non-empty: an empty list has no parameter type in ROS
+        return bool(value) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+    return isinstance(value, (bool, int, float, str))
 
 
-def from_parameters[Config](cls: type[Config], values: Mapping[str, object], what: str) -> Config:
-    """``cls(**values)`` with each value converted to its default's type; ValueError names a bad one."""
-    known = scalar_fields(cls)
+def scalar_fields(config: type | object, prefix: str = "") -> dict[str, Any]:
+    """The parameters of a configuration dataclass (or instance) with their defaults.
+
+    Numbers, strings, booleans and tuples of numbers are parameters; a nested dataclass gives
+    dotted names (``uplink.bandwidth_bps``), as a nested YAML mapping does in a params file.
+    """
+    instance = config() if isinstance(config, type) else config
+    found: dict[str, Any] = {}
+    for f in dataclasses.fields(instance):  # type: ignore[arg-type]
+        value = getattr(instance, f.name)
+        if dataclasses.is_dataclass(value):
+            found.update(scalar_fields(value, f"{prefix}{f.name}."))
+        elif _is_parameter(value):
+            found[prefix + f.name] = value
+    return found
+
+
+def _coerce(name: str, default: object, raw: object) -> object:
+    try:
+        if isinstance(default, bool):
+            if not isinstance(raw, bool):
+                raise TypeError
+            return raw
+        if isinstance(default, tuple):
+            return tuple(float(x) for x in raw)  # type: ignore[union-attr]
+        if isinstance(default, int):
+            if isinstance(raw, float) and not raw.is_integer():
+                raise TypeError
+            return int(raw)  # type: ignore[call-overload]
+        if isinstance(default, float):
+            return float(raw)  # type: ignore[arg-type]
+        return str(raw)
+    except (TypeError, ValueError):
+        kind = type(default).__name__
+        raise ValueError(f"parameter {name} must be a {kind} like {default!r}, got {raw!r}") from None
+
+
+def _rebuild(instance: Any, typed: Mapping[str, object]) -> Any:
+    changes: dict[str, object] = {}
+    for f in dataclasses.fields(instance):
+        value = getattr(instance, f.name)
+        if dataclasses.is_dataclass(value):
+            inner = {k.partition(".")[2]: v for k, v in typed.items() if k.startswith(f.name + ".")}
+            if inner:
+                changes[f.name] = _rebuild(value, inner)
+        elif f.name in typed:
+            changes[f.name] = typed[f.name]
+    return dataclasses.replace(instance, **changes)  # runs the dataclass's own checks
+
+
+def from_parameters[Config](config: type[Config] | Config, values: Mapping[str, object], what: str) -> Config:
+    """The configuration with ``values`` (dotted names for nested ones), each converted to its
+    default's type; ValueError names an unknown or mistyped one."""
+    instance = config() if isinstance(config, type) else config
+    known = scalar_fields(instance)
     unknown = sorted(set(values) - set(known))
     if unknown:
         raise ValueError(f"unknown {what} parameters {unknown}")
-    typed: dict[str, object] = {}
-    for name, raw in values.items():
-        default = known[name]
-        try:
-            if isinstance(default, bool):
-                if not isinstance(raw, bool):
-                    raise TypeError
-                typed[name] = raw
-            elif isinstance(default, tuple):
-                typed[name] = tuple(float(x) for x in raw)  # type: ignore[union-attr]
-            elif isinstance(default, int):
-                if isinstance(raw, float) and not raw.is_integer():
-                    raise TypeError
-                typed[name] = int(raw)  # type: ignore[call-overload]
-            elif isinstance(default, float):
-                typed[name] = float(raw)  # type: ignore[arg-type]
-            else:
-                typed[name] = str(raw)
-        except (TypeError, ValueError):
-            kind = type(default).__name__
-            raise ValueError(f"parameter {name} must be a {kind} like {default!r}, got {raw!r}") from None
-    return cls(**typed)
+    return _rebuild(instance, {name: _coerce(name, known[name], raw) for name, raw in values.items()})
 
 
 def check_known(given: Iterable[str], declared: Iterable[str], node: str) -> None:

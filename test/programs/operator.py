@@ -18,16 +18,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import random
 import time
 
 import numpy as np
 import pinocchio as pin
 from _common import emit, ros_node
+from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
 from racoon_common.conversions import placement_of, seconds_of, stamp_of
 from racoon_msgs.msg import (
     CollisionStatus,
+    LinkStatus,
     MissionStatus,
     ServicerState,
     TargetState,
@@ -36,6 +39,26 @@ from racoon_msgs.msg import (
     Telemetry,
 )
 from racoon_obdh.telecommands import load_key, sign
+
+
+def fuzzed(rng: random.Random) -> dict:
+    """A random malformed telecommand: garbage names, huge or broken arguments, random tags."""
+    msg = Telecommand()
+    alphabet = "abcdefghijklmnopqrstuvwxyz_;:/\\ \t{}$é€\x00"
+    choice = rng.randrange(4)
+    msg.command = "".join(rng.choice(alphabet) for _ in range(rng.randrange(0, 300)))
+    if choice == 1:
+        msg.command = "start"
+        msg.arguments = ["x" * rng.randrange(257, 1000) + "=1"]
+    elif choice == 2:
+        msg.command = rng.choice(["abort", "start", "hard_stop"])
+        msg.arguments = [f"a{k}={k}" for k in range(rng.randrange(33, 200))]
+    elif choice == 3:
+        msg.command = "set_mode"
+        msg.arguments = ["mode"]  # not name=value
+    msg.time_tag = stamp_of(rng.uniform(0.0, 5.0))
+    msg.auth_tag = [rng.randrange(256) for _ in range(32)]
+    return {"tamper": "fuzz", "message": msg}
 
 
 def angle_deg(a: pin.SE3, b: pin.SE3) -> float:
@@ -50,12 +73,16 @@ def main() -> None:
     parser.add_argument("--until", default="state:complete", help="a trigger, as in the script")
     parser.add_argument("--linger", type=float, default=0.0, help="simulated seconds to watch after --until")
     parser.add_argument("--timeout", type=float, default=240.0, help="wall seconds")
+    parser.add_argument("--side", choices=["space", "ground"], default="space",
+                        help="space: the OBDH's own topics; ground: the relay's (/mcc/...)")  # fmt: skip
+    parser.add_argument("--fuzz", type=int, default=0, help="send this many random malformed telecommands first")
     args = parser.parse_args()
     key = load_key(args.key_file)
     steps = json.loads(args.script)
 
     with ros_node("racoon_test_operator", args.domain_id) as (node, executor):
-        publisher = node.create_publisher(Telecommand, "/obdh/telecommand", qos.telecommand())
+        prefix = "/obdh" if args.side == "space" else "/mcc"
+        publisher = node.create_publisher(Telecommand, f"{prefix}/telecommand", qos.telecommand())
         state = {"sub_state": "", "phase": "", "sim": 0.0, "acks": 0, "attached": False, "done_at": None,
                  "last_sent": 0.0}  # fmt: skip
         truth_by_stamp: dict[float, TargetState] = {}
@@ -83,6 +110,9 @@ def main() -> None:
             tamper = step.get("tamper")
             if tamper == "replay":
                 msg = sent[-1]
+            elif tamper == "fuzz":
+                msg = step["message"]
+                msg.sequence = len(sent) + 1
             else:
                 msg = Telecommand()
                 msg.sequence = len(sent) + 1
@@ -162,6 +192,8 @@ def main() -> None:
         def on_telemetry(frame: Telemetry) -> None:
             """Relative navigation's error: the capture point in the base frame, estimated vs true."""
             t = round(seconds_of(frame.header.stamp), 6)
+            if args.side == "ground":
+                emit("telemetry", stamp=t, sim_time=state["sim"], counter=frame.frame_counter)
             target, servicer = truth_by_stamp.get(t), servicer_by_stamp.get(t)
             if target is None or servicer is None or frame.target.attached or frame.target.pose_covariance[0] < 0:
                 return
@@ -170,14 +202,33 @@ def main() -> None:
             position = float(np.linalg.norm(estimate.translation - actual.translation))
             estimate_errors.append((t, position, angle_deg(estimate, actual)))
 
-        node.create_subscription(MissionStatus, "/obdh/mission_status", on_status, qos.status())
-        node.create_subscription(TelecommandAck, "/obdh/telecommand_ack", on_ack, qos.telecommand())
+        def on_clock(msg: Clock) -> None:
+            state["sim"] = max(state["sim"], seconds_of(msg.clock))
+
+        def on_telemetry_deadline(info: object) -> None:
+            emit("telemetry_deadline_missed", sim_time=state["sim"], total=info.total_count)
+
+        def on_link(msg: LinkStatus) -> None:
+            emit("link", up=msg.up, delay=msg.uplink_delay_s, next_change=msg.time_to_next_change_s,
+                 uplink_queue=msg.uplink_queue, sim_time=seconds_of(msg.header.stamp))  # fmt: skip
+
+        node.create_subscription(Clock, "/clock", on_clock, qos.clock())
+        node.create_subscription(LinkStatus, "/link/status", on_link, qos.status())
+        node.create_subscription(MissionStatus, f"{prefix}/mission_status", on_status, qos.status())
+        node.create_subscription(TelecommandAck, f"{prefix}/telecommand_ack", on_ack, qos.telecommand())
         node.create_subscription(TargetState, "/target/state", on_target, qos.state(0.01))
         node.create_subscription(ServicerState, "/servicer/state", on_servicer, qos.state(0.01))
         node.create_subscription(CollisionStatus, "/servicer/collisions", on_collisions, qos.state(0.01))
-        node.create_subscription(Telemetry, "/obdh/telemetry", on_telemetry, qos.telemetry(1.0))
+        events = qos.subscription_events(node.get_logger(), "telemetry", on_deadline_missed=on_telemetry_deadline)
+        node.create_subscription(Telemetry, f"{prefix}/telemetry", on_telemetry, qos.telemetry(1.0),
+                                 event_callbacks=events)  # fmt: skip
 
         deadline = time.monotonic() + args.timeout
+        while publisher.get_subscription_count() == 0 and args.fuzz and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        rng = random.Random(5)
+        for _ in range(args.fuzz):
+            send(fuzzed(rng))
         pending = list(steps)
         finished = False
         while time.monotonic() < deadline and not finished:

@@ -1,0 +1,259 @@
+"""The ``relay`` node: the GEO data-relay satellite, the only process in both DDS domains (DESIGN §2).
+
+Thin by design: a subscription per route of the topic map hands each message, with its serialised
+size, to the link model (racoon_relay.link); a delivery thread asks the model every millisecond
+what has arrived and publishes it on the other side. The relay forwards the very message objects it
+received: it holds no key and cannot forge or alter a telecommand. A telecommand the link cannot
+carry (queue full, or lost on every retransmission) is answered with ``NACK_LINK`` on the ground.
+
+Time. The link runs in simulated time: the space side's ``/clock``, extrapolated between ticks by
+the wall clock (at most one tick ahead, so that delivery is not held to the clock's 10 ms grain).
+``/clock`` is forwarded to the ground at once: a shared time base, as UTC is for a real mission,
+not a TM/TC path. ``time_source: wall`` runs the link on the wall clock instead (the benchmark).
+
+``/link/status`` (LinkStatus, transient local) is published on both sides once per simulated
+second and at every change: the relay's model of the link, which both ends would have from their
+contact plan.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from racoon_common import qos
+from racoon_common.conversions import seconds_of, stamp_of
+from racoon_common.domains import segment_domain
+from racoon_common.parameters import check_known, from_parameters, scalar_fields
+from racoon_msgs.msg import LinkStatus, TelecommandAck
+from racoon_relay.link import Link, LinkConfig
+from racoon_relay.topic_map import Route, TopicMap, load_topic_map
+
+
+def message_type(type_name: str) -> type:
+    package, _, name = type_name.split("/")
+    module = __import__(f"{package}.msg", fromlist=[name])
+    return getattr(module, name)
+
+
+def parse_outages(text: str) -> tuple[tuple[float, float], ...]:
+    """``"10:20, 35.5:40"`` → ((10, 20), (35.5, 40)); ValueError says what is wrong."""
+    windows = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        try:
+            start, end = (float(x) for x in part.split(":"))
+        except ValueError:
+            raise ValueError(f"outages: {part!r} is not start:end in simulated seconds") from None
+        windows.append((start, end))
+    return tuple(windows)
+
+
+@dataclass
+class Delivery:
+    route: Route
+    message: object
+
+
+class Relay:
+    """Two nodes, ``relay`` on the space domain (it holds the parameters) and ``relay_ground``, and the link."""
+
+    def __init__(self, ground: Node, space: Node) -> None:
+        self.ground, self.space = ground, space
+        loose = ParameterDescriptor(dynamic_typing=True)
+        defaults = scalar_fields(LinkConfig)
+        for name, value in defaults.items():
+            space.declare_parameter(name, list(value) if isinstance(value, tuple) else value, loose)
+        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415 — only a node needs it
+
+        default_map = f"{get_package_share_directory('racoon_relay')}/config/topics.yaml"
+        space.declare_parameter("topic_map_file", default_map)
+        space.declare_parameter("time_source", "sim")
+        space.declare_parameter("outages", "")
+        space.declare_parameter("status_period_s", 1.0)
+        space.declare_parameter("telemetry_deadline_s", 1.0)
+        check_known(space._parameter_overrides, space._parameters, "relay")  # rclpy keeps both privately
+        values = {name: space.get_parameter(name).value for name in defaults}
+        outages = parse_outages(str(space.get_parameter("outages").value))
+        self.config = from_parameters(LinkConfig(outages=outages), values, "relay")
+        self.time_source = str(space.get_parameter("time_source").value)
+        if self.time_source not in ("sim", "wall"):
+            raise ValueError(f"time_source must be sim or wall, got {self.time_source!r}")
+        self.status_period = float(space.get_parameter("status_period_s").value)
+        telemetry_deadline = float(space.get_parameter("telemetry_deadline_s").value)
+        if not (self.status_period > 0 and telemetry_deadline > 0):
+            raise ValueError("status_period_s and telemetry_deadline_s must be > 0")
+        self.topic_map: TopicMap = load_topic_map(str(space.get_parameter("topic_map_file").value))
+        self.link = Link(self.config)
+        self.lock = threading.Lock()  # the link model: subscription callbacks (two threads) and the delivery thread
+
+        def profile(kind: str):  # noqa: ANN202
+            return qos.telemetry(telemetry_deadline) if kind == "telemetry" else qos.profile(kind)
+
+        self.publishers: dict[tuple[bool, str], object] = {}
+        for route in self.topic_map.routes:
+            source, destination = (ground, space) if route.uplink else (space, ground)
+            msg_type = message_type(route.type_name)
+            source.create_subscription(msg_type, route.source, lambda msg, r=route: self.on_message(r, msg),
+                                       profile(route.qos))  # fmt: skip
+            self.publishers[(route.uplink, route.destination)] = destination.create_publisher(
+                msg_type, route.destination, profile(route.qos)
+            )
+        self.nack_pub = self.publishers.get((False, self.topic_map.relay_acks)) or ground.create_publisher(
+            TelecommandAck, self.topic_map.relay_acks, qos.telecommand()
+        )
+        self.status_pubs = [n.create_publisher(LinkStatus, "/link/status", qos.status()) for n in (ground, space)]
+        self.ground_clock = ground.create_publisher(Clock, "/clock", qos.clock())
+        space.create_subscription(Clock, "/clock", self.on_clock, qos.clock())
+        self.clock: tuple[float, float] | None = None  # (simulated, monotonic) at the last tick
+        self.tick = 0.01
+        self.wall_origin = time.monotonic()
+        self.last_up: bool | None = None
+        self.next_status = 0.0
+        self.stopping = threading.Event()
+        self.thread = threading.Thread(target=self.deliver_loop, name="relay-delivery", daemon=True)
+        self.thread.start()
+        mode = self.config.mode
+        delay = self.link.state.delay(0.0)
+        space.get_logger().info(
+            f"relay up: {mode} link, one-way delay {delay * 1000:.0f} ms at t=0, {len(self.topic_map.routes)} routes"
+        )
+
+    # --- time --------------------------------------------------------------------------------------
+
+    def on_clock(self, msg: Clock) -> None:
+        now = seconds_of(msg.clock)
+        if self.clock is not None and now > self.clock[0]:
+            self.tick = min(now - self.clock[0], 0.1)
+        self.clock = (now, time.monotonic())
+        self.ground_clock.publish(msg)
+
+    def now(self) -> float | None:
+        if self.time_source == "wall":
+            return time.monotonic() - self.wall_origin
+        if self.clock is None:
+            return None  # no simulated time yet: nothing moves
+        simulated, at = self.clock
+        return simulated + min(time.monotonic() - at, self.tick)
+
+    # --- the link --------------------------------------------------------------------------------
+
+    def on_message(self, route: Route, message: object) -> None:
+        now = self.now()
+        if now is None:
+            now = 0.0
+        size = len(serialize_message(message))
+        with self.lock:
+            channel = self.link.uplink if route.uplink else self.link.downlink
+            refusal = channel.offer(Delivery(route, message), size, route.kind, now)
+        if refusal is not None:
+            self.nack(refusal.payload.message, refusal.reason, now)
+
+    def nack(self, telecommand: object, reason: str, now: float) -> None:
+        ack = TelecommandAck()
+        ack.header.stamp = stamp_of(now)
+        ack.sequence = int(getattr(telecommand, "sequence", 0))
+        ack.command = str(getattr(telecommand, "command", ""))[:64]
+        ack.status = TelecommandAck.NACK_LINK
+        ack.reason = reason
+        ack.origin = "relay"
+        self.ground.get_logger().warning(f"telecommand {ack.sequence} {ack.command!r} not delivered: {reason}")
+        self.nack_pub.publish(ack)
+
+    def deliver_loop(self) -> None:
+        while not self.stopping.is_set():
+            time.sleep(0.001)
+            now = self.now()
+            if now is None:
+                continue
+            try:
+                self.deliver(now)
+            except Exception as error:  # a bad frame must not stop the relay
+                if self.stopping.is_set():
+                    return
+                self.space.get_logger().error(f"delivery failed at t={now:.3f} s: {error!r}")
+
+    def deliver(self, now: float) -> None:
+        with self.lock:
+            uplink, up_refused = self.link.uplink.advance(now)
+            downlink, _ = self.link.downlink.advance(now)
+            up = self.link.state.up(now)
+        for delivery in (*uplink, *downlink):
+            self.publishers[(delivery.route.uplink, delivery.route.destination)].publish(delivery.message)
+        for refusal in up_refused:
+            self.nack(refusal.payload.message, refusal.reason, now)
+        if up != self.last_up or now >= self.next_status:
+            if self.last_up is not None and up != self.last_up:
+                self.space.get_logger().warning(f"link {'up' if up else 'down'} at t={now:.2f} s")
+            self.last_up = up
+            self.next_status = now + self.status_period
+            self.publish_status(now, up)
+
+    def publish_status(self, now: float, up: bool) -> None:
+        state = self.link.state
+        msg = LinkStatus()
+        msg.header.stamp = stamp_of(now)
+        msg.up = up
+        msg.mode = self.config.mode
+        msg.uplink_delay_s = msg.downlink_delay_s = float(state.delay(now))
+        with self.lock:
+            msg.uplink_loss = self.link.uplink.loss_fraction
+            msg.downlink_loss = self.link.downlink.loss_fraction
+            msg.uplink_queue = self.link.uplink.queued
+            msg.downlink_queue = self.link.downlink.queued
+        change = state.next_change(now)
+        msg.time_to_next_change_s = -1.0 if change is None else float(change)
+        for publisher in self.status_pubs:
+            publisher.publish(msg)
+
+    def stop(self) -> None:
+        self.stopping.set()
+        self.thread.join(timeout=2.0)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    contexts = {segment: Context() for segment in ("ground", "space")}
+    for segment, context in contexts.items():
+        rclpy.init(args=args, context=context, domain_id=segment_domain(segment))
+    # One node per domain; the ground one has its own name so that the two loggers do not collide.
+    nodes = {segment: Node("relay" if segment == "space" else "relay_ground", context=context)
+             for segment, context in contexts.items()}  # fmt: skip
+    try:
+        relay = Relay(nodes["ground"], nodes["space"])
+    except (ValueError, TypeError) as error:
+        print(f"relay: bad configuration: {error}", file=sys.stderr)
+        for context in contexts.values():
+            rclpy.try_shutdown(context=context)
+        return 2
+    executors = {segment: SingleThreadedExecutor(context=contexts[segment]) for segment in contexts}
+    for segment, executor in executors.items():
+        executor.add_node(nodes[segment])
+
+    def spin_ground() -> None:
+        with contextlib.suppress(ExternalShutdownException):
+            executors["ground"].spin()
+
+    ground_thread = threading.Thread(target=spin_ground, name="relay-ground", daemon=True)
+    ground_thread.start()
+    try:
+        executors["space"].spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        relay.stop()
+        for segment, executor in executors.items():
+            executor.shutdown()
+            nodes[segment].destroy_node()
+            rclpy.try_shutdown(context=contexts[segment])
+    return 0

@@ -1,0 +1,156 @@
+"""The `relay` node as a real process between the ground and the space domain: delay, order, the only path, outages.
+
+The space end is test/programs/space_probe.py (a real-time /clock, telemetry at 10 Hz, and a log of
+the telecommands that arrive); the ground end is test/programs/operator.py on the ground domain.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from racoon_obdh.telecommands import load_key, sign, write_key
+from racoon_testing import ROOT, ManagedProcess, ProcessGroup, executable, start_space_segment
+
+pytestmark = pytest.mark.system
+
+RELAY = executable("racoon_relay", "relay")
+TICK = 0.01  # the probe's clock period: the relay's time resolution
+
+
+def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
+    arguments = [p for parameter in parameters for p in ("-p", parameter)]
+    relay = processes.start("relay", [str(RELAY), "--ros-args", *arguments])
+    relay.wait_for(lambda line: "relay up" in line, 30)
+    return relay
+
+
+def ground_operator(processes: ProcessGroup, key: Path, script: list[dict], until: str, side: str = "ground",
+                    name: str = "operator") -> ManagedProcess:  # fmt: skip
+    return processes.start(name, [
+        str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "test" / "programs" / "operator.py"),
+        "--domain-id", str(processes.lease.ground), "--key-file", str(key), "--script", json.dumps(script),
+        "--until", until, "--side", side, "--timeout", "60",
+    ])  # fmt: skip
+
+
+def events(process: ManagedProcess, kind: str) -> list[dict]:
+    return [e for e in process.events() if e["event"] == kind]
+
+
+@pytest.fixture
+def key(tmp_path: Path) -> Path:
+    path = tmp_path / "telecommand.key"
+    write_key(path)
+    return path
+
+
+def test_telecommands_arrive_after_the_delay_in_order_unaltered_and_telemetry_comes_down(
+    processes: ProcessGroup, key: Path
+) -> None:
+    start_relay(processes, "fixed_delay_s:=0.25", "uplink.jitter_s:=0.02")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "6")
+    script = [{"on": f"time:{1.0 + 0.1 * k:.1f}", "command": "start", "arguments": [f"n={k}"]} for k in range(10)]
+    operator = ground_operator(processes, key, script, until="time:4.0")
+    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    arrived = events(probe, "telecommand")
+    assert [e["sequence"] for e in arrived] == list(range(1, 11))  # all, in order
+    for e in arrived:
+        delay = e["sim_time"] - e["time_tag"]
+        # 0.25 s ± 0.02 jitter, + ~20 ms to send ~160 bytes at 64 kbit/s, + the clock's tick at each end
+        assert 0.23 - TICK <= delay <= 0.25 + 0.02 + 0.03 + 2 * TICK, e
+        tag = sign(load_key(key), e["sequence"], round(e["time_tag"] * 1e9), e["command"], e["arguments"])
+        assert bytes(e["tag"]) == tag  # the relay forwarded exactly what was signed
+    frames = events(operator, "telemetry")
+    assert len(frames) >= 25
+    latency = [f["sim_time"] - f["stamp"] for f in frames]
+    assert all(0.25 - TICK <= d <= 0.25 + 0.02 + 3 * TICK for d in latency), latency
+    links = events(operator, "link")
+    assert links and links[0]["up"] and links[0]["delay"] == pytest.approx(0.25)
+
+
+def test_nothing_crosses_but_the_mapped_topics(processes: ProcessGroup, key: Path) -> None:
+    start_relay(processes, "fixed_delay_s:=0.1")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "4")
+    # A ground publisher on the space side's own topic name: the relay does not map it, DDS domains keep it out.
+    intruder = ground_operator(processes, key, [{"on": "time:1.0", "command": "abort"}], until="time:2.5",
+                               side="space", name="intruder")  # fmt: skip
+    control = ground_operator(processes, key, [{"on": "time:1.5", "command": "start"}], until="time:2.5")
+    assert intruder.wait(90) == 0 and control.wait(90) == 0 and probe.wait(30) == 0
+    assert events(intruder, "sent")  # it did publish
+    assert [e["command"] for e in events(probe, "telecommand")] == ["start"]  # only the relayed one
+
+
+def test_an_outage_queues_telecommands_and_the_ground_sees_link_lost_within_a_second(
+    processes: ProcessGroup, key: Path
+) -> None:
+    start_relay(processes, "fixed_delay_s:=0.25", "outages:=3.0:5.0")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "8")
+    operator = ground_operator(processes, key, [{"on": "time:3.5", "command": "start"}], until="time:7.0")
+    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    (arrived,) = events(probe, "telecommand")  # queued through the outage, then delivered
+    assert 5.25 <= arrived["sim_time"] <= 5.25 + 0.03 + 2 * TICK
+    lost = events(operator, "telemetry_deadline_missed")
+    assert lost, operator.output[-2000:]
+    # The outage reaches the ground with the last frame sent before it (t ≈ 3.0 + 0.25 s); the
+    # telemetry deadline (1 s) then fires. The probe's clock runs at wall speed, so sim ≈ wall here.
+    assert 3.25 <= lost[0]["sim_time"] <= 3.25 + 1.0 + 0.3
+    frames = events(operator, "telemetry")
+    assert not [f for f in frames if 3.0 < f["stamp"] < 5.0]  # telemetry of the outage is gone
+    assert any(f["stamp"] > 5.0 for f in frames)  # and the link recovered by itself
+    ups = [(e["up"], e["sim_time"]) for e in events(operator, "link")]
+    down = next(t for up, t in ups if not up)
+    back = next(t for up, t in ups if up and t > down)
+    assert down == pytest.approx(3.0, abs=0.05) and back == pytest.approx(5.0, abs=0.05)
+
+
+def test_bad_relay_configuration_stops_it_with_a_clear_error(processes: ProcessGroup) -> None:
+    for parameter, message in (
+        ("mode:=laser", "link mode must be fixed or geometry"),
+        ("outages:=5:2", "an outage must end after it starts"),
+        ("uplink.bandwidth:=1.0", "unknown relay parameters ['uplink.bandwidth']"),
+        ("topic_map_file:=/nonexistent.yaml", "cannot read the topic map"),
+    ):
+        relay = processes.start("relay", [str(RELAY), "--ros-args", "-p", parameter])
+        assert relay.wait(30) == 2, relay.output
+        assert message in relay.output
+
+
+def test_end_to_end_only_valid_telecommands_reach_the_obdh_through_the_relay(
+    processes: ProcessGroup, key: Path
+) -> None:
+    """Forged, altered, replayed, expired, malformed and fuzzed telecommands from the ground: all refused."""
+    start_relay(processes, "fixed_delay_s:=0.25", "uplink.loss.model:=independent", "uplink.loss.probability:=0.1")
+    obdh = start_space_segment(processes, key, ("telecommand_max_age_s:=3.0",))
+    script = [
+        {"on": "start", "command": "start", "tamper": "forged"},
+        {"on": "after:0.3", "command": "set_mode", "arguments": ["mode=manual"], "tamper": "altered"},
+        {"on": "after:0.3", "command": "start", "tamper": "malformed"},
+        {"on": "after:0.3", "command": "launch_missiles"},
+        {"on": "time:5.0", "command": "abort", "tamper": "expired"},
+        {"on": "after:0.3", "command": "start"},  # the one valid command
+        {"on": "after:0.3", "command": "start", "tamper": "replay"},
+    ]
+    operator = processes.start("operator", [
+        str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "test" / "programs" / "operator.py"),
+        "--domain-id", str(processes.lease.ground), "--key-file", str(key), "--script", json.dumps(script),
+        "--until", "ack:37", "--linger", "1.0", "--side", "ground", "--fuzz", "30", "--timeout", "150",
+    ])  # fmt: skip
+    done = operator.wait_for_event("done", 180)
+    assert done["finished"], operator.output[-3000:] + obdh.output[-3000:]
+    acks: dict[int, dict] = {}
+    for ack in events(operator, "ack"):
+        acks.setdefault(ack["sequence"], ack)  # the replay's second answer has the same sequence
+    sent = events(operator, "sent")
+    assert len(sent) == 37 and set(acks) == {e["sequence"] for e in sent}  # every telecommand answered
+    valid = next(e["sequence"] for e in sent if e["tamper"] is None and e["command"] == "start")
+    refused = {n: a for n, a in acks.items() if n != valid}
+    assert all(a["status"] != 0 and a["reason"] for a in refused.values()), refused
+    assert acks[valid]["status"] == 0 and acks[valid]["origin"] == "obdh"
+    replays = [a for a in events(operator, "ack") if a["sequence"] == valid]
+    assert [a["status"] for a in replays] == [0, 3]  # accepted once, then NACK_REPLAY
+    statuses = [e for e in events(operator, "status") if e["count"] > 0]
+    assert [e["sub_state"] for e in statuses] == ["approach"]  # only the valid start acted
+    assert "refused" in obdh.output and "authentication tag does not verify" in obdh.output
