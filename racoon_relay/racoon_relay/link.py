@@ -240,6 +240,12 @@ class Channel:
         recent = self.counters.recent
         return sum(recent) / len(recent) if recent else 0.0
 
+    def next_transmission(self) -> float:
+        """Simulated time at which the head of the queue can be sent (math.inf if nothing waits)."""
+        if not self.waiting:
+            return math.inf
+        return max(self.free_at, self.waiting[0].ready_at, self.down_seen_at)
+
     def next_event(self) -> float:
         """Simulated time of the next arrival in flight (math.inf if none)."""
         return self.in_flight[0][0] if self.in_flight else math.inf

@@ -1,10 +1,11 @@
 """The ``relay`` node: the GEO data-relay satellite, the only process in both DDS domains (DESIGN §2).
 
 Thin by design: a subscription per route of the topic map hands each message, with its serialised
-size, to the link model (racoon_relay.link); a delivery thread asks the model every millisecond
-what has arrived and publishes it on the other side. The relay forwards the very message objects it
-received: it holds no key and cannot forge or alter a telecommand. A telecommand the link cannot
-carry (queue full, or lost on every retransmission) is answered with ``NACK_LINK`` on the ground.
+size, to the link model (racoon_relay.link); a delivery thread sleeps until the model's next
+arrival (woken early when a frame is offered) and publishes what has arrived on the other side.
+The relay forwards the very message objects it received: it holds no key and cannot forge or
+alter a telecommand. A telecommand the link cannot carry (queue full, or lost on every
+retransmission) is answered with ``NACK_LINK`` on the ground.
 
 Time. The link runs in simulated time: the space side's ``/clock``, extrapolated between ticks by
 the wall clock (at most one tick ahead, so that delivery is not held to the clock's 10 ms grain).
@@ -122,6 +123,7 @@ class Relay:
         self.last_up: bool | None = None
         self.next_status = 0.0
         self.stopping = threading.Event()
+        self.wake = threading.Event()  # set when a frame is offered: the delivery thread re-plans its sleep
         self.thread = threading.Thread(target=self.deliver_loop, name="relay-delivery", daemon=True)
         self.thread.start()
         mode = self.config.mode
@@ -157,6 +159,7 @@ class Relay:
         with self.lock:
             channel = self.link.uplink if route.uplink else self.link.downlink
             refusal = channel.offer(Delivery(route, message), size, route.kind, now)
+        self.wake.set()
         if refusal is not None:
             self.nack(refusal.payload.message, refusal.reason, now)
 
@@ -172,10 +175,12 @@ class Relay:
         self.nack_pub.publish(ack)
 
     def deliver_loop(self) -> None:
+        """Sleep until the next frame is due (or something is offered, or 10 ms pass), then deliver."""
         while not self.stopping.is_set():
-            time.sleep(0.001)
             now = self.now()
             if now is None:
+                self.wake.wait(0.01)
+                self.wake.clear()
                 continue
             try:
                 self.deliver(now)
@@ -183,6 +188,11 @@ class Relay:
                 if self.stopping.is_set():
                     return
                 self.space.get_logger().error(f"delivery failed at t={now:.3f} s: {error!r}")
+            with self.lock:
+                due = min(self.link.uplink.next_event(), self.link.downlink.next_event(),
+                          self.link.uplink.next_transmission(), self.link.downlink.next_transmission())  # fmt: skip
+            self.wake.wait(min(max(due - now, 0.0), 0.01))  # simulated ≈ wall seconds between ticks
+            self.wake.clear()
 
     def deliver(self, now: float) -> None:
         with self.lock:
