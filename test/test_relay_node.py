@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from racoon_obdh.telecommands import load_key, sign, write_key
-from racoon_testing import ROOT, ManagedProcess, ProcessGroup, executable, start_space_segment
+from racoon_relay.geometry import GeometryConfig, LinkGeometry
+from racoon_testing import CONFIG, ROOT, ManagedProcess, ProcessGroup, executable, start_space_segment
 
 pytestmark = pytest.mark.system
 
@@ -23,7 +24,9 @@ TICK = 0.01  # the probe's clock period: the relay's time resolution
 
 def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
     arguments = [p for parameter in parameters for p in ("-p", parameter)]
-    relay = processes.start("relay", [str(RELAY), "--ros-args", *arguments])
+    relay = processes.start(
+        "relay", [str(RELAY), "--ros-args", "--params-file", str(CONFIG / "relay.yaml"), *arguments]
+    )
     relay.wait_for(lambda line: "relay up" in line, 30)
     return relay
 
@@ -97,12 +100,13 @@ def test_an_outage_queues_telecommands_and_the_ground_sees_link_lost_within_a_se
     assert operator.wait(90) == 0 and probe.wait(30) == 0
     (arrived,) = events(probe, "telecommand")  # queued through the outage, then delivered
     assert 5.25 <= arrived["sim_time"] <= 5.25 + 0.03 + 2 * TICK
-    lost = events(operator, "telemetry_deadline_missed")
+    frames = events(operator, "telemetry")
+    # DDS starts a deadline at the match, so a slow start may miss one before the first frame: count from there.
+    lost = [e for e in events(operator, "telemetry_deadline_missed") if e["sim_time"] > frames[0]["sim_time"]]
     assert lost, operator.output[-2000:]
     # The outage reaches the ground with the last frame sent before it (t ≈ 3.0 + 0.25 s); the
     # telemetry deadline (1 s) then fires. The probe's clock runs at wall speed, so sim ≈ wall here.
     assert 3.25 <= lost[0]["sim_time"] <= 3.25 + 1.0 + 0.3
-    frames = events(operator, "telemetry")
     assert not [f for f in frames if 3.0 < f["stamp"] < 5.0]  # telemetry of the outage is gone
     assert any(f["stamp"] > 5.0 for f in frames)  # and the link recovered by itself
     ups = [(e["up"], e["sim_time"]) for e in events(operator, "link")]
@@ -159,3 +163,20 @@ def test_end_to_end_only_valid_telecommands_reach_the_obdh_through_the_relay(
     statuses = [e for e in events(operator, "status") if e["count"] > 0]
     assert [e["sub_state"] for e in statuses] == ["approach"]  # only the valid start acted
     assert "refused" in obdh.output and "authentication tag does not verify" in obdh.output
+
+
+def test_geometry_mode_reports_the_orbit_s_delay_and_next_window(processes: ProcessGroup, key: Path) -> None:
+    start_relay(processes, "mode:=geometry", "geometry.leo_phase_deg:=40.0")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "4")
+    operator = ground_operator(processes, key, [{"on": "time:1.0", "command": "start"}], until="time:3.0")
+    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    geometry = LinkGeometry(GeometryConfig(leo_phase_deg=40.0))
+    reports = events(operator, "link")
+    assert reports
+    for report in reports:
+        t = report["sim_time"]
+        assert report["delay"] == pytest.approx(geometry.one_way_delay(t), abs=1e-6)
+        assert report["up"] == geometry.up(t)
+        assert report["next_change"] == pytest.approx(geometry.next_change(t), abs=0.01)
+    (arrived,) = events(probe, "telecommand")
+    assert arrived["sim_time"] - arrived["time_tag"] == pytest.approx(geometry.one_way_delay(1.0), abs=0.03 + 2 * TICK)

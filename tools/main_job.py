@@ -1,6 +1,6 @@
 """``./racoon run``: the main job, the full capture mission (issue 9).
 
-The mission needs the dynamics, OBDH, relay and MCC nodes; the relay and MCC do not exist yet. Until they
+The mission needs the dynamics, OBDH, relay and MCC nodes; mission control (MCC) does not exist yet. Until they
 do, this says plainly what the lab can and cannot do, and exits non-zero: there is no fake mission.
 """
 
@@ -22,10 +22,11 @@ CAN = [
     "reproduce thesis ch. 4 (STR, DLS, collision avoidance): ./racoon repro str-dls-single (and others)",
     "fly the capture mission on the space segment: the dynamics and obdh nodes (racoon_obdh/README.md),\n"
     "    commanded by signed telecommands; test/test_obdh_node.py runs it end to end in lockstep",
+    "relay telecommands and telemetry through the simulated GEO link: ./racoon exec racoon_relay relay\n"
+    "    (racoon_relay/README.md; ./racoon bench relay)",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "relay telecommands and telemetry through the GEO link (racoon_relay, issue 7)",
     "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",
     "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
 ]
@@ -33,7 +34,7 @@ EXIT_NOT_AVAILABLE = 3
 
 
 def main() -> int:
-    print("RACOON: the whole lab cannot run yet; the relay and mission control are not built.\n")
+    print("RACOON: the whole lab cannot run yet; mission control and the bringup are not built.\n")
     print("What works today:")
     for line in CAN:
         print(f"  + {line}")

@@ -95,7 +95,7 @@ class Relay:
         telemetry_deadline = float(space.get_parameter("telemetry_deadline_s").value)
         if not (self.status_period > 0 and telemetry_deadline > 0):
             raise ValueError("status_period_s and telemetry_deadline_s must be > 0")
-        self.topic_map: TopicMap = load_topic_map(str(space.get_parameter("topic_map_file").value))
+        self.topic_map: TopicMap = load_topic_map(str(space.get_parameter("topic_map_file").value) or default_map)
         self.link = Link(self.config)
         self.lock = threading.Lock()  # the link model: subscription callbacks (two threads) and the delivery thread
 
