@@ -10,6 +10,12 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>racoon_msgs</exec_depend>
   <exec_depend>racoon_common</exec_depend>
+  <exec_depend>racoon_obdh</exec_depend>  <!-- the teleop argument format -->
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/config", ["config/joy_spacemouse.yaml", "config/joy_gamepad.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -16,5 +17,5 @@ setup(
     maintainer_email="racoon-dev@example.org",
     description="RACOON mission control: operator console, tele-operation and the Rerun dashboard.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["console = racoon_mcc.cli:main", "mcc = racoon_mcc.node:main"]},
 )

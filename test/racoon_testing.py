@@ -155,15 +155,28 @@ def executable(package: str, name: str) -> Path:
     return ROOT / "install" / package / "lib" / package / name
 
 
-def start_space_segment(processes: ProcessGroup, key: Path, obdh_parameters: Sequence[str] = ()) -> ManagedProcess:
-    """The dynamics (lockstep) and the OBDH with the lab's configuration and the given key; returns the OBDH."""
+def start_space_segment(processes: ProcessGroup, key: Path, obdh_parameters: Sequence[str] = (),
+                        pacing: str = "lockstep") -> ManagedProcess:  # fmt: skip
+    """The dynamics and the OBDH with the lab's configuration and the given key; returns the OBDH.
+
+    In lockstep the dynamics never advances without the OBDH's command, so the run is deterministic.
+    """
     processes.start("dynamics", [
         str(executable("racoon_dynamics", "dynamics")), "--ros-args", "--params-file", str(CONFIG / "dynamics.yaml"),
-        "-p", "pacing:=lockstep",
-        "-p", "lockstep_timeout_s:=5.0",  # never advance without the OBDH: the run stays deterministic
+        "-p", f"pacing:={pacing}", "-p", "lockstep_timeout_s:=5.0",
     ])  # fmt: skip
     parameters = [p for name in obdh_parameters for p in ("-p", name)]
     return processes.start("obdh", [
         str(executable("racoon_obdh", "obdh")), "--ros-args", "--params-file", str(CONFIG / "obdh.yaml"),
         "-p", f"key_file:={key}", *parameters,
     ])  # fmt: skip
+
+
+def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
+    """The relay with the lab's configuration (``name:=value`` overrides), once it is up."""
+    arguments = [p for parameter in parameters for p in ("-p", parameter)]
+    relay = processes.start("relay", [
+        str(executable("racoon_relay", "relay")), "--ros-args", "--params-file", str(CONFIG / "relay.yaml"), *arguments,
+    ])  # fmt: skip
+    relay.wait_for(lambda line: "relay up" in line, 30)
+    return relay

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from racoon_obdh.telecommands import write_key
+from racoon_common.telecommand_auth import write_key
 from racoon_testing import ROOT, ProcessGroup, executable
 
 pytestmark = pytest.mark.system

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from racoon_obdh.telecommands import write_key
+from racoon_common.telecommand_auth import write_key
 from racoon_testing import ManagedProcess, ProcessGroup, executable, start_space_segment
 
 pytestmark = pytest.mark.system

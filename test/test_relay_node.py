@@ -12,23 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from racoon_obdh.telecommands import load_key, sign, write_key
+from racoon_common.telecommand_auth import load_key, sign, write_key
 from racoon_relay.geometry import GeometryConfig, LinkGeometry
-from racoon_testing import CONFIG, ROOT, ManagedProcess, ProcessGroup, executable, start_space_segment
+from racoon_testing import ROOT, ManagedProcess, ProcessGroup, executable, start_relay, start_space_segment
 
 pytestmark = pytest.mark.system
 
 RELAY = executable("racoon_relay", "relay")
 TICK = 0.01  # the probe's clock period: the relay's time resolution
-
-
-def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
-    arguments = [p for parameter in parameters for p in ("-p", parameter)]
-    relay = processes.start(
-        "relay", [str(RELAY), "--ros-args", "--params-file", str(CONFIG / "relay.yaml"), *arguments]
-    )
-    relay.wait_for(lambda line: "relay up" in line, 30)
-    return relay
 
 
 def ground_operator(processes: ProcessGroup, key: Path, script: list[dict], until: str, side: str = "ground",

@@ -11,7 +11,11 @@ from geometry_msgs.msg import Point, Pose, Twist
 
 
 def stamp_of(seconds: float) -> Time:
-    nanoseconds = round(seconds * 1e9)
+    return stamp_of_nanoseconds(round(seconds * 1e9))
+
+
+def stamp_of_nanoseconds(nanoseconds: int) -> Time:
+    """Exact (a signed time tag must survive the round trip to the nanosecond)."""
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 

@@ -53,6 +53,7 @@ from racoon_common.conversions import (
 )
 from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known, from_parameters, scalar_fields
+from racoon_common.telecommand_auth import load_key
 from racoon_dynamics.models import load_servicer, load_target
 from racoon_msgs.msg import (
     ControllerStatus,
@@ -163,7 +164,7 @@ class ObdhNode(Node):
         key_file = str(self.get_parameter("key_file").value)
         if not key_file:
             raise ValueError("parameter key_file must name the telecommand key file (see racoon_obdh/README.md)")
-        key = telecommands.load_key(key_file)
+        key = load_key(key_file)
         self.verifier = telecommands.TelecommandVerifier(
             key,
             max_age_s=float(self.get_parameter("telecommand_max_age_s").value),

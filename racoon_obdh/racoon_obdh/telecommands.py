@@ -7,74 +7,21 @@ A telecommand (racoon_msgs/Telecommand) is signed on the ground over a canonical
 the replay window (replay), then hands the command to the AMM, which may still refuse it in the
 current state. Every outcome is one of racoon_msgs/TelecommandAck's codes with a reason.
 
-Keys live in files named by a parameter, never in the repository: ``load_key`` reads one (hex or
-raw bytes, at least 16 bytes) and refuses a world-readable file.
+Signing, the canonical encoding and key files are in racoon_common.telecommand_auth (the ground
+signs with the same code).
 """
 
 from __future__ import annotations
 
-import hashlib
 import hmac
-import os
-import stat
-import struct
 from dataclasses import dataclass, field
-from pathlib import Path
+
+from racoon_common.telecommand_auth import TAG_BYTES, sign
 
 ACCEPTED, NACK_MALFORMED, NACK_AUTH, NACK_REPLAY, NACK_EXPIRED, NACK_STATE, NACK_UNKNOWN, NACK_LINK = range(8)
 MAX_COMMAND_BYTES = 64
 MAX_ARGUMENT_BYTES = 256
 MAX_ARGUMENTS = 32
-TAG_BYTES = 32
-DOMAIN_SEPARATION = b"RACOON-TC-v1"
-
-
-class TelecommandKeyError(ValueError):
-    """A key file that cannot be used (missing, too short, readable by others)."""
-
-
-def load_key(path: str | Path) -> bytes:
-    path = Path(path)
-    try:
-        mode = path.stat().st_mode
-        raw = path.read_bytes().strip()
-    except OSError as error:
-        raise TelecommandKeyError(f"cannot read the telecommand key file {path}: {error.strerror}") from None
-    if mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise TelecommandKeyError(
-            f"telecommand key file {path} is readable by others (mode {oct(mode & 0o777)}): chmod 600 it"
-        )
-    try:
-        key = bytes.fromhex(raw.decode("ascii"))
-    except (UnicodeDecodeError, ValueError):
-        key = raw
-    if len(key) < 16:
-        raise TelecommandKeyError(f"telecommand key in {path} has {len(key)} bytes; at least 16 are needed")
-    return key
-
-
-def write_key(path: str | Path, key: bytes | None = None) -> bytes:
-    """Create a key file (mode 600) with a fresh random key unless one is given."""
-    key = os.urandom(32) if key is None else key
-    path = Path(path)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w") as handle:
-        handle.write(key.hex() + "\n")
-    return key
-
-
-def canonical_encoding(sequence: int, time_tag_ns: int, command: str, arguments: list[str]) -> bytes:
-    """Length-prefixed fields, so that no two different telecommands encode the same."""
-    parts = [DOMAIN_SEPARATION, struct.pack(">QQ", sequence, time_tag_ns)]
-    for text in [command, *arguments]:
-        data = text.encode("utf-8")
-        parts.append(struct.pack(">I", len(data)) + data)
-    parts.append(struct.pack(">I", len(arguments)))
-    return b"".join(parts)
-
-
-def sign(key: bytes, sequence: int, time_tag_ns: int, command: str, arguments: list[str]) -> bytes:
-    return hmac.new(key, canonical_encoding(sequence, time_tag_ns, command, arguments), hashlib.sha256).digest()
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from racoon_common import telecommand_auth as auth
 from racoon_obdh import telecommands as tc
 
 KEY = bytes(range(32))
@@ -15,7 +16,7 @@ NOW = 100.0
 def signed(sequence=1, command="start", arguments=None, time_s=NOW - 0.3, key=KEY):
     arguments = arguments or []
     time_ns = round(time_s * 1e9)
-    return sequence, time_ns, command, arguments, tc.sign(key, sequence, time_ns, command, arguments)
+    return sequence, time_ns, command, arguments, auth.sign(key, sequence, time_ns, command, arguments)
 
 
 def test_a_signed_command_verifies_once() -> None:
@@ -69,8 +70,8 @@ def test_a_short_tag_is_malformed() -> None:
 
 
 def test_the_encoding_is_unambiguous() -> None:
-    assert tc.canonical_encoding(1, 2, "ab", ["c=d"]) != tc.canonical_encoding(1, 2, "a", ["bc=d"])
-    assert tc.canonical_encoding(1, 2, "a", []) != tc.canonical_encoding(1, 2, "a", [""])
+    assert auth.canonical_encoding(1, 2, "ab", ["c=d"]) != auth.canonical_encoding(1, 2, "a", ["bc=d"])
+    assert auth.canonical_encoding(1, 2, "a", []) != auth.canonical_encoding(1, 2, "a", [""])
 
 
 @settings(max_examples=300, deadline=None)
@@ -89,14 +90,14 @@ def test_fuzzed_telecommands_never_crash_and_are_never_accepted(sequence, time_n
 
 def test_key_files(tmp_path) -> None:
     path = tmp_path / "tc.key"
-    key = tc.write_key(path)
-    assert tc.load_key(path) == key and (path.stat().st_mode & 0o777) == 0o600
+    key = auth.write_key(path)
+    assert auth.load_key(path) == key and (path.stat().st_mode & 0o777) == 0o600
     path.chmod(0o644)
-    with pytest.raises(tc.TelecommandKeyError, match="readable by others"):
-        tc.load_key(path)
+    with pytest.raises(auth.TelecommandKeyError, match="readable by others"):
+        auth.load_key(path)
     short = tmp_path / "short.key"
-    tc.write_key(short, b"abc")
-    with pytest.raises(tc.TelecommandKeyError, match="at least 16"):
-        tc.load_key(short)
-    with pytest.raises(tc.TelecommandKeyError, match="cannot read"):
-        tc.load_key(tmp_path / "missing.key")
+    auth.write_key(short, b"abc")
+    with pytest.raises(auth.TelecommandKeyError, match="at least 16"):
+        auth.load_key(short)
+    with pytest.raises(auth.TelecommandKeyError, match="cannot read"):
+        auth.load_key(tmp_path / "missing.key")

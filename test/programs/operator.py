@@ -28,6 +28,7 @@ from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
 from racoon_common.conversions import placement_of, seconds_of, stamp_of
+from racoon_common.telecommand_auth import load_key, sign
 from racoon_msgs.msg import (
     CollisionStatus,
     LinkStatus,
@@ -38,7 +39,6 @@ from racoon_msgs.msg import (
     TelecommandAck,
     Telemetry,
 )
-from racoon_obdh.telecommands import load_key, sign
 
 
 def fuzzed(rng: random.Random) -> dict:

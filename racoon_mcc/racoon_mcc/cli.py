@@ -1,0 +1,170 @@
+"""``./racoon mcc VERB``: the operator console on the ground domain, one command per call.
+
+    ./racoon mcc start | soft-stop | resume | hard-stop | abort | grasp     [--key FILE]
+    ./racoon mcc mode manual|autonomous
+    ./racoon mcc teleop --linear 0,0,0.02 [--angular 0,0,0] [--frame tool] [--duration 0.5]
+    ./racoon mcc status [--wait close_in] [--timeout 60]
+
+A command is signed with the key (``--key``, or ``RACOON_TC_KEY``), tagged with the on-board time
+(the ``/clock`` the relay forwards), sent on ``/mcc/telecommand`` and answered by its ack or nack
+through the relay; the console prints the ack, the mission phase and the link. Exit codes: 0
+accepted, 1 refused (nack), 2 bad usage or configuration, 3 no answer in time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from racoon_common import qos
+from racoon_common.conversions import seconds_of, stamp_of_nanoseconds
+from racoon_common.domains import segment_domain
+from racoon_common.telecommand_auth import TelecommandKeyError
+from racoon_mcc.console import COMMANDS, Console, describe_ack
+from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck
+from racoon_obdh.teleop import TeleopError, parse_teleop
+
+EXIT_ACCEPTED, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 3
+
+
+def parser() -> argparse.ArgumentParser:
+    root = argparse.ArgumentParser(prog="./racoon mcc", description="RACOON operator console (ground segment)")
+    root.add_argument("verb", choices=[*COMMANDS, "status"])
+    root.add_argument("value", nargs="?", help="mode: manual | autonomous")
+    root.add_argument("--key", default=os.environ.get("RACOON_TC_KEY", ""), help="telecommand key file")
+    root.add_argument("--timeout", type=float, default=15.0, help="wall seconds to wait for the answer")
+    root.add_argument("--wait", default="", help="status: wait until the AMM state contains this")
+    root.add_argument("--linear", default="0,0,0", help="teleop: tool linear velocity vx,vy,vz [m/s]")
+    root.add_argument("--angular", default="0,0,0", help="teleop: angular velocity wx,wy,wz [rad/s]")
+    root.add_argument("--frame", default="tool", help="teleop: tool | world")
+    root.add_argument("--duration", default="0.5", help="teleop: seconds the twist holds")
+    return root
+
+
+def arguments_of(args: argparse.Namespace) -> list[str]:
+    if args.verb == "mode":
+        if args.value not in ("manual", "autonomous"):
+            raise ValueError("mode needs manual or autonomous")
+        return [f"mode={args.value}"]
+    if args.verb == "teleop":
+        raw = {"linear": args.linear, "angular": args.angular, "frame": args.frame, "duration": args.duration}
+        return parse_teleop(raw).arguments()  # the limits checked here too, before the uplink
+    return []
+
+
+class Session:
+    """A ground node that watches the mission status, the link and the acks."""
+
+    def __init__(self, context: Context) -> None:
+        self.node = Node("mcc_console", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.clock: float | None = None
+        self.status: MissionStatus | None = None
+        self.link: LinkStatus | None = None
+        self.acks: list[TelecommandAck] = []
+        self.node.create_subscription(Clock, "/clock", self.on_clock, qos.clock())
+        self.node.create_subscription(MissionStatus, "/mcc/mission_status", self.on_status, qos.status())
+        self.node.create_subscription(LinkStatus, "/link/status", self.on_link, qos.status())
+        self.node.create_subscription(TelecommandAck, "/mcc/telecommand_ack", self.acks.append, qos.telecommand())
+        self.publisher = self.node.create_publisher(Telecommand, "/mcc/telecommand", qos.telecommand())
+
+    def on_clock(self, msg: Clock) -> None:
+        self.clock = seconds_of(msg.clock)
+
+    def on_status(self, msg: MissionStatus) -> None:
+        if self.status is None or msg.transition_count >= self.status.transition_count:
+            self.status = msg
+
+    def on_link(self, msg: LinkStatus) -> None:
+        self.link = msg
+
+    def spin_until(self, done: object, deadline: float) -> bool:
+        while time.monotonic() < deadline:
+            if done():  # type: ignore[operator]
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(done())  # type: ignore[operator]
+
+    def state(self) -> str:
+        if self.status is None:
+            return "unknown (no mission status received yet)"
+        s = self.status
+        name = ".".join(filter(None, (s.phase, s.sub_state)))
+        mode = "manual" if s.mode == MissionStatus.MODE_MANUAL else "autonomous"
+        return f"{name} (mode {mode}) — {s.reason}"
+
+    def link_text(self) -> str:
+        if self.link is None:
+            return "unknown (no link status received yet)"
+        state = "up" if self.link.up else "DOWN"
+        change = self.link.time_to_next_change_s
+        window = "" if change < 0 else f", next change in {change:.0f} s"
+        return f"{state}, one-way delay {self.link.uplink_delay_s * 1000:.0f} ms{window}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        arguments = [] if args.verb == "status" else arguments_of(args)
+        console = None if args.verb == "status" else Console(args.key)
+    except (ValueError, TeleopError, TelecommandKeyError) as error:
+        print(f"mcc: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    context = Context()
+    rclpy.init(context=context, domain_id=segment_domain("ground"))
+    session = Session(context)
+    try:
+        return run(session, console, args, arguments)
+    finally:
+        session.executor.shutdown()
+        session.node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def run(session: Session, console: Console | None, args: argparse.Namespace, arguments: list[str]) -> int:
+    deadline = time.monotonic() + args.timeout
+    if not session.spin_until(lambda: session.clock is not None, deadline):
+        print("mcc: no /clock on the ground domain within the timeout: is the relay running?", file=sys.stderr)
+        return EXIT_NO_ANSWER
+    if console is None:  # status
+        wanted = args.wait
+        reached = session.spin_until(
+            lambda: session.status is not None and (not wanted or wanted in session.state().split(" ")[0]), deadline
+        )
+        print(f"phase: {session.state()}\nlink:  {session.link_text()}")
+        return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
+    if not session.spin_until(lambda: session.publisher.get_subscription_count() > 0, deadline):
+        print("mcc: nothing subscribes /mcc/telecommand on the ground domain: is the relay running?", file=sys.stderr)
+        return EXIT_NO_ANSWER
+    signed = console.telecommand(COMMANDS[args.verb], arguments, session.clock or 0.0)
+    msg = Telecommand(sequence=signed.sequence, source=console.source, key_id=console.key_id, command=signed.command)
+    msg.time_tag = stamp_of_nanoseconds(signed.time_tag_ns)
+    msg.arguments = list(signed.arguments)
+    msg.auth_tag = list(signed.tag)
+    session.publisher.publish(msg)
+    print(
+        f"sent telecommand {signed.sequence} {signed.command!r} {' '.join(signed.arguments)} at t={session.clock:.2f} s"
+    )
+    answered = session.spin_until(lambda: any(a.sequence == signed.sequence for a in session.acks), deadline)
+    if not answered:
+        print(f"mcc: no answer to telecommand {signed.sequence} within {args.timeout:g} s", file=sys.stderr)
+        return EXIT_NO_ANSWER
+    ack = next(a for a in session.acks if a.sequence == signed.sequence)
+    session.spin_until(lambda: False, time.monotonic() + 0.3)  # the transition's status follows the ack
+    print(describe_ack(ack.sequence, ack.command, ack.status, ack.reason, ack.origin))
+    print(f"phase: {session.state()}\nlink:  {session.link_text()}")
+    return EXIT_ACCEPTED if ack.status == TelecommandAck.ACCEPTED else EXIT_REFUSED
+
+
+if __name__ == "__main__":
+    sys.exit(main())
