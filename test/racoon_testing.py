@@ -166,10 +166,12 @@ def start_space_segment(processes: ProcessGroup, key: Path, obdh_parameters: Seq
         "-p", f"pacing:={pacing}", "-p", "lockstep_timeout_s:=5.0",
     ])  # fmt: skip
     parameters = [p for name in obdh_parameters for p in ("-p", name)]
-    return processes.start("obdh", [
+    obdh = processes.start("obdh", [
         str(executable("racoon_obdh", "obdh")), "--ros-args", "--params-file", str(CONFIG / "obdh.yaml"),
         "-p", f"key_file:={key}", *parameters,
     ])  # fmt: skip
+    obdh.wait_for(lambda line: "obdh up" in line, 60)
+    return obdh
 
 
 def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
@@ -180,3 +182,8 @@ def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
     ])  # fmt: skip
     relay.wait_for(lambda line: "relay up" in line, 30)
     return relay
+
+
+def wait_for_uplink(relay: ManagedProcess) -> None:
+    """Until the relay sees the OBDH's telecommand subscriber (else it nacks telecommands: nobody to take them)."""
+    relay.wait_for(lambda line: "route to space /obdh/telecommand: subscribed" in line, 30)

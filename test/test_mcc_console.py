@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from racoon_common.telecommand_auth import write_key
-from racoon_testing import ProcessGroup, start_relay, start_space_segment
+from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
 
 pytestmark = pytest.mark.system
 
@@ -22,7 +25,7 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     key = tmp_path / "telecommand.key"
     write_key(key)
     start_space_segment(processes, key)
-    start_relay(processes)
+    wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output
     assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations.approach" in output
@@ -49,3 +52,65 @@ def test_console_usage_errors_are_clear(processes: ProcessGroup, tmp_path: Path)
     assert code == 2 and "exceeds the manual-mode limit" in output
     code, output = console(processes, key, "start", timeout=2)  # no relay, no clock
     assert code == 3 and "no /clock on the ground domain" in output
+
+
+def joystick(processes: ProcessGroup, *strokes: dict) -> list[dict]:
+    joy = processes.program("joy", "--domain-id", str(processes.lease.ground), "--script", json.dumps(list(strokes)))
+    assert joy.wait(60) == 0, joy.output
+    return joy.events()
+
+
+def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    key = tmp_path / "telecommand.key"
+    write_key(key)
+    # Lockstep keeps the run deterministic on this 2-core machine; the joystick's strokes are timed in
+    # wall seconds, so what they should do is reckoned from the simulated time each one spanned.
+    start_space_segment(processes, key)
+    wait_for_uplink(start_relay(processes))
+    mcc = processes.start("mcc", [str(executable("racoon_mcc", "mcc")), "--ros-args", "-p", f"key_file:={key}"])
+    mcc.wait_for(lambda line: "mcc up" in line, 30)
+    observer = processes.program(
+        "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", "[]",
+        "--until", "time:100000", "--timeout", "300", "--sample-period", "0.05",
+    )  # fmt: skip
+    # Before the mission (and in autonomous mode) the OBDH refuses the operator's twist.
+    joystick(processes, {"at": 0.2, "axes": [0, 0, -1, 0, 0, 0], "for": 0.6})
+    mcc.wait_for(lambda line: "'teleop': NACK_STATE (obdh)" in line and "station_keeping" in line, 10)
+    code, output = console(processes, key, "start")
+    assert code == 0, output
+    assert console(processes, key, "status", "--wait", "align", timeout=120)[0] == 0
+    code, output = console(processes, key, "mode", "manual")  # while the arm still aligns, well off the target
+    assert code == 0, output
+    back = joystick(processes, {"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "zero"})
+    cut = joystick(processes, {"at": 1.5, "axes": [0, 0, -1, 0, 0, 0], "for": 0.6, "then": "silence"})
+    time.sleep(3.0)
+    observer.stop()
+    samples = [e for e in observer.events() if e["event"] == "sample"]
+
+    def tool_at(t: float) -> dict:
+        return min(samples, key=lambda s: abs(s["sim_time"] - t))
+
+    def speed_around(t: float) -> float:
+        a, b = tool_at(t - 0.25), tool_at(t + 0.25)
+        return float(np.linalg.norm(np.subtract(b["tool_position"], a["tool_position"]))) / 0.5
+
+    # Stroke 1: full deflection back along the tool's z: 0.03 m/s for as long as the stick was held.
+    start, release, end = (next(e["sim_time"] for e in back if e["event"] == kind)
+                           for kind in ("stroke_start", "stroke_release", "stroke_end"))  # fmt: skip
+    before, after = tool_at(start), tool_at(end + 1.0)
+    moved = np.subtract(after["tool_position"], before["tool_position"])
+    axis = np.array(before["tool_z"])
+    along = float(moved @ axis)
+    expected = -0.03 * (release - start)
+    assert 1.35 * expected <= along <= 0.65 * expected, (moved, axis, expected)
+    assert float(np.linalg.norm(moved - along * axis)) < 0.01  # in that direction, little else
+    assert speed_around(end + 1.5) < 0.003  # the stick sprang back: the arm stopped
+    # Stroke 2: the Joy stream stops mid-stroke; the dead man (0.5 s) and the link (0.27 s) later it stands still.
+    first = next(e["sim_time"] for e in cut if e["event"] == "stroke_start")
+    last = next(e["sim_time"] for e in cut if e["event"] == "stroke_end")
+    stopped = last + 0.5 + 0.27 + 0.8  # dead man, uplink, and the arm's own settling
+    travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
+    assert travel > 0.01, mcc.output[-3000:]  # it moved (0.03 m/s for 0.6 s, plus the dead man's 0.5 s)
+    assert speed_around(stopped) < 0.003

@@ -14,7 +14,15 @@ import pytest
 
 from racoon_common.telecommand_auth import load_key, sign, write_key
 from racoon_relay.geometry import GeometryConfig, LinkGeometry
-from racoon_testing import ROOT, ManagedProcess, ProcessGroup, executable, start_relay, start_space_segment
+from racoon_testing import (
+    ROOT,
+    ManagedProcess,
+    ProcessGroup,
+    executable,
+    start_relay,
+    start_space_segment,
+    wait_for_uplink,
+)
 
 pytestmark = pytest.mark.system
 
@@ -122,8 +130,11 @@ def test_end_to_end_only_valid_telecommands_reach_the_obdh_through_the_relay(
     processes: ProcessGroup, key: Path
 ) -> None:
     """Forged, altered, replayed, expired, malformed and fuzzed telecommands from the ground: all refused."""
-    start_relay(processes, "fixed_delay_s:=0.25", "uplink.loss.model:=independent", "uplink.loss.probability:=0.1")
+    relay = start_relay(
+        processes, "fixed_delay_s:=0.25", "uplink.loss.model:=independent", "uplink.loss.probability:=0.1"
+    )
     obdh = start_space_segment(processes, key, ("telecommand_max_age_s:=3.0",))
+    wait_for_uplink(relay)
     script = [
         {"on": "start", "command": "start", "tamper": "forged"},
         {"on": "after:0.3", "command": "set_mode", "arguments": ["mode=manual"], "tamper": "altered"},

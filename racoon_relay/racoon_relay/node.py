@@ -121,6 +121,7 @@ class Relay:
         self.tick = 0.01
         self.wall_origin = time.monotonic()
         self.last_up: bool | None = None
+        self.matched: dict[tuple[bool, str], bool] = {}
         self.next_status = 0.0
         self.stopping = threading.Event()
         self.wake = threading.Event()  # set when a frame is offered: the delivery thread re-plans its sleep
@@ -200,15 +201,31 @@ class Relay:
             downlink, _ = self.link.downlink.advance(now)
             up = self.link.state.up(now)
         for delivery in (*uplink, *downlink):
-            self.publishers[(delivery.route.uplink, delivery.route.destination)].publish(delivery.message)
+            publisher = self.publishers[(delivery.route.uplink, delivery.route.destination)]
+            if delivery.route.kind == "telecommand" and publisher.get_subscription_count() == 0:
+                # Volatile QoS: with nobody listening it would vanish. Say so instead.
+                self.nack(delivery.message, f"nothing on the space side subscribes {delivery.route.destination}", now)
+                continue
+            publisher.publish(delivery.message)
         for refusal in up_refused:
             self.nack(refusal.payload.message, refusal.reason, now)
+        self.watch_routes()
         if up != self.last_up or now >= self.next_status:
             if self.last_up is not None and up != self.last_up:
                 self.space.get_logger().warning(f"link {'up' if up else 'down'} at t={now:.2f} s")
             self.last_up = up
             self.next_status = now + self.status_period
             self.publish_status(now, up)
+
+    def watch_routes(self) -> None:
+        """Log when a route's far side gains or loses its subscribers (a lab's readiness check reads it)."""
+        for (uplink, topic), publisher in self.publishers.items():
+            matched = publisher.get_subscription_count() > 0
+            if matched != self.matched.get((uplink, topic), False):
+                self.matched[(uplink, topic)] = matched
+                side = "space" if uplink else "ground"
+                text = f"route to {side} {topic}: {'subscribed' if matched else 'no subscriber'}"
+                (self.space.get_logger().info if matched else self.space.get_logger().warning)(text)
 
     def publish_status(self, now: float, up: bool) -> None:
         state = self.link.state

@@ -8,7 +8,7 @@ key), ``altered`` (argument changed after signing), ``replay`` (the previous mes
 ``expired`` (a time tag 100 s old, or 0), ``future`` (50 s ahead), ``malformed`` (a 31-byte tag).
 
 Reports JSON lines: every MissionStatus and ack; the truth at the grasp (the last state before the
-target is attached); samples every 0.5 s of simulated time (target rate, closest distance,
+target is attached); samples every ``--sample-period`` of simulated time (target rate, closest distance,
 saturation); the relative-navigation error of the telemetry's target estimate against the truth.
 Exits when ``--until`` holds (plus ``--linger`` simulated seconds) or at ``--timeout``.
 """
@@ -75,6 +75,7 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=240.0, help="wall seconds")
     parser.add_argument("--side", choices=["space", "ground"], default="space",
                         help="space: the OBDH's own topics; ground: the relay's (/mcc/...)")  # fmt: skip
+    parser.add_argument("--sample-period", type=float, default=0.5, help="simulated seconds between samples")
     parser.add_argument("--fuzz", type=int, default=0, help="send this many random malformed telecommands first")
     args = parser.parse_args()
     key = load_key(args.key_file)
@@ -174,12 +175,14 @@ def main() -> None:
             last_servicer[:] = [msg]
             target = truth_by_stamp.get(round(t, 6))
             if t >= samples["next"] and target is not None:
-                samples["next"] = t + 0.5
+                samples["next"] = t + args.sample_period
+                tool = placement_of(msg.end_effector_pose)
                 w = target.twist.angular
                 emit("sample", sim_time=t, target_rate_deg_s=math.degrees(math.sqrt(w.x**2 + w.y**2 + w.z**2)),
                      min_distance=samples["min_distance"], saturated=samples["saturated"],
                      contacts=samples["contacts"], attached=bool(msg.target_attached), gripper=msg.gripper,
-                     joint_position=list(msg.joint_position))  # fmt: skip
+                     joint_position=list(msg.joint_position), tool_position=tool.translation.tolist(),
+                     tool_z=tool.rotation[:, 2].tolist())  # fmt: skip
 
         def on_collisions(msg: CollisionStatus) -> None:
             # Arm and gripper against the target's bodies (the servicer's own bus is a separate guard).

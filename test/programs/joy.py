@@ -1,0 +1,60 @@
+"""Test program: a scripted joystick on the ground domain (sensor_msgs/Joy at 50 Hz).
+
+``--script`` is a JSON list of strokes ``{"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0,
+"then": "zero" | "silence"}``: ``at`` simulated seconds after the first /clock this program sees
+(the relay forwards it to the ground) the axes
+are held for ``for`` seconds, then the stick springs back (``zero``: zeros are published for 0.5 s)
+or the cable is pulled (``silence``: nothing more is published). Reports each stroke's start and
+end in simulated time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from _common import emit, ros_node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Joy
+
+from racoon_common import qos
+from racoon_common.conversions import seconds_of
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--domain-id", type=int, required=True)
+    parser.add_argument("--script", required=True)
+    parser.add_argument("--timeout", type=float, default=120.0)
+    args = parser.parse_args()
+    strokes = json.loads(args.script)
+    with ros_node("racoon_test_joy", args.domain_id) as (node, executor):
+        publisher = node.create_publisher(Joy, "/joy", 10)
+        now = {"sim": None}
+        node.create_subscription(Clock, "/clock", lambda m: now.update(sim=seconds_of(m.clock)), qos.clock())
+        deadline = time.monotonic() + args.timeout
+        # The clock (the relay) and a subscriber of /joy (the mcc node) first: discovery takes seconds.
+        while time.monotonic() < deadline and (now["sim"] is None or publisher.get_subscription_count() == 0):
+            executor.spin_once(timeout_sec=0.01)
+        origin = now["sim"] or 0.0
+        for stroke in strokes:
+            while time.monotonic() < deadline and now["sim"] < origin + stroke["at"]:
+                executor.spin_once(timeout_sec=0.01)
+            emit("stroke_start", sim_time=now["sim"], axes=stroke["axes"])
+            phases = [(stroke["axes"], stroke["for"])]
+            if stroke.get("then", "zero") == "zero":
+                phases.append(([0.0] * len(stroke["axes"]), 0.5))
+            for index, (axes, duration) in enumerate(phases):
+                end = time.monotonic() + duration
+                while time.monotonic() < end:
+                    publisher.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
+                    executor.spin_once(timeout_sec=0.02)
+                if index == 0:
+                    emit("stroke_release", sim_time=now["sim"])  # the last deflected message
+            emit("stroke_end", sim_time=now["sim"])
+        emit("done")
+
+
+if __name__ == "__main__":
+    main()
