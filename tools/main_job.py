@@ -1,6 +1,6 @@
 """``./racoon run``: the main job, the full capture mission (issue 9).
 
-The mission needs the dynamics, OBDH, relay and MCC nodes; mission control (MCC) does not exist yet. Until they
+The mission needs the dynamics, OBDH, relay and MCC nodes; the dashboard and the bringup do not exist yet. Until they
 do, this says plainly what the lab can and cannot do, and exits non-zero: there is no fake mission.
 """
 
@@ -24,17 +24,19 @@ CAN = [
     "    commanded by signed telecommands; test/test_obdh_node.py runs it end to end in lockstep",
     "relay telecommands and telemetry through the simulated GEO link: ./racoon exec racoon_relay relay\n"
     "    (racoon_relay/README.md; ./racoon bench relay)",
+    "operate from the ground through the relay: ./racoon mcc start|soft-stop|resume|abort|mode|status,\n"
+    "    and Joy tele-operation with the mcc node (racoon_mcc/README.md)",
     "run the test suite: ./racoon test",
 ]
 CANNOT = [
-    "operate from the ground: console, teleop, Rerun dashboard (racoon_mcc, issue 8)",
+    "watch it: the predictive display and the Rerun dashboard (racoon_mcc, issue 8)",
     "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
 ]
 EXIT_NOT_AVAILABLE = 3
 
 
 def main() -> int:
-    print("RACOON: the whole lab cannot run yet; mission control and the bringup are not built.\n")
+    print("RACOON: the whole lab cannot run yet; the dashboard and the one-command bringup are not built.\n")
     print("What works today:")
     for line in CAN:
         print(f"  + {line}")
