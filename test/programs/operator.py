@@ -227,7 +227,9 @@ def main() -> None:
                                  event_callbacks=events)  # fmt: skip
 
         deadline = time.monotonic() + args.timeout
-        while publisher.get_subscription_count() == 0 and args.fuzz and time.monotonic() < deadline:
+        # The relay's uplink subscription first: time triggers would otherwise fire into the void.
+        while (args.side == "ground" or args.fuzz) and publisher.get_subscription_count() == 0 \
+                and time.monotonic() < deadline:  # fmt: skip
             executor.spin_once(timeout_sec=0.05)
         rng = random.Random(5)
         for _ in range(args.fuzz):

@@ -35,6 +35,12 @@ def main() -> None:
                  arguments=list(msg.arguments))  # fmt: skip
 
         node.create_subscription(Telecommand, args.topic, on_telecommand, qos.telecommand())
+        # Time starts once the relay listens to both: a clock that ran during discovery would leave
+        # the ground too short a window to see anything.
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and min(clock.get_subscription_count(),
+                                                  telemetry.get_subscription_count()) == 0:  # fmt: skip
+            executor.spin_once(timeout_sec=0.05)
         emit("ready")
         start = time.monotonic()
         counter = 0
