@@ -2,6 +2,7 @@
 
     ./racoon mcc start | soft-stop | resume | hard-stop | abort | grasp     [--key FILE]
     ./racoon mcc mode manual|autonomous
+    ./racoon mcc set capture_speed_mps=0.004 [name=value ...]   (the in-flight parameters the OBDH allows)
     ./racoon mcc teleop --linear 0,0,0.02 [--angular 0,0,0] [--frame tool] [--duration 0.5]
     ./racoon mcc status [--wait close_in] [--timeout 60]
 
@@ -39,7 +40,7 @@ EXIT_ACCEPTED, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 3
 def parser() -> argparse.ArgumentParser:
     root = argparse.ArgumentParser(prog="./racoon mcc", description="RACOON operator console (ground segment)")
     root.add_argument("verb", choices=[*COMMANDS, "status"])
-    root.add_argument("value", nargs="?", help="mode: manual | autonomous")
+    root.add_argument("values", nargs="*", help="mode: manual | autonomous; set: name=value ...")
     root.add_argument("--key", default=os.environ.get("RACOON_TC_KEY", ""), help="telecommand key file")
     root.add_argument("--timeout", type=float, default=15.0, help="wall seconds to wait for the answer")
     root.add_argument("--wait", default="", help="status: wait until the AMM state contains this")
@@ -52,9 +53,13 @@ def parser() -> argparse.ArgumentParser:
 
 def arguments_of(args: argparse.Namespace) -> list[str]:
     if args.verb == "mode":
-        if args.value not in ("manual", "autonomous"):
+        if args.values not in (["manual"], ["autonomous"]):
             raise ValueError("mode needs manual or autonomous")
-        return [f"mode={args.value}"]
+        return [f"mode={args.values[0]}"]
+    if args.verb == "set":
+        if not args.values or not all("=" in v and v.partition("=")[0] for v in args.values):
+            raise ValueError("set needs name=value pairs, e.g. set capture_speed_mps=0.004")
+        return list(args.values)  # the OBDH checks names and ranges (NACK_MALFORMED with the reason)
     if args.verb == "teleop":
         raw = {"linear": args.linear, "angular": args.angular, "frame": args.frame, "duration": args.duration}
         return parse_teleop(raw).arguments()  # the limits checked here too, before the uplink

@@ -26,6 +26,7 @@ COMMANDS = {
     "grasp": "grasp",
     "mode": "set_mode",
     "teleop": "teleop",
+    "set": "set_parameter",
 }
 STATUS_NAMES = ("ACCEPTED", "NACK_MALFORMED", "NACK_AUTH", "NACK_REPLAY", "NACK_EXPIRED", "NACK_STATE",
                 "NACK_UNKNOWN", "NACK_LINK")  # fmt: skip

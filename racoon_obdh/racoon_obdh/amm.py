@@ -94,6 +94,11 @@ RULES: tuple[Rule, ...] = (
     Rule(STATION_KEEPING, "abort", ABORTING, telecommand=True),
     Rule(ABORTING, "retreated", SAFE_HOLD),
     Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),
+    # In-flight parameters (racoon_obdh.onboard.IN_FLIGHT_PARAMETERS): not while aborting, nor once complete.
+    *(
+        Rule(source, "set_parameter", "same", telecommand=True)
+        for source in (STATION_KEEPING, f"{OPERATIONS}.*", PAUSED, HOLD, SAFE_HOLD)
+    ),
     Rule(f"{OPERATIONS}.*", "set_mode", "same", telecommand=True),
     Rule(PAUSED, "set_mode", "same", telecommand=True),
 )
@@ -181,6 +186,8 @@ class MissionManager:
             return Decision(False, self._refusal(name), refusal="state")
         if name == "teleop":  # stays in place; the OBDH takes the twist (racoon_obdh.teleop)
             return Decision(True, "twist accepted")
+        if name == "set_parameter":  # stays in place; the OBDH applies the values (checked before)
+            return Decision(True, "parameters set: " + ", ".join(f"{k}={v}" for k, v in sorted(arguments.items())))
         transition = self._fire(name, now, f"telecommand {name}")
         return Decision(True, transition.reason, transition)
 

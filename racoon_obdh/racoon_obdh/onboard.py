@@ -35,6 +35,7 @@ row) and the link (set by the node from LinkStatus).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -53,13 +54,49 @@ from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
 from racoon_obdh.target_estimation import TargetEstimator
-from racoon_obdh.teleop import TeleopError, TeleopTwist, parse_teleop
+from racoon_obdh.teleop import TeleopTwist, parse_teleop
 
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), DESIGN §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
+
+
+# What the operator may change in flight (telecommand set_parameter), with the accepted range.
+IN_FLIGHT_PARAMETERS: dict[str, tuple[float, float]] = {
+    "capture_position_m": (0.001, 0.02),
+    "capture_angle_deg": (0.1, 5.0),
+    "capture_speed_mps": (0.001, 0.02),
+    "track_timeout_s": (0.5, 10.0),
+    "link_timeout_s": (1.0, 60.0),
+    "max_grasp_retries": (0, 5),
+    "stabilised_rate_deg_s": (0.01, 1.0),
+    "detumble_gain": (50.0, 2000.0),
+}
+
+
+def parse_in_flight(arguments: dict[str, str]) -> dict[str, float | int]:
+    """Check a set_parameter telecommand's arguments; ValueError names what is wrong."""
+    if not arguments:
+        raise ValueError(f"set_parameter needs name=value; settable: {', '.join(IN_FLIGHT_PARAMETERS)}")
+    values: dict[str, float | int] = {}
+    for name, text in arguments.items():
+        if name not in IN_FLIGHT_PARAMETERS:
+            raise ValueError(f"{name!r} cannot be set in flight; settable: {', '.join(IN_FLIGHT_PARAMETERS)}")
+        low, high = IN_FLIGHT_PARAMETERS[name]
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"{name}={text[:20]!r} is not a number") from None
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{name}={text[:20]} is outside [{low:g}, {high:g}]")
+        if isinstance(low, int):
+            if not value.is_integer():
+                raise ValueError(f"{name} must be a whole number, got {text[:20]}")
+            value = int(value)
+        values[name] = value
+    return values
 
 
 @dataclass(frozen=True)
@@ -175,15 +212,21 @@ class OnboardComputer:
 
     def telecommand(self, name: str, arguments: dict[str, str], now: float) -> amm.Decision:
         """A verified telecommand: executed, or refused with the reason (the node nacks it)."""
-        teleop = None
-        if name == "teleop":
-            try:
+        teleop, changes = None, None
+        try:
+            if name == "teleop":
                 teleop = parse_teleop(arguments)
-            except TeleopError as error:
-                return amm.Decision(False, str(error), refusal="arguments")
+            elif name == "set_parameter":
+                changes = parse_in_flight(arguments)
+        except ValueError as error:  # TeleopError is one
+            return amm.Decision(False, str(error), refusal="arguments")
         decision = self.mission.command(name, arguments, now)
         if decision.accepted and teleop is not None:
             self.teleop, self.teleop_until = teleop, now + teleop.duration_s
+        if decision.accepted and changes:
+            self.config = dataclasses.replace(self.config, **changes)
+            self.mission.link_timeout_s = self.config.link_timeout_s
+            self.mission.max_grasp_retries = self.config.max_grasp_retries
         return decision
 
     def start(self, time: float) -> None:

@@ -79,11 +79,23 @@ def test_refusals_name_the_state_and_what_is_allowed() -> None:
     assert not decision.accepted
     assert (
         decision.reason
-        == "command 'resume' is not allowed in state 'station_keeping' (mode autonomous; allowed: abort, start)"
+        == "command 'resume' is not allowed in state 'station_keeping' (mode autonomous; allowed: abort, "
+        "set_parameter, start)"
     )
     assert "unknown command 'fly'" in manager.command("fly").reason
     manager.command("start")
     assert "mode=manual or mode=autonomous" in manager.command("set_mode", {"mode": "auto"}).reason
+
+
+def test_in_flight_parameters_may_be_set_except_while_aborting_or_once_complete() -> None:
+    manager = MissionManager()
+    assert manager.command("set_parameter", {"detumble_gain": "800"}).accepted
+    manager.command("start")
+    assert manager.command("set_parameter", {"detumble_gain": "800"}).accepted
+    assert manager.state == amm.APPROACH and not any(t.event == "set_parameter" for t in manager.history)
+    manager.command("abort")
+    refused = manager.command("set_parameter", {"detumble_gain": "800"})
+    assert not refused.accepted and refused.refusal == "state"
 
 
 def test_manual_mode_hands_the_tracking_to_the_operator() -> None:

@@ -185,3 +185,20 @@ def test_configuration_values_are_checked() -> None:
         OnboardConfig(unfolded_pose=(0.0, 1.0))
     with pytest.raises(ValueError, match="max_grasp_retries must be ≥ 0"):
         OnboardConfig(max_grasp_retries=-1)
+
+
+def test_in_flight_parameters_are_checked_then_applied(tracking: Loop) -> None:
+    computer, now = tracking.computer, tracking.sim.time
+    accepted = computer.telecommand("set_parameter", {"capture_speed_mps": "0.004", "max_grasp_retries": "3"}, now)
+    assert accepted.accepted and computer.config.capture_speed_mps == 0.004
+    assert computer.mission.max_grasp_retries == 3
+    for arguments, message in (
+        ({"unfold_duration": "1"}, "cannot be set in flight"),
+        ({"capture_speed_mps": "0.5"}, "outside"),
+        ({"max_grasp_retries": "1.5"}, "whole number"),
+        ({"detumble_gain": "lots"}, "is not a number"),
+        ({}, "needs name=value"),
+    ):
+        refused = computer.telecommand("set_parameter", arguments, now)
+        assert not refused.accepted and refused.refusal == "arguments" and message in refused.reason
+    assert computer.config.capture_speed_mps == 0.004  # a refused command changes nothing
