@@ -122,6 +122,7 @@ class Relay:
         self.wall_origin = time.monotonic()
         self.last_up: bool | None = None
         self.matched: dict[tuple[bool, str], bool] = {}
+        self.last_check: float | None = None  # simulated time of the previous delivery pass
         self.next_status = 0.0
         self.stopping = threading.Event()
         self.wake = threading.Event()  # set when a frame is offered: the delivery thread re-plans its sleep
@@ -210,12 +211,18 @@ class Relay:
         for refusal in up_refused:
             self.nack(refusal.payload.message, refusal.reason, now)
         self.watch_routes()
+        checked, self.last_check = self.last_check, now
         if up != self.last_up or now >= self.next_status:
+            stamp = now
             if self.last_up is not None and up != self.last_up:
-                self.space.get_logger().warning(f"link {'up' if up else 'down'} at t={now:.2f} s")
+                # Stamp the change when the model made it, not when this thread noticed it.
+                change = self.link.state.next_change(checked) if checked is not None else None
+                if change is not None and checked is not None and checked + change <= now:
+                    stamp = checked + change
+                self.space.get_logger().warning(f"link {'up' if up else 'down'} at t={stamp:.2f} s")
             self.last_up = up
             self.next_status = now + self.status_period
-            self.publish_status(now, up)
+            self.publish_status(stamp, up)
 
     def watch_routes(self) -> None:
         """Log when a route's far side gains or loses its subscribers (a lab's readiness check reads it)."""
