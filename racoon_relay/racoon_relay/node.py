@@ -20,6 +20,7 @@ contact plan.
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 import threading
 import time
@@ -122,7 +123,7 @@ class Relay:
         self.wall_origin = time.monotonic()
         self.last_up: bool | None = None
         self.matched: dict[tuple[bool, str], bool] = {}
-        self.last_check: float | None = None  # simulated time of the previous delivery pass
+        self.change_at = -math.inf  # simulated time of the link's next change (inf: none ahead; -inf: not known)
         self.next_status = 0.0
         self.stopping = threading.Event()
         self.wake = threading.Event()  # set when a frame is offered: the delivery thread re-plans its sleep
@@ -211,14 +212,11 @@ class Relay:
         for refusal in up_refused:
             self.nack(refusal.payload.message, refusal.reason, now)
         self.watch_routes()
-        checked, self.last_check = self.last_check, now
         if up != self.last_up or now >= self.next_status:
             stamp = now
             if self.last_up is not None and up != self.last_up:
-                # Stamp the change when the model made it, not when this thread noticed it.
-                change = self.link.state.next_change(checked) if checked is not None else None
-                if change is not None and checked is not None and checked + change <= now:
-                    stamp = checked + change
+                # Stamp the change when the model made it (the one predicted), not when this thread noticed it.
+                stamp = self.change_at if self.change_at <= now else now
                 self.space.get_logger().warning(f"link {'up' if up else 'down'} at t={stamp:.2f} s")
             self.last_up = up
             self.next_status = now + self.status_period
@@ -246,8 +244,11 @@ class Relay:
             msg.downlink_loss = self.link.downlink.loss_fraction
             msg.uplink_queue = self.link.uplink.queued
             msg.downlink_queue = self.link.downlink.queued
-        change = state.next_change(now)
-        msg.time_to_next_change_s = -1.0 if change is None else float(change)
+        if now >= self.change_at or self.change_at == -math.inf:
+            # A search over up to two orbits in geometry mode: done once per window, not per status.
+            change = state.next_change(now)
+            self.change_at = math.inf if change is None else now + change
+        msg.time_to_next_change_s = -1.0 if math.isinf(self.change_at) else float(self.change_at - now)
         for publisher in self.status_pubs:
             publisher.publish(msg)
 
