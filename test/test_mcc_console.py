@@ -30,8 +30,10 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     assert code == 0, output
     assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations.approach" in output
     assert "link:  up, one-way delay 270 ms" in output
-    code, output = console(processes, key, "set", "capture_speed_mps=0.004", "max_grasp_retries=3")
-    assert code == 0 and "parameters set: capture_speed_mps=0.004, max_grasp_retries=3" in output, output
+    # An angle tolerance the estimate never meets (it settles near 0.77°) keeps the arm in close-in:
+    # in lockstep the mission would otherwise race to "complete" between two console calls.
+    code, output = console(processes, key, "set", "capture_angle_deg=0.1", "max_grasp_retries=3")
+    assert code == 0 and "parameters set: capture_angle_deg=0.1, max_grasp_retries=3" in output, output
     code, output = console(processes, key, "set", "unfold_duration=1")  # not an in-flight parameter
     assert code == 1 and "NACK_MALFORMED" in output and "cannot be set in flight" in output, output
     code, output = console(processes, key, "status", "--wait", "close_in", timeout=120)
