@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>racoon_msgs</exec_depend>
   <exec_depend>racoon_common</exec_depend>
+  <exec_depend>racoon_dynamics</exec_depend>  <!-- the models the dashboard and the prediction draw and simulate -->
   <exec_depend>racoon_obdh</exec_depend>  <!-- the teleop argument format -->
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

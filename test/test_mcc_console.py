@@ -77,6 +77,8 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     wait_for_uplink(start_relay(processes))
     mcc = processes.start("mcc", [str(executable("racoon_mcc", "mcc")), "--ros-args", "-p", f"key_file:={key}"])
     mcc.wait_for(lambda line: "mcc up" in line, 30)
+    # The mcc discovers the relay's ground side on its own time: strokes before its first /clock are held back.
+    mcc.wait_for(lambda line: "on-board clock received" in line, 30)
     observer = processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", "[]",
         "--until", "time:100000", "--timeout", "300", "--sample-period", "0.05",

@@ -124,3 +124,20 @@ def load_target(urdf: Path = TARGET_URDF) -> TargetModel:
         capture_point=data.oMf[model.getFrameId("capture_point")].copy(),
         obstacles=obstacles,
     )
+
+
+def load_visuals(
+    servicer: ServicerModel, servicer_urdf: Path = SERVICER_URDF, target_urdf: Path = TARGET_URDF
+) -> tuple[pin.GeometryModel, tuple[TargetObstacle, ...]]:
+    """The URDFs' ``<visual>`` shapes: the servicer's on its joints, the target's in its body frame.
+
+    For drawing (the dashboard); distances use the collision shapes of ``load_servicer``/``load_target``.
+    """
+    servicer_visual = pin.buildGeomFromUrdf(servicer.model, str(_installed_or_source(servicer_urdf)),
+                                            pin.GeometryType.VISUAL)  # fmt: skip
+    target_urdf = _installed_or_source(target_urdf)
+    target_model = pin.buildModelFromUrdf(str(target_urdf))
+    target_visual = pin.buildGeomFromUrdf(target_model, str(target_urdf), pin.GeometryType.VISUAL)
+    shapes = tuple(TargetObstacle(obj.name, obj.geometry, obj.placement.copy()) for obj in target_visual.geometryObjects)
+    return servicer_visual, shapes
+

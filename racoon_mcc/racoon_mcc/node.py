@@ -62,6 +62,8 @@ class MccNode(Node):
         self.get_logger().info(f"mcc up: teleop from /joy ({mapping.frame} frame), key {key_file}")
 
     def on_clock(self, msg: Clock) -> None:
+        if self.onboard_time is None:
+            self.get_logger().info(f"on-board clock received: t={seconds_of(msg.clock):.2f} s; teleop enabled")
         self.onboard_time = seconds_of(msg.clock)
 
     def on_joy(self, msg: Joy) -> None:

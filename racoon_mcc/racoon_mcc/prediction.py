@@ -36,6 +36,7 @@ class DelayedState:
 
 @dataclass(frozen=True)
 class Prediction:
+    base_pose: pin.SE3
     tool_pose: pin.SE3
     joint_position: np.ndarray
     target_pose: pin.SE3 | None
@@ -58,4 +59,4 @@ class PredictiveDisplay:
         if steps:
             sim.step(steps)
         target = None if state.target_pose is None else sim.target_pose()
-        return Prediction(sim.tool_pose().copy(), sim.joint_position.copy(), target)
+        return Prediction(sim.base_pose().copy(), sim.tool_pose().copy(), sim.joint_position.copy(), target)

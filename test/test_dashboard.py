@@ -1,0 +1,80 @@
+"""The Rerun dashboard records a whole mission through the relay: its .rrd, read back with rerun's own
+reader, holds the scene, the HUD's plots and the event log at the right simulated times."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from racoon_common.telecommand_auth import write_key
+from racoon_dynamics.models import load_servicer, load_visuals
+from racoon_mcc.dashboard import read_recording
+from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
+
+pytestmark = pytest.mark.system
+
+
+def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes: ProcessGroup, tmp_path: Path) -> None:
+    key = tmp_path / "telecommand.key"
+    write_key(key)
+    rrd = tmp_path / "mission.rrd"
+    # Everything on the ground first, and the operator before the OBDH: the mission starts as soon as the OBDH
+    # listens, near t = 0. (Started after ~3 s, the capture point tumbles out of joint 1's range before the
+    # grasp: an open finding of issue 6.) The OBDH's transitions, seen on the space domain, are the truth.
+    relay = start_relay(processes)
+    dashboard = processes.start("dashboard", [
+        str(executable("racoon_mcc", "dashboard")), "--ros-args", "-p", "viewer:=none", "-p", f"rrd_path:={rrd}",
+    ])  # fmt: skip
+    dashboard.wait_for(lambda line: "dashboard up" in line, 30)
+    operator = processes.program(
+        "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key),
+        "--script", '[{"on": "start", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
+        "--linger", "1.0",  # the downlink delivers the last transition to the ground 0.27 s later
+    )  # fmt: skip
+    start_space_segment(processes, key)
+    wait_for_uplink(relay)
+    assert operator.wait(260) == 0, operator.output
+    transitions = [{"stamp": e["sim_time"], "state": ".".join(filter(None, (e["phase"], e["sub_state"])))}
+                   for e in operator.events() if e["event"] == "status"]  # fmt: skip
+    assert dashboard.stop(15) == 0, dashboard.output
+
+    recording = read_recording(rrd)
+    # The scene: every visual shape of both URDFs, drawn once, then placed frame by frame.
+    servicer = load_servicer()
+    visual, target_shapes = load_visuals(servicer)
+    for obj in visual.geometryObjects:
+        rows = recording[f"/world/servicer/{obj.name}"]
+        assert any(r["sim"] is None and ("Boxes3D:half_sizes" in r or "Cylinders3D:radii" in r) for r in rows)
+    for shape in target_shapes:
+        assert any(r["sim"] is None for r in recording[f"/world/target/{shape.name}"])
+    end = transitions[-1]["stamp"]
+    tool = [r for r in recording["/world/tool"] if r["sim"] is not None]
+    assert len(tool) > 0.7 * 10 * end  # the 10 Hz telemetry, most frames through the best-effort downlink
+    assert [r["sim"] for r in tool] == sorted(r["sim"] for r in tool)
+    assert recording["/world/predicted/tool"] and recording["/world/nmpc/predicted_path"]
+    assert recording["/world/distances"]
+
+    # The plots: tool → capture point closes from the approach's tens of centimetres to millimetres at the grasp.
+    assert transitions[1]["stamp"] < 2.0, transitions  # started early enough to capture (see above)
+    capture = next(e["stamp"] for e in transitions if e["state"].startswith("robotic_operations.capture"))
+    error = {r["sim"]: r["Scalars:scalars"][0] for r in recording["/hud/relative/position_error_mm"]}
+    at_capture = error[max(t for t in error if t <= capture)]
+    assert at_capture < 10.0 < 100.0 < max(error.values()), (at_capture, max(error.values()))
+    torque = [r["Scalars:scalars"] for r in recording["/hud/torque"] if r["sim"] is not None]
+    assert all(len(v) == 7 and max(v) <= 1.0 + 1e-9 for v in torque) and max(map(max, torque)) > 0.01
+    delays = [r["Scalars:scalars"][0] for r in recording["/hud/link/one_way_delay_ms"]]
+    assert delays and all(d == pytest.approx(270.0) for d in delays)
+    for series in ("min_singular_value", "min_distance_m", "solve_time_ms"):
+        assert len(recording[f"/hud/controller/{series}"]) == len(tool)
+
+    # The events: every AMM transition at the stamp the OBDH gave it, the telecommand and its ack.
+    events = [(r["sim"], r["TextLog:text"][0]) for r in recording["/events"]]
+    for transition in transitions[1:]:
+        assert any(abs(t - transition["stamp"]) < 1e-6 and f"→ {transition['state']}" in text for t, text in events), (
+            transition, events)  # fmt: skip
+    assert any("'start': ACCEPTED (obdh)" in text for _, text in events)
+    phases = [r["TextDocument:text"][0] for r in recording["/hud/phase"]]
+    assert any("complete" in text for text in phases) and any("270 ms" in text for text in phases)
+    assert np.isfinite(at_capture)
