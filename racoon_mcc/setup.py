@@ -17,6 +17,11 @@ setup(
     maintainer_email="racoon-dev@example.org",
     description="RACOON mission control: operator console, tele-operation and the Rerun dashboard.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["console = racoon_mcc.cli:main", "mcc = racoon_mcc.node:main",
-                                      "dashboard = racoon_mcc.dashboard_node:main"]},
+    entry_points={
+        "console_scripts": [
+            "console = racoon_mcc.cli:main",
+            "mcc = racoon_mcc.node:main",
+            "dashboard = racoon_mcc.dashboard_node:main",
+        ]
+    },
 )

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from racoon_common.telecommand_auth import write_key
@@ -61,7 +60,7 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     capture = next(e["stamp"] for e in transitions if e["state"].startswith("robotic_operations.capture"))
     error = {r["sim"]: r["Scalars:scalars"][0] for r in recording["/hud/relative/position_error_mm"]}
     at_capture = error[max(t for t in error if t <= capture)]
-    assert at_capture < 10.0 < 100.0 < max(error.values()), (at_capture, max(error.values()))
+    assert at_capture < 10.0 and max(error.values()) > 100.0, (at_capture, max(error.values()))
     torque = [r["Scalars:scalars"] for r in recording["/hud/torque"] if r["sim"] is not None]
     assert all(len(v) == 7 and max(v) <= 1.0 + 1e-9 for v in torque) and max(map(max, torque)) > 0.01
     delays = [r["Scalars:scalars"][0] for r in recording["/hud/link/one_way_delay_ms"]]
@@ -77,4 +76,3 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     assert any("'start': ACCEPTED (obdh)" in text for _, text in events)
     phases = [r["TextDocument:text"][0] for r in recording["/hud/phase"]]
     assert any("complete" in text for text in phases) and any("270 ms" in text for text in phases)
-    assert np.isfinite(at_capture)

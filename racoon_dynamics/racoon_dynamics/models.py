@@ -138,6 +138,7 @@ def load_visuals(
     target_urdf = _installed_or_source(target_urdf)
     target_model = pin.buildModelFromUrdf(str(target_urdf))
     target_visual = pin.buildGeomFromUrdf(target_model, str(target_urdf), pin.GeometryType.VISUAL)
-    shapes = tuple(TargetObstacle(obj.name, obj.geometry, obj.placement.copy()) for obj in target_visual.geometryObjects)
+    shapes = tuple(
+        TargetObstacle(obj.name, obj.geometry, obj.placement.copy()) for obj in target_visual.geometryObjects
+    )
     return servicer_visual, shapes
-

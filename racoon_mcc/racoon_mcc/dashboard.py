@@ -41,6 +41,7 @@ from racoon_mcc.prediction import DelayedState, PredictiveDisplay
 TIMELINE = "sim"
 EVENTS = "events"
 NEAR_COLLISION_M = 0.05  # the planner's inner distance d_uf is 0.02 m: warn well before it
+NEAR_COLLISION_HYSTERESIS_M = 0.01  # clear the alarm 10 mm further out: no chatter on a grazing pass
 DISTANCE_VECTORS_BELOW_M = 0.30  # draw a pair's vector only when it is this close
 DISTANCE_VECTORS_SHOWN = 4
 
@@ -101,15 +102,14 @@ def blueprint() -> rrb.Blueprint:
     plots = [rrb.TimeSeriesView(origin=f"hud/{group}", name=title) for group, title in (
         ("relative", "tool → capture point"), ("controller", "controller"), ("torque", "torque / limit"),
         ("link", "link"))]  # fmt: skip
+    status = rrb.Vertical(
+        rrb.TextDocumentView(origin="hud/phase", name="phase"),
+        rrb.TextLogView(origin=EVENTS, name="events"),
+        row_shares=[1, 4],
+    )
+    scene = rrb.Spatial3DView(origin="world", name="scene")
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="scene"),
-            rrb.Vertical(*plots),
-            rrb.Vertical(rrb.TextDocumentView(origin="hud/phase", name="phase"),
-                         rrb.TextLogView(origin=EVENTS, name="events"), row_shares=[1, 4]),  # fmt: skip
-            column_shares=[3, 2, 2],
-        ),
-        collapse_panels=True,
+        rrb.Horizontal(scene, rrb.Vertical(*plots), status, column_shares=[3, 2, 2]), collapse_panels=True
     )
 
 
@@ -211,7 +211,7 @@ class Dashboard:
         if self.near_pair is None and closest.distance < self.near_collision_m:
             self.near_pair = pair
             self.event(frame.stamp, f"NEAR COLLISION: {pair} at {1000 * closest.distance:.0f} mm", "WARN")
-        elif self.near_pair is not None and closest.distance > 1.5 * self.near_collision_m:
+        elif self.near_pair is not None and closest.distance > self.near_collision_m + NEAR_COLLISION_HYSTERESIS_M:
             self.event(frame.stamp, f"clear: closest pair {pair} at {1000 * closest.distance:.0f} mm")
             self.near_pair = None
 
@@ -289,7 +289,8 @@ def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
     import rerun.chunk  # noqa: PLC0415 (only readers need it)
 
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for chunk in rerun.chunk.RrdReader(str(path)).store().stream():
+    # ``stream()`` reads the whole file; ``store()`` would need the footer a still-open or killed writer lacks.
+    for chunk in rerun.chunk.RrdReader(str(path)).stream():
         batch = chunk.to_record_batch()
         names = [name for name in batch.schema.names if name not in ("log_time", "rerun.controls.RowId", TIMELINE)]
         table = batch.select(names).to_pydict()
@@ -302,4 +303,3 @@ def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
     for entity_rows in rows.values():
         entity_rows.sort(key=lambda row: -1.0 if row["sim"] is None else row["sim"])
     return dict(rows)
-

@@ -52,7 +52,8 @@ class DashboardNode(Node):
         where = self._open_sinks(p)
         predictor = PredictiveDisplay(servicer, target, p["prediction_rate_hz"]) if p["prediction"] else None
         self.dashboard = Dashboard(self.recording, servicer, target, prediction=predictor,
-                                   batch_frames=int(p["batch_frames"]), near_collision_m=p["near_collision_m"])  # fmt: skip
+                                   batch_frames=int(p["batch_frames"]),
+                                   near_collision_m=p["near_collision_m"])  # fmt: skip
         self.dashboard.log_scene()
         self.joint_names = servicer.joint_names
         self.onboard_time: float | None = None
@@ -102,11 +103,12 @@ class DashboardNode(Node):
             return
         stamp = seconds_of(msg.header.stamp)
         estimated = target.pose_covariance[0] >= 0.0  # REP 145: [0] = -1 means no estimate yet
+        target_twist = np.array([*_vector(target.twist.linear), *_vector(target.twist.angular)])
         state = DelayedState(
             base_pose=placement_of(servicer.base_pose), joint_position=np.array(servicer.joint_position),
             joint_velocity=np.array(servicer.joint_velocity), joint_torque=np.array(servicer.joint_torque),
             target_pose=placement_of(target.pose) if estimated else None,
-            target_twist=np.array([*_vector(target.twist.linear), *_vector(target.twist.angular)]) if estimated else None,
+            target_twist=target_twist if estimated else None,
         )  # fmt: skip
         frame = TelemetryFrame(
             stamp=stamp, state=state, tool_pose=placement_of(servicer.end_effector_pose),
