@@ -22,6 +22,7 @@ setup(
             "console = racoon_mcc.cli:main",
             "mcc = racoon_mcc.node:main",
             "dashboard = racoon_mcc.dashboard_node:main",
+            "web_check = racoon_mcc.web_check:main",
         ]
     },
 )

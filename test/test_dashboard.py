@@ -3,6 +3,7 @@ reader, holds the scene, the HUD's plots and the event log at the right simulate
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from racoon_common.telecommand_auth import write_key
 from racoon_dynamics.models import load_servicer, load_visuals
 from racoon_mcc.dashboard import read_recording
+from racoon_mcc.web_check import find_browser, free_port
 from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
 
 pytestmark = pytest.mark.system
@@ -76,3 +78,33 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     assert any("'start': ACCEPTED (obdh)" in text for _, text in events)
     phases = [r["TextDocument:text"][0] for r in recording["/hud/phase"]]
     assert any("complete" in text for text in phases) and any("270 ms" in text for text in phases)
+
+
+def test_the_served_web_viewer_shows_the_scene_in_a_real_browser(processes: ProcessGroup, tmp_path: Path) -> None:
+    try:
+        find_browser()  # Chromium from the Debian packages, apt-get installed on first use (as root)
+    except RuntimeError as error:
+        pytest.skip(f"no headless browser here: {error}")
+    key = tmp_path / "telecommand.key"
+    write_key(key)
+    grpc_port, web_port = free_port(), free_port()
+    relay = start_relay(processes)
+    dashboard = processes.start("dashboard", [
+        str(executable("racoon_mcc", "dashboard")), "--ros-args", "-p", "viewer:=serve",
+        "-p", f"grpc_port:={grpc_port}", "-p", f"web_port:={web_port}",
+    ])  # fmt: skip
+    dashboard.wait_for(lambda line: "dashboard up: web viewer on" in line, 30)
+    processes.program(
+        "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key),
+        "--script", '[{"on": "start", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
+    )  # fmt: skip
+    start_space_segment(processes, key)
+    wait_for_uplink(relay)
+    screenshot = tmp_path / "web_viewer.png"
+    check = processes.start("web_check", [
+        str(executable("racoon_mcc", "web_check")), "--web-port", str(web_port),
+        "--grpc-url", f"rerun+http://127.0.0.1:{grpc_port}/proxy", "--out", str(screenshot), "--wait-s", "30",
+    ])  # fmt: skip
+    assert check.wait(120) == 0, check.output  # the bus's gold and the panels' blue are in the picture
+    report = json.loads(check.output.strip().splitlines()[-1])
+    assert report["scene_shown"] and screenshot.stat().st_size > 50_000, report
