@@ -23,6 +23,7 @@ setup(
             "mcc = racoon_mcc.node:main",
             "dashboard = racoon_mcc.dashboard_node:main",
             "web_check = racoon_mcc.web_check:main",
+            "keyboard = racoon_mcc.keyboard:main",
         ]
     },
 )
