@@ -102,7 +102,9 @@ def run_lab(pacing: str, with_dashboard: bool, folder: Path) -> dict:
             )  # fmt: skip
             start_space_segment(processes, key, pacing=pacing)
             wait_for_uplink(relay)
-            first = operator.wait_for_event("ack", 60)  # the mission has started: the window opens
+            # The window opens when the start is sent; "sent" and "until" both carry the operator's current
+            # simulated time (the latest state it saw) at its wall time "t".
+            first = operator.wait_for_event("sent", 60)
             watched = [p for p in processes.processes if p.name in ("dynamics", "obdh", "relay", "dashboard")]
             cpu_start, wall_start = {p.name: cpu_seconds(p.popen.pid) for p in watched}, time.monotonic()
             last = operator.wait_for_event("until", 200)
