@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -37,4 +41,49 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0
+
+
+class Bridge(Protocol):
+    def stop(self) -> None: ...
+
+
+def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Sequence[str] | None = None) -> int:
+    """A process in both segments (the relay, the recorder): one rclpy Context and node per domain (DESIGN §2).
+
+    The space node is ``name`` (it holds the parameters), the ground one ``name_ground`` (two loggers
+    of one name would collide). ``make_bridge(ground, space)`` builds the work; its ``stop()`` runs
+    before the nodes go. The ground executor spins in a thread, the space one here.
+    """
+    contexts = {segment: Context() for segment in ("ground", "space")}
+    for segment, context in contexts.items():
+        rclpy.init(args=args, context=context, domain_id=segment_domain(segment))
+    nodes = {segment: Node(name if segment == "space" else f"{name}_ground", context=context)
+             for segment, context in contexts.items()}  # fmt: skip
+    try:
+        bridge = make_bridge(nodes["ground"], nodes["space"])
+    except (ValueError, TypeError) as error:
+        print(f"{name}: bad configuration: {error}", file=sys.stderr)
+        for context in contexts.values():
+            rclpy.try_shutdown(context=context)
+        return EXIT_BAD_CONFIGURATION
+    executors = {segment: SingleThreadedExecutor(context=contexts[segment]) for segment in contexts}
+    for segment, executor in executors.items():
+        executor.add_node(nodes[segment])
+
+    def spin_ground() -> None:
+        with contextlib.suppress(ExternalShutdownException):
+            executors["ground"].spin()
+
+    threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True).start()
+    try:
+        executors["space"].spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        bridge.stop()
+        for segment, executor in executors.items():
+            executor.shutdown()
+            nodes[segment].destroy_node()
+            rclpy.try_shutdown(context=contexts[segment])
     return 0

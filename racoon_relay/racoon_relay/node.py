@@ -19,25 +19,20 @@ contact plan.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import sys
 import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
 from racoon_common.conversions import seconds_of, stamp_of
-from racoon_common.domains import segment_domain
+from racoon_common.nodes import run_bridge
 from racoon_common.parameters import check_known, from_parameters, scalar_fields
 from racoon_msgs.msg import LinkStatus, TelecommandAck
 from racoon_relay.link import Link, LinkConfig
@@ -258,37 +253,4 @@ class Relay:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    contexts = {segment: Context() for segment in ("ground", "space")}
-    for segment, context in contexts.items():
-        rclpy.init(args=args, context=context, domain_id=segment_domain(segment))
-    # One node per domain; the ground one has its own name so that the two loggers do not collide.
-    nodes = {segment: Node("relay" if segment == "space" else "relay_ground", context=context)
-             for segment, context in contexts.items()}  # fmt: skip
-    try:
-        relay = Relay(nodes["ground"], nodes["space"])
-    except (ValueError, TypeError) as error:
-        print(f"relay: bad configuration: {error}", file=sys.stderr)
-        for context in contexts.values():
-            rclpy.try_shutdown(context=context)
-        return 2
-    executors = {segment: SingleThreadedExecutor(context=contexts[segment]) for segment in contexts}
-    for segment, executor in executors.items():
-        executor.add_node(nodes[segment])
-
-    def spin_ground() -> None:
-        with contextlib.suppress(ExternalShutdownException):
-            executors["ground"].spin()
-
-    ground_thread = threading.Thread(target=spin_ground, name="relay-ground", daemon=True)
-    ground_thread.start()
-    try:
-        executors["space"].spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        relay.stop()
-        for segment, executor in executors.items():
-            executor.shutdown()
-            nodes[segment].destroy_node()
-            rclpy.try_shutdown(context=contexts[segment])
-    return 0
+    return run_bridge(Relay, "relay", args)  # the only process in both domains besides the recorder
