@@ -11,6 +11,12 @@
   <exec_depend>racoon_msgs</exec_depend>
   <exec_depend>racoon_common</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rosbags</exec_depend>  <!-- pip: the bag writer (no rosbag2 on PyPI) -->
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>racoon_dynamics</exec_depend>
+  <exec_depend>racoon_obdh</exec_depend>
+  <exec_depend>racoon_relay</exec_depend>
+  <exec_depend>racoon_mcc</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,7 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
-        (f"share/{package_name}/config", ["config/dynamics.yaml"]),
+        (f"share/{package_name}/config", ["config/dynamics.yaml", "config/obdh.yaml", "config/relay.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -21,6 +21,7 @@ setup(
         "console_scripts": [
             "topic = racoon_bringup.introspection:topic_main",
             "node = racoon_bringup.introspection:node_main",
+            "record = racoon_bringup.recorder:main",
         ]
     },
 )

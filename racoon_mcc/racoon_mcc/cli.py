@@ -29,12 +29,16 @@ from rosgraph_msgs.msg import Clock
 from racoon_common import qos
 from racoon_common.conversions import seconds_of, stamp_of_nanoseconds
 from racoon_common.domains import segment_domain
+from racoon_common.nodes import subscribed_by
 from racoon_common.telecommand_auth import TelecommandKeyError
 from racoon_mcc.console import COMMANDS, Console, describe_ack
 from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck
 from racoon_obdh.teleop import TeleopError, parse_teleop
 
 EXIT_ACCEPTED, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 3
+
+
+RELAY_GROUND_NODE = "relay_ground"  # the relay's node on the ground domain (racoon_common.nodes.run_bridge)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -148,8 +152,10 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
         )
         print(f"phase: {session.state()}\nlink:  {session.link_text()}")
         return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
-    if not session.spin_until(lambda: session.publisher.get_subscription_count() > 0, deadline):
-        print("mcc: nothing subscribes /mcc/telecommand on the ground domain: is the relay running?", file=sys.stderr)
+    if not session.spin_until(lambda: subscribed_by(session.node, "/mcc/telecommand", RELAY_GROUND_NODE), deadline):
+        print(
+            "mcc: the relay does not subscribe /mcc/telecommand on the ground domain: is it running?", file=sys.stderr
+        )
         return EXIT_NO_ANSWER
     signed = console.telecommand(COMMANDS[args.verb], arguments, session.clock or 0.0)
     msg = Telecommand(sequence=signed.sequence, source=console.source, key_id=console.key_id, command=signed.command)

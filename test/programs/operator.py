@@ -28,6 +28,7 @@ from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
 from racoon_common.conversions import placement_of, seconds_of, stamp_of
+from racoon_common.nodes import subscribed_by
 from racoon_common.telecommand_auth import load_key, sign
 from racoon_msgs.msg import (
     CollisionStatus,
@@ -84,6 +85,7 @@ def main() -> None:
     with ros_node("racoon_test_operator", args.domain_id) as (node, executor):
         prefix = "/obdh" if args.side == "space" else "/mcc"
         publisher = node.create_publisher(Telecommand, f"{prefix}/telecommand", qos.telecommand())
+        uplink_node = "obdh" if args.side == "space" else "relay_ground"  # who must hear it (not a recorder)
         state = {"sub_state": "", "phase": "", "sim": 0.0, "acks": 0, "attached": False, "done_at": None,
                  "last_sent": 0.0}  # fmt: skip
         truth_by_stamp: dict[float, TargetState] = {}
@@ -96,7 +98,7 @@ def main() -> None:
         def triggered(trigger: str) -> bool:
             kind, _, value = trigger.partition(":")
             if kind == "start":
-                return publisher.get_subscription_count() > 0
+                return subscribed_by(node, publisher.topic_name, uplink_node)
             if kind == "state":
                 return value in f"{state['phase']}.{state['sub_state']}"
             if kind == "time":
@@ -228,7 +230,7 @@ def main() -> None:
 
         deadline = time.monotonic() + args.timeout
         # The relay's uplink subscription first: time triggers would otherwise fire into the void.
-        while (args.side == "ground" or args.fuzz) and publisher.get_subscription_count() == 0 \
+        while (args.side == "ground" or args.fuzz) and not subscribed_by(node, publisher.topic_name, uplink_node) \
                 and time.monotonic() < deadline:  # fmt: skip
             executor.spin_once(timeout_sec=0.05)
         rng = random.Random(5)
