@@ -10,6 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", ["config/dynamics.yaml", "config/obdh.yaml", "config/relay.yaml"]),
+        (f"share/{package_name}/scenarios", ["scenarios/capture.yaml", "scenarios/teleop.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -22,6 +23,7 @@ setup(
             "topic = racoon_bringup.introspection:topic_main",
             "node = racoon_bringup.introspection:node_main",
             "record = racoon_bringup.recorder:main",
+            "lab = racoon_bringup.lab:main",
         ]
     },
 )

@@ -5,6 +5,7 @@ dynamics:
     pacing: realtime              # realtime | lockstep (DESIGN §5)
     real_time_factor: 1.0         # realtime pacing: simulated seconds per wall second
     lockstep_timeout_s: 0.5       # lockstep: wall time to wait for the period's command
+    hold_at_start: false          # hold time at zero until /dynamics/start (the lab's bringup releases it)
     control_rate_hz: 100.0        # thesis Ts = 0.01 s
     physics_rate_hz: 1000.0       # RK4 at 1 kHz inside each control period
     flying_mode: free_flying      # free_floating | free_flying | auto_flying (thesis §2.1); the OBDH

@@ -15,8 +15,12 @@ Pacing (parameter ``pacing``):
 Runs on the space segment's domain (``RACOON_SPACE_DOMAIN``, default 22). Topics: ``/clock``,
 ``/servicer/state``, ``/servicer/joint_states``,
 ``/target/state``, ``/servicer/collisions``, ``/sensors/joint_encoders``, ``/sensors/base_imu``,
-``/sensors/target_relative_pose``, ``/sensors/gripper``; subscribes ``/servicer/joint_command``; service
-``/dynamics/reset`` (std_srvs/Trigger).
+``/sensors/target_relative_pose``, ``/sensors/gripper``; subscribes ``/servicer/joint_command``; services
+``/dynamics/reset`` and ``/dynamics/start`` (std_srvs/Trigger).
+
+``hold_at_start`` (false): time holds at zero, in either pacing, until ``/dynamics/start`` is
+called — the lab's bringup releases it once every node is up and matched, so a scenario starts at
+t = 0 however long discovery took (the capture mission needs its start within ~3 s).
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class DynamicsNode(Node):
         self.declare_parameter("pacing", "realtime")
         self.declare_parameter("real_time_factor", 1.0)
         self.declare_parameter("lockstep_timeout_s", 0.5)
+        self.declare_parameter("hold_at_start", False)
         # rclpy keeps overrides and declarations in private dicts; there is no public accessor.
         check_known(self._parameter_overrides, self._parameters, "dynamics")
         values = {name: self.get_parameter(name).value for name in vars(defaults)}
@@ -61,6 +66,7 @@ class DynamicsNode(Node):
         self.pacing = str(self.get_parameter("pacing").value)
         self.real_time_factor = float(self.get_parameter("real_time_factor").value)
         self.lockstep_timeout = float(self.get_parameter("lockstep_timeout_s").value)
+        self.held = bool(self.get_parameter("hold_at_start").value)
         if self.pacing not in ("realtime", "lockstep"):
             raise ValueError(f"parameter pacing must be 'realtime' or 'lockstep', got {self.pacing!r}")
         if not self.real_time_factor > 0 or not self.lockstep_timeout > 0:
@@ -90,6 +96,7 @@ class DynamicsNode(Node):
             ),
         )
         self.reset_srv = self.create_service(Trigger, "/dynamics/reset", self.on_reset)
+        self.start_srv = self.create_service(Trigger, "/dynamics/start", self.on_start)
         self.last_command_stamp = -1.0
         self.waiting_for_first_command = True
         self.period_published_at = time.monotonic()
@@ -103,6 +110,7 @@ class DynamicsNode(Node):
         self.get_logger().info(
             f"dynamics up: {self.pacing} pacing, {self.config.physics_rate_hz:g} Hz physics, "
             f"{self.config.control_rate_hz:g} Hz control, {self.config.flying_mode}"
+            + (", held at t=0 until /dynamics/start" if self.held else "")
         )
 
     # --- commands ------------------------------------------------------------------------------
@@ -141,12 +149,28 @@ class DynamicsNode(Node):
         self.get_logger().info(response.message)
         return response
 
+    def on_start(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = self.held
+        response.message = "simulated time released at t=0" if self.held else "already running"
+        self.held = False
+        self.get_logger().info(response.message)
+        if self.pacing == "lockstep":
+            self.lockstep_poll()
+        return response
+
     # --- pacing --------------------------------------------------------------------------------
 
     def tick(self) -> None:
+        if self.held:
+            self.publish(self.core.initial_result)  # time holds at zero; the state goes on for late joiners
+            return
         self.publish(self.core.advance_period())
 
     def lockstep_poll(self) -> None:
+        if self.held:
+            if time.monotonic() - self.period_published_at >= self.lockstep_timeout:
+                self.publish(self.core.initial_result)
+            return
         now = self.core.simulator.time
         arrived = self.last_command_stamp >= now - 1e-9
         timed_out = time.monotonic() - self.period_published_at >= self.lockstep_timeout

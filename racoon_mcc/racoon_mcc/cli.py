@@ -27,11 +27,12 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
-from racoon_common.conversions import seconds_of, stamp_of_nanoseconds
+from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.nodes import subscribed_by
 from racoon_common.telecommand_auth import TelecommandKeyError
 from racoon_mcc.console import COMMANDS, Console, describe_ack
+from racoon_mcc.messages import telecommand_msg
 from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck
 from racoon_obdh.teleop import TeleopError, parse_teleop
 
@@ -158,10 +159,7 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
         )
         return EXIT_NO_ANSWER
     signed = console.telecommand(COMMANDS[args.verb], arguments, session.clock or 0.0)
-    msg = Telecommand(sequence=signed.sequence, source=console.source, key_id=console.key_id, command=signed.command)
-    msg.time_tag = stamp_of_nanoseconds(signed.time_tag_ns)
-    msg.arguments = list(signed.arguments)
-    msg.auth_tag = list(signed.tag)
+    msg = telecommand_msg(console, signed)
     session.publisher.publish(msg)
     print(
         f"sent telecommand {signed.sequence} {signed.command!r} {' '.join(signed.arguments)} at t={session.clock:.2f} s"

@@ -20,11 +20,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 
 from racoon_common import qos
-from racoon_common.conversions import seconds_of, stamp_of_nanoseconds
+from racoon_common.conversions import seconds_of
 from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known
 from racoon_mcc.console import Console, describe_ack
 from racoon_mcc.joy import JoyMapping, JoyTeleop
+from racoon_mcc.messages import telecommand_msg
 from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck
 
 
@@ -77,11 +78,7 @@ class MccNode(Node):
             self.get_logger().warning("teleop held back: no /clock yet (is the relay up?)", throttle_duration_sec=5.0)
             return
         signed = self.console.telecommand("teleop", twist.arguments(), self.onboard_time)
-        msg = Telecommand(sequence=signed.sequence, source=self.console.source, key_id=self.console.key_id,
-                          command=signed.command, time_tag=stamp_of_nanoseconds(signed.time_tag_ns))  # fmt: skip
-        msg.arguments = list(signed.arguments)
-        msg.auth_tag = list(signed.tag)
-        self.publisher.publish(msg)
+        self.publisher.publish(telecommand_msg(self.console, signed))
         self.sent[signed.sequence] = " ".join(signed.arguments)
 
     def on_status(self, msg: MissionStatus) -> None:

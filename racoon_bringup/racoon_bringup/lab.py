@@ -1,0 +1,566 @@
+"""``./racoon lab [SCENARIO] [--set key=value …]``: the whole lab in one command (thesis Fig. 2.5/2.6).
+
+Every node is its own process on its segment's domain, configured by ``config/NODE.yaml`` and the
+scenario's overrides; each writes its log to ``RUN/logs/NODE.log``. The lab then:
+
+1. waits until every node is up and every expected publisher/subscriber pair is matched, by node
+   name, on both domains (the readiness check) — simulated time is held at zero meanwhile
+   (the dynamics' ``hold_at_start``), so a scenario starts at t = 0 however slow discovery is;
+2. releases time and plays the scenario's script as the operator: signed telecommands from the
+   ground through the relay (``racoon_mcc.console``), and Joy strokes for tele-operation;
+3. ends at the scenario's ``until``, a failure state (safe hold), a dead node, ``max_sim_s`` or
+   ``timeout_s``; shuts every process down (SIGINT to its process group, SIGKILL after 10 s; the
+   recorder last, so the bag holds the end); and
+4. writes ``RUN/summary.json`` from the bag (``summary.py``), the phase-timeline figure, and a
+   one-screen summary.
+
+A dead node: a space node (dynamics, obdh) or the relay ends the run as a failure, reported with
+its exit code and its log's last lines; the remaining nodes are stopped through their own safe
+paths (the dynamics applies its safe command when the OBDH's commands stop; the OBDH holds when
+the link goes). A dead dashboard or mcc is reported and the run goes on. SIGINT/SIGTERM of the
+lab: the same shutdown, the summary marked interrupted; no process is left behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Joy
+from std_srvs.srv import Trigger
+
+from racoon_bringup import scenario as scenarios
+from racoon_bringup.summary import evaluate, summarise
+from racoon_common import qos
+from racoon_common.conversions import seconds_of
+from racoon_common.domains import segment_domain
+from racoon_common.telecommand_auth import write_key
+from racoon_mcc.console import Console, describe_ack
+from racoon_mcc.messages import telecommand_msg
+from racoon_msgs.msg import MissionStatus, Telecommand, TelecommandAck
+
+EXIT_SUCCESS, EXIT_FAILED, EXIT_BAD_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+CRITICAL = ("dynamics", "obdh", "relay", "recorder")
+FAILURE_STATES = ("safe_hold",)
+STOP_ORDER_LAST = "recorder"  # stopped last: the bag holds everything up to the end
+
+
+def install_prefix() -> Path:
+    """The colcon install folder this package runs from (``install/``)."""
+    from ament_index_python.packages import get_package_prefix  # noqa: PLC0415
+
+    return Path(get_package_prefix("racoon_bringup")).parent
+
+
+@dataclass
+class LabProcess:
+    name: str
+    command: list[str]
+    log: Path
+    critical: bool
+    popen: subprocess.Popen | None = None
+    reported: bool = False
+
+    def start(self, env: dict[str, str]) -> None:
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        handle = self.log.open("w")
+        # Its own process group: SIGINT reaches the node and anything it spawned (the rerun viewer).
+        self.popen = subprocess.Popen(self.command, stdout=handle, stderr=subprocess.STDOUT, env=env,
+                                      start_new_session=True)  # fmt: skip
+        handle.close()
+
+    def alive(self) -> bool:
+        return self.popen is not None and self.popen.poll() is None
+
+    def text(self) -> str:
+        return self.log.read_text(errors="replace") if self.log.exists() else ""
+
+    def tail(self, lines: int = 8) -> str:
+        return "\n".join(self.text().splitlines()[-lines:])
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        if not self.alive():
+            return
+        assert self.popen is not None
+        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 5.0)):
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                return
+            try:
+                self.popen.wait(timeout=wait_s)
+                return
+            except subprocess.TimeoutExpired:
+                continue
+
+
+@dataclass
+class Expectation:
+    """On ``segment``'s domain, ``topic`` must have ``publisher`` and ``subscriber`` (node names) matched."""
+
+    segment: str
+    topic: str
+    publisher: str
+    subscriber: str
+
+
+@dataclass
+class Operator:
+    """The lab's own view and voice on both domains (two rclpy contexts, spun in threads)."""
+
+    key: Path
+    contexts: dict[str, Context] = field(default_factory=dict)
+    nodes: dict[str, Node] = field(default_factory=dict)
+    state: str = ""
+    clock: float | None = None
+    acks: list[dict[str, Any]] = field(default_factory=list)
+    transitions: list[dict[str, Any]] = field(default_factory=list)
+
+    def open(self) -> None:
+        for segment in ("ground", "space"):
+            context = Context()
+            rclpy.init(context=context, domain_id=segment_domain(segment))
+            self.contexts[segment] = context
+            self.nodes[segment] = Node(f"lab_{segment}", context=context)
+        ground = self.nodes["ground"]
+        self.console = Console(self.key, source="lab")
+        self.telecommands = ground.create_publisher(Telecommand, "/mcc/telecommand", qos.telecommand())
+        self.joy = ground.create_publisher(Joy, "/joy", 10)
+        ground.create_subscription(Clock, "/clock", self._on_clock, qos.clock())
+        ground.create_subscription(MissionStatus, "/mcc/mission_status", self._on_status, qos.status())
+        ground.create_subscription(TelecommandAck, "/mcc/telecommand_ack", self._on_ack, qos.telecommand())
+        self.start_client = self.nodes["space"].create_client(Trigger, "/dynamics/start")
+        self.lock = threading.Lock()
+        self.executors = []
+        for segment, node in self.nodes.items():
+            executor = SingleThreadedExecutor(context=self.contexts[segment])
+            executor.add_node(node)
+            threading.Thread(target=executor.spin, name=f"lab-{segment}", daemon=True).start()
+            self.executors.append(executor)
+
+    def close(self) -> None:
+        for executor in self.executors:
+            executor.shutdown()
+        for segment, node in self.nodes.items():
+            node.destroy_node()
+            rclpy.try_shutdown(context=self.contexts[segment])
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.clock = seconds_of(msg.clock)
+
+    def _on_status(self, msg: MissionStatus) -> None:
+        with self.lock:
+            if any(t["count"] == msg.transition_count for t in self.transitions):
+                return  # the transient-local copy of one already seen
+            self.state = ".".join(filter(None, (msg.phase, msg.sub_state)))
+            self.transitions.append({"count": msg.transition_count, "state": self.state, "t": seconds_of(
+                msg.header.stamp), "reason": msg.reason})  # fmt: skip
+
+    def _on_ack(self, msg: TelecommandAck) -> None:
+        with self.lock:
+            self.acks.append({"sequence": msg.sequence, "command": msg.command, "status": msg.status,
+                              "text": describe_ack(msg.sequence, msg.command, msg.status, msg.reason, msg.origin),
+                              "t": seconds_of(msg.header.stamp)})  # fmt: skip
+
+    def matched(self, expectation: Expectation) -> bool:
+        node = self.nodes[expectation.segment]
+        publishers = {i.node_name for i in node.get_publishers_info_by_topic(expectation.topic)}
+        subscribers = {i.node_name for i in node.get_subscriptions_info_by_topic(expectation.topic)}
+        return expectation.publisher in publishers and expectation.subscriber in subscribers
+
+    def release_time(self, timeout_s: float = 10.0) -> str:
+        if not self.start_client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError("the dynamics' /dynamics/start service did not appear")
+        future = self.start_client.call_async(Trigger.Request())
+        deadline = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if not future.done():
+            raise RuntimeError("/dynamics/start did not answer")
+        return str(future.result().message)
+
+    def send(self, command: str, arguments: list[str]) -> int:
+        signed = self.console.telecommand(command, arguments, self.clock or 0.0)
+        self.telecommands.publish(telecommand_msg(self.console, signed))
+        return signed.sequence
+
+    def stick(self, axes: Sequence[float]) -> None:
+        self.joy.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
+
+
+class Lab:
+    def __init__(self, scenario: scenarios.Scenario, run: Path, viewer: str = "none", quiet: bool = False) -> None:
+        self.scenario = scenario
+        self.run = run
+        self.viewer = viewer
+        self.quiet = quiet
+        self.processes: list[LabProcess] = []
+        self.stop_requested: str | None = None
+        self.failure: str | None = None
+        self.events: list[str] = []
+        self.manual_sequence: int | None = None  # the set_mode telecommand the Joy strokes wait for
+
+    # --- processes -----------------------------------------------------------------------------------------
+    def _plan(self, key: Path) -> list[LabProcess]:
+        prefix = install_prefix()
+        config = scenarios.config_file("dynamics").parent
+
+        def executable(package: str, name: str) -> str:
+            return str(prefix / package / "lib" / package / name)
+
+        def overrides(node: str) -> list[str]:
+            return [a for n, v in self.scenario.node_parameters(node).items() for a in ("-p", f"{n}:={json.dumps(v)}")]
+
+        def process(name: str, package: str, ros_args: list[str], critical: bool, program: str = "") -> LabProcess:
+            command = [executable(package, program or name), "--ros-args", *ros_args]
+            return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical)
+
+        def params_file(node: str) -> list[str]:
+            return ["--params-file", str(config / f"{node}.yaml"), *overrides(node)]
+
+        plan = []
+        if self.scenario.record:
+            plan.append(process("recorder", "racoon_bringup", ["-p", f"bag_path:={self.run / 'bag'}"], True, "record"))
+        plan.append(process("relay", "racoon_relay", params_file("relay"), True))
+        if self.scenario.dashboard:
+            rrd = ["-p", f"viewer:={self.viewer}", "-p", f"rrd_path:={self.run / 'dashboard.rrd'}"]
+            plan.append(process("dashboard", "racoon_mcc", [*rrd, *overrides("dashboard")], False))
+        if self.scenario.joy:
+            plan.append(process("mcc", "racoon_mcc", ["-p", f"key_file:={key}"], False))
+        plan.append(
+            process("dynamics", "racoon_dynamics", [*params_file("dynamics"), "-p", "hold_at_start:=true"], True)
+        )
+        plan.append(process("obdh", "racoon_obdh", [*params_file("obdh"), "-p", f"key_file:={key}"], True))
+        return plan
+
+    def expectations(self) -> list[Expectation]:
+        wanted = [
+            Expectation("space", "/servicer/joint_command", "obdh", "dynamics"),
+            Expectation("space", "/sensors/joint_encoders", "dynamics", "obdh"),
+            Expectation("space", "/clock", "dynamics", "relay"),
+            Expectation("space", "/obdh/telecommand", "relay", "obdh"),
+            Expectation("space", "/obdh/telemetry", "obdh", "relay"),
+            Expectation("ground", "/mcc/telecommand", "lab_ground", "relay_ground"),
+            Expectation("ground", "/mcc/mission_status", "relay_ground", "lab_ground"),
+            Expectation("ground", "/mcc/telecommand_ack", "relay_ground", "lab_ground"),
+        ]
+        if self.scenario.record:
+            wanted += [Expectation("space", "/servicer/state", "dynamics", "recorder"),
+                       Expectation("space", "/obdh/mission_status", "obdh", "recorder"),
+                       Expectation("ground", "/mcc/telemetry", "relay_ground", "recorder_ground")]  # fmt: skip
+        if self.scenario.dashboard:
+            wanted.append(Expectation("ground", "/mcc/telemetry", "relay_ground", "dashboard"))
+        if self.scenario.joy:
+            wanted.append(Expectation("ground", "/joy", "lab_ground", "mcc"))
+        return wanted
+
+    def say(self, text: str) -> None:
+        self.events.append(text)
+        if not self.quiet:
+            print(f"[lab] {text}", flush=True)
+
+    def check_processes(self) -> None:
+        for process in self.processes:
+            if process.popen is not None and not process.alive() and not process.reported:
+                process.reported = True
+                code = process.popen.returncode
+                self.say(f"{process.name} exited with code {code}; its log ends:\n{process.tail()}")
+                if process.critical and self.failure is None:
+                    self.failure = f"{process.name} died (exit code {code})"
+
+    # --- the run -----------------------------------------------------------------------------------------
+    def execute(self) -> dict[str, Any]:
+        self.run.mkdir(parents=True, exist_ok=True)
+        key = self.run / "telecommand.key"
+        write_key(key)
+        (self.run / "scenario.json").write_text(json.dumps(self.scenario.source, indent=2) + "\n")
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        operator = Operator(key)
+        wall_start = time.monotonic()
+        released_at: float | None = None
+        try:
+            self.processes = self._plan(key)
+            for process in self.processes:
+                process.start(env)
+            (self.run / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.processes}) + "\n")
+            self.say(f"started {', '.join(p.name for p in self.processes)} (logs in {self.run / 'logs'})")
+            operator.open()
+            self._wait_ready(operator)
+            self.say(operator.release_time())
+            released_at = time.monotonic()
+            self._play(operator)
+        except RuntimeError as error:
+            self.failure = self.failure or str(error)
+            self.say(f"the lab could not run: {self.failure}")
+        finally:
+            wall = time.monotonic() - (released_at or wall_start)
+            self._shutdown()
+            operator.close()
+        return self._summarise(operator, wall)
+
+    def _wait_ready(self, operator: Operator) -> None:
+        deadline = time.monotonic() + 90.0
+        ups = {p.name: f"{p.name} up" for p in self.processes}
+        pending = list(self.expectations())
+        while time.monotonic() < deadline:
+            self.check_processes()
+            if self.failure or self.stop_requested:
+                raise RuntimeError(self.failure or self.stop_requested)
+            waiting = [name for name, line in ups.items() if line not in self._process(name).text()]
+            pending = [e for e in pending if not operator.matched(e)]
+            if not waiting and not pending:
+                self.say(f"ready: {len(ups)} nodes up, {len(self.expectations())} publisher/subscriber pairs matched")
+                return
+            time.sleep(0.1)
+        missing = [f"{e.segment} {e.topic} {e.publisher}→{e.subscriber}" for e in pending]
+        raise RuntimeError(f"not ready after 90 s: nodes not up {waiting}, unmatched {missing}")
+
+    def _process(self, name: str) -> LabProcess:
+        return next(p for p in self.processes if p.name == name)
+
+    def _play(self, operator: Operator) -> None:
+        scenario = self.scenario
+        steps = list(scenario.script)
+        last_sent_at: float | None = None
+        joy_origin: float | None = None
+        joy_done_at: float | None = None
+        strokes = list(scenario.joy)
+        until_kind, _, until_value = scenario.until.partition(":")
+        started = time.monotonic()
+        last_progress = started  # the first line after a period: a rate over nothing means nothing
+        while True:
+            now_wall = time.monotonic()
+            self.check_processes()
+            t = operator.clock or 0.0
+            state = operator.state
+            if self.failure or self.stop_requested:
+                return
+            if now_wall - started > scenario.timeout_s:
+                self.failure = f"timeout: {scenario.timeout_s:.0f} wall seconds"
+                return
+            if t >= scenario.max_sim_s:
+                self.failure = f"max_sim_s: {scenario.max_sim_s:.0f} simulated seconds"
+                return
+            if until_kind == "state" and until_value in state:
+                return
+            if any(f in state for f in FAILURE_STATES):
+                self.failure = f"the AMM ended in {state}"
+                return
+            if until_kind == "time" and t >= float(until_value):
+                return
+            if until_kind == "joy_done" and joy_done_at is not None and t >= joy_done_at + float(until_value):
+                return
+            while steps and self._triggered(steps[0]["when"], state, t, last_sent_at):
+                step = steps.pop(0)
+                sequence = operator.send(step["command"], [str(a) for a in step.get("arguments", [])])
+                last_sent_at = t
+                self.say(f"t={t:.2f} s: telecommand {sequence} {step['command']} {' '.join(step.get('arguments', []))}")
+                if step["command"] == "set_mode" and strokes:
+                    self.manual_sequence = sequence  # the strokes start once this is acknowledged
+            if strokes and joy_origin is None and self.manual_sequence is not None:
+                ack = next((a for a in operator.acks if a["sequence"] == self.manual_sequence), None)
+                if ack is not None:
+                    if ack["status"] != TelecommandAck.ACCEPTED:
+                        self.failure = f"manual mode refused: {ack['text']}"
+                        return
+                    joy_origin = t
+            if strokes and joy_origin is not None:
+                joy_done_at = self._joy(operator, strokes, joy_origin, t, joy_done_at)
+            if now_wall - last_progress >= (1.0 if sys.stdout.isatty() else 5.0) and not self.quiet:
+                rate = t / max(now_wall - started, 1e-9)
+                line = f"t={t:6.2f} s  {state or '—':42s} real-time factor {rate:4.2f}"
+                print(f"\r[lab] {line}" if sys.stdout.isatty() else f"[lab] {line}", end="" if sys.stdout.isatty()
+                      else "\n", flush=True)  # fmt: skip
+                last_progress = now_wall
+            time.sleep(0.01)
+
+    def _joy(
+        self, operator: Operator, strokes: list[dict], origin: float, t: float, done: float | None
+    ) -> float | None:
+        """Publish the stroke in progress; the simulated time the last one ended, once it has."""
+        for stroke in strokes:
+            start = origin + float(stroke["at"])
+            release = start + float(stroke["for"])
+            spring = release + (0.5 if stroke.get("then", "zero") == "zero" else 0.0)
+            if start <= t < release:
+                operator.stick(stroke["axes"])
+                return None
+            if release <= t < spring:
+                operator.stick([0.0] * len(stroke["axes"]))
+                return None
+        last = max(origin + float(s["at"]) + float(s["for"]) for s in strokes)
+        return last if t >= last else None
+
+    @staticmethod
+    def _triggered(when: str, state: str, t: float, last_sent_at: float | None) -> bool:
+        kind, _, value = str(when).partition(":")
+        if kind == "start":
+            return True
+        if kind == "state":
+            return value in state
+        if kind == "time":
+            return t >= float(value)
+        return last_sent_at is not None and t >= last_sent_at + float(value)  # after:dt
+
+    def _shutdown(self) -> None:
+        order = [p for p in reversed(self.processes) if p.name != STOP_ORDER_LAST]
+        order += [p for p in self.processes if p.name == STOP_ORDER_LAST]
+        for process in order:
+            process.stop()
+
+    # --- the summary ---------------------------------------------------------------------------------------
+    def _summarise(self, operator: Operator, wall_s: float) -> dict[str, Any]:
+        from racoon_dynamics.models import load_servicer  # noqa: PLC0415
+
+        bag = self.run / "bag"
+        if bag.exists():
+            summary = summarise(bag, self.scenario.name, load_servicer().torque_limit, wall_s)
+        else:
+            summary = {"scenario": self.scenario.name, "phases": operator.transitions, "final_state": operator.state}
+        checks = evaluate(summary, self.scenario.success) if bag.exists() else []
+        summary.update({
+            "success": self.failure is None and self.stop_requested is None and all(c["ok"] for c in checks),
+            "checks": checks, "failure": self.failure, "interrupted": self.stop_requested,
+            "telecommands": operator.acks, "wall_s": wall_s,
+            "bag": str(bag) if bag.exists() else None,
+            "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
+            "logs": str(self.run / "logs"),
+        })  # fmt: skip
+        if summary.get("phases"):
+            summary["timeline_png"] = str(self._timeline(summary))
+        (self.run / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        return summary
+
+    def _timeline(self, summary: dict[str, Any]) -> Path:
+        import matplotlib  # noqa: PLC0415
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # noqa: PLC0415
+
+        phases = summary["phases"]
+        end = summary.get("simulated_s") or max(p["start"] for p in phases)
+        figure, axis = plt.subplots(figsize=(10, 2.8))
+        colours = plt.get_cmap("tab10")
+        for index, phase in enumerate(phases):
+            stop = phase["end"] if phase["end"] is not None else end
+            axis.barh(0, max(stop - phase["start"], end / 400), left=phase["start"], color=colours(index % 10))
+            axis.text(phase["start"], 0.45 + 0.22 * (index % 2), phase["name"].replace("robotic_operations.", ""),
+                      fontsize=8, rotation=0)  # fmt: skip
+        capture = summary.get("capture")
+        if capture:
+            axis.axvline(capture["time_s"], color="k", linestyle="--")
+            axis.text(capture["time_s"], -0.6, f" grasp: {capture['position_error_m'] * 1000:.1f} mm, "
+                      f"{capture['orientation_error_deg']:.2f}°", fontsize=8)  # fmt: skip
+        axis.set_ylim(-0.8, 1.0)
+        axis.set_yticks([])
+        axis.set_xlabel("simulated time [s]")
+        axis.set_title(
+            f"RACOON lab — {summary['scenario']}: AMM phases ({'success' if summary.get('success') else 'FAILED'})"
+        )
+        figure.tight_layout()
+        path = self.run / "phases.png"
+        figure.savefig(path, dpi=120)
+        plt.close(figure)
+        return path
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    ok = summary["success"]
+    print(f"\n{'=' * 78}\nRACOON lab — scenario {summary['scenario']}: {'SUCCESS' if ok else 'FAILED'}"
+          + (f" ({summary['failure']})" if summary.get("failure") else ""))  # fmt: skip
+    for phase in summary.get("phases", []):
+        end = phase.get("end")
+        print(f"  {phase.get('start', phase.get('t', 0)):6.2f} – {'' if end is None else f'{end:6.2f}':>6s} s  "
+              f"{phase.get('name', phase.get('state', '')):40s} {phase.get('reason', '')[:40]}")  # fmt: skip
+    capture = summary.get("capture")
+    if capture:
+        print(
+            f"  capture at {capture['time_s']:.2f} s: {capture['position_error_m'] * 1000:.2f} mm, "
+            f"{capture['orientation_error_deg']:.2f}°, {capture['relative_speed_mps'] * 1000:.2f} mm/s"
+        )
+    if summary.get("stabilisation"):
+        print(f"  final target rate {summary['stabilisation']['final_target_rate_deg_s']:.4f} °/s")
+    for name, unit, scale in (("min_distance_m", "mm", 1000), ("min_sigma", "", 1), ("max_torque_ratio", "", 1)):
+        if summary.get(name) is not None:
+            print(f"  {name:18s} {summary[name] * scale:.3f} {unit}")
+    solve = summary.get("nmpc_solve_ms") or {}
+    if solve.get("median") is not None:
+        print(f"  NMPC step         median {solve['median']:.2f} ms, p99 {solve['p99']:.2f} ms")
+    if summary.get("real_time_factor"):
+        print(
+            f"  real-time factor  {summary['real_time_factor']:.2f} (simulated {summary['simulated_s']:.1f} s "
+            f"in {summary['wall_s']:.1f} s wall)"
+        )
+    for check in summary.get("checks", []):
+        print(f"  [{'ok' if check['ok'] else 'FAIL'}] {check['check']}: {check['value']} (wanted {check['wanted']})")
+    for label in ("bag", "rrd", "timeline_png", "logs"):
+        if summary.get(label):
+            print(f"  {label:13s} {summary[label]}")
+    if summary.get("rrd"):
+        print(f"  open it:      .venv/bin/rerun {summary['rrd']}")
+    print("=" * 78)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="./racoon lab", description=__doc__.splitlines()[0])
+    p.add_argument("scenario", nargs="?", default="capture", help=f"a name ({', '.join(scenarios.available())}) "
+                   "or a YAML file")  # fmt: skip
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario entry or node parameter by dotted path (repeatable)",
+    )
+    p.add_argument("--out", type=Path, default=None, help="the run folder (default runs/<timestamp>-<scenario>)")
+    p.add_argument(
+        "--viewer",
+        choices=("none", "serve", "spawn"),
+        default="none",
+        help="the dashboard's live viewer; the .rrd is saved in any case",
+    )
+    p.add_argument("--quiet", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        scenario = scenarios.load(args.scenario, args.overrides)
+    except scenarios.ScenarioError as error:
+        print(f"lab: {error}", file=sys.stderr)
+        return EXIT_BAD_USAGE
+    run = args.out or Path.cwd() / "runs" / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-{scenario.name}"
+    if run.exists() and any(run.iterdir()):
+        print(f"lab: the run folder {run} is not empty", file=sys.stderr)
+        return EXIT_BAD_USAGE
+    lab = Lab(scenario, run, args.viewer, args.quiet)
+
+    def stop(signum: int, _frame: object) -> None:
+        lab.stop_requested = f"stopped by {signal.Signals(signum).name}"
+
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    lab.say(f"scenario {scenario.name}: {scenario.description}; {scenario.pacing} pacing; run folder {run}")
+    summary = lab.execute()
+    print_summary(summary)
+    if lab.stop_requested:
+        return EXIT_INTERRUPTED
+    return EXIT_SUCCESS if summary["success"] else EXIT_FAILED

@@ -1,0 +1,215 @@
+"""Scenarios: what the lab runs, as YAML files (``racoon_bringup/scenarios/*.yaml``). No rclpy here.
+
+A scenario names its pacing, the node parameters it changes (sections ``dynamics``, ``obdh``,
+``relay``, ``dashboard``, plus ``target`` for the target's initial state: ``target.omega_deg_s``
+is the dynamics' ``target_omega_deg_s``), the operator's script (telecommands sent from the ground
+console through the relay, each on a trigger), optional Joy strokes, when it ends (``until``) and
+what success means (``success``: checks on the run's summary).
+
+``--set path=value`` overrides any entry by its dotted path; the value is YAML (``[1.5,-1,2.5]``,
+``0.3``, ``lockstep``). A path that names nothing — not in the scenario and not a parameter of the
+node's configuration file — is an error, never silently ignored.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PACKAGE_DIR = Path(__file__).resolve().parent.parent
+NODE_SECTIONS = ("dynamics", "obdh", "relay", "dashboard")
+TARGET_KEYS = ("position", "orientation_rpy_deg", "velocity", "omega_deg_s")  # → dynamics target_<key>
+TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "max_sim_s", "record", "dashboard",
+             "target", "script", "joy", "until", "success", *NODE_SECTIONS}  # fmt: skip
+TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as true: steps use "when"
+UNTIL = ("state", "time", "joy_done")
+SUCCESS_CHECKS = ("final_state", "max_capture_position_error_m", "max_capture_orientation_error_deg",
+                  "max_capture_relative_speed_mps", "max_final_target_rate_deg_s", "min_distance_m",
+                  "max_torque_ratio", "min_tool_travel_m")  # fmt: skip
+# The dashboard's parameters (dashboard_node.py), for validating overrides: it has no config file.
+DASHBOARD_PARAMETERS = ("viewer", "rrd_path", "connect_url", "grpc_port", "web_port", "prediction",
+                        "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s")  # fmt: skip
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+def _installed_or_source(relative: str) -> Path:
+    source = PACKAGE_DIR / relative
+    if source.exists():
+        return source
+    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+    return Path(get_package_share_directory("racoon_bringup")) / relative
+
+
+def scenarios_dir() -> Path:
+    return _installed_or_source("scenarios")
+
+
+def config_file(node: str) -> Path:
+    return _installed_or_source(f"config/{node}.yaml")
+
+
+def node_defaults(node: str) -> dict[str, Any]:
+    """The parameters of ``config/NODE.yaml`` (nested as written)."""
+    document = yaml.safe_load(config_file(node).read_text())
+    return dict(document[node]["ros__parameters"])
+
+
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested parameters → ROS's dotted names (``uplink.loss.model``)."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    pacing: str = "lockstep"
+    real_time_factor: float = 1.0
+    timeout_s: float = 300.0  # wall seconds before the lab gives up
+    max_sim_s: float = 120.0  # simulated seconds before the lab ends the run
+    record: bool = True
+    dashboard: bool = True
+    script: list[dict[str, Any]] = field(default_factory=list)
+    joy: list[dict[str, Any]] = field(default_factory=list)
+    until: str = "state:complete"
+    success: dict[str, Any] = field(default_factory=dict)
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node → dotted name → value
+    source: dict[str, Any] = field(default_factory=dict)  # the document after overrides
+
+    def node_parameters(self, node: str) -> dict[str, Any]:
+        return dict(self.parameters.get(node, {}))
+
+
+def available() -> list[str]:
+    return sorted(p.stem for p in scenarios_dir().glob("*.yaml"))
+
+
+def load(name_or_path: str, overrides: Sequence[str] = ()) -> Scenario:
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = scenarios_dir() / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ScenarioError(f"no scenario {name_or_path!r} (available: {', '.join(available())})")
+    try:
+        document = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"{path}: not valid YAML: {error}") from None
+    if not isinstance(document, dict):
+        raise ScenarioError(f"{path}: a scenario is a mapping")
+    for override in overrides:
+        apply_override(document, override)
+    return from_document(document, str(path))
+
+
+def apply_override(document: dict[str, Any], override: str) -> None:
+    """``a.b.c=value`` into the document; the path must name a scenario entry or a node parameter."""
+    path, sep, text = override.partition("=")
+    if not sep or not path:
+        raise ScenarioError(f"--set {override!r}: expected key=value")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"--set {override!r}: the value is not YAML: {error}") from None
+    keys = path.split(".")
+    head = keys[0]
+    if head not in TOP_LEVEL:
+        raise ScenarioError(f"--set {path}: unknown key {head!r} (known: {', '.join(sorted(TOP_LEVEL))})")
+    if head in NODE_SECTIONS and len(keys) > 1:
+        known = set(DASHBOARD_PARAMETERS) if head == "dashboard" else set(flatten(node_defaults(head)))
+        name = ".".join(keys[1:])
+        if name not in known:
+            raise ScenarioError(f"--set {path}: {head} has no parameter {name!r}")
+        if not isinstance(document.get(head), dict):  # ``dashboard: true`` becomes a section of parameters
+            document[head] = {} if head != "dashboard" else {"enabled": bool(document.get(head, True))}
+        document[head][name] = value
+        return
+    if head == "target" and len(keys) == 2:
+        if keys[1] not in TARGET_KEYS:
+            raise ScenarioError(f"--set {path}: the target has {', '.join(TARGET_KEYS)}, not {keys[1]!r}")
+        document.setdefault("target", {})[keys[1]] = value
+        return
+    node: Any = document
+    for key in keys[:-1]:
+        if not isinstance(node, dict) or key not in node:
+            raise ScenarioError(f"--set {path}: {key!r} is not in the scenario")
+        node = node[key]
+    if not isinstance(node, dict) or (len(keys) > 1 and keys[-1] not in node and head != "success"):
+        raise ScenarioError(f"--set {path}: {keys[-1]!r} is not in the scenario")
+    if head == "success" and len(keys) == 2 and keys[1] not in SUCCESS_CHECKS:
+        raise ScenarioError(f"--set {path}: no success check {keys[1]!r} (known: {', '.join(SUCCESS_CHECKS)})")
+    node[keys[-1]] = value
+
+
+def from_document(document: dict[str, Any], origin: str) -> Scenario:
+    unknown = sorted(set(document) - TOP_LEVEL)
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown keys {unknown} (known: {', '.join(sorted(TOP_LEVEL))})")
+    for key in ("name", "description"):
+        if not isinstance(document.get(key), str):
+            raise ScenarioError(f"{origin}: {key} must be a string")
+    parameters: dict[str, dict[str, Any]] = {}
+    for node in NODE_SECTIONS:
+        section = document.get(node, {}) or {}
+        if node == "dashboard":  # ``dashboard: true | false`` or its parameters (and ``enabled``)
+            section = {k: v for k, v in section.items() if k != "enabled"} if isinstance(section, dict) else {}
+        if not isinstance(section, dict):
+            raise ScenarioError(f"{origin}: {node} must map parameter names to values")
+        known = set(DASHBOARD_PARAMETERS) if node == "dashboard" else set(flatten(node_defaults(node)))
+        flat = flatten(section)
+        bad = sorted(set(flat) - known)
+        if bad:
+            raise ScenarioError(f"{origin}: {node} has no parameters {bad}")
+        parameters[node] = flat
+    target = document.get("target", {}) or {}
+    bad = sorted(set(target) - set(TARGET_KEYS))
+    if bad:
+        raise ScenarioError(f"{origin}: target has {', '.join(TARGET_KEYS)}, not {bad}")
+    parameters["dynamics"].update({f"target_{key}": value for key, value in target.items()})
+    success = document.get("success", {}) or {}
+    bad = sorted(set(success) - set(SUCCESS_CHECKS))
+    if bad:
+        raise ScenarioError(f"{origin}: unknown success checks {bad} (known: {', '.join(SUCCESS_CHECKS)})")
+    script = list(document.get("script", []) or [])
+    for step in script:
+        if not isinstance(step, dict) or "command" not in step or "when" not in step:
+            raise ScenarioError(f"{origin}: each script step needs 'when' and 'command': {step!r}")
+        if str(step["when"]).partition(":")[0] not in TRIGGERS:
+            raise ScenarioError(f"{origin}: trigger {step['when']!r}: one of {', '.join(TRIGGERS)}[:value]")
+    until = str(document.get("until", "state:complete"))
+    if until.partition(":")[0] not in UNTIL or not until.partition(":")[2]:
+        raise ScenarioError(f"{origin}: until {until!r}: one of {', '.join(UNTIL)} with a value")
+    pacing = document.get("pacing", "lockstep")
+    if pacing not in ("lockstep", "realtime"):
+        raise ScenarioError(f"{origin}: pacing must be lockstep or realtime, not {pacing!r}")
+    dashboard = document.get("dashboard", True)
+    enabled = dashboard.get("enabled", True) if isinstance(dashboard, dict) else bool(dashboard)
+    numbers = {}
+    for key, default in (("real_time_factor", 1.0), ("timeout_s", 300.0), ("max_sim_s", 120.0)):
+        value = document.get(key, default)
+        if not isinstance(value, int | float) or value <= 0:
+            raise ScenarioError(f"{origin}: {key} must be a positive number, not {value!r}")
+        numbers[key] = float(value)
+    parameters["dynamics"]["pacing"] = pacing
+    parameters["dynamics"]["real_time_factor"] = numbers["real_time_factor"]
+    return Scenario(
+        name=document["name"], description=document["description"], pacing=pacing, record=bool(document.get(
+            "record", True)), dashboard=enabled, script=script, joy=list(document.get("joy", []) or []),
+        until=until, success=success, parameters=parameters,
+        source=copy.deepcopy(document), **numbers,
+    )  # fmt: skip

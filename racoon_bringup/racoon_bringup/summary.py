@@ -1,0 +1,173 @@
+"""A run's summary, computed from its bag alone (no rclpy): what happened, how well, and was it a success.
+
+Truth comes from the simulator's own topics in the bag (``/space/servicer/state``,
+``/space/target/state``, ``/space/servicer/collisions``); the OBDH's view from
+``/space/obdh/mission_status`` and ``/space/obdh/controller_status``; the link as the ground saw
+it from ``/ground/link/status``. The capture errors are the simulator's at the stamp of the AMM's
+``capture`` transition: tool against fixture position, the angle between their frames, and their
+relative speed — the quantities the dynamics' latch checks (racoon_dynamics.simulator.grasp_errors).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from racoon_bringup.bag import read_messages
+
+TOPICS = ("/space/obdh/mission_status", "/space/servicer/state", "/space/target/state", "/space/servicer/collisions",
+          "/space/obdh/controller_status", "/ground/link/status")  # fmt: skip
+
+
+def seconds(stamp: Any) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def position(pose: Any) -> np.ndarray:
+    return np.array([pose.position.x, pose.position.y, pose.position.z])
+
+
+def rotation(pose: Any) -> np.ndarray:
+    x, y, z, w = pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])  # fmt: skip
+
+
+def vector(v: Any) -> np.ndarray:
+    return np.array([v.x, v.y, v.z])
+
+
+@dataclass
+class Phase:
+    name: str
+    start: float
+    end: float | None
+    reason: str
+
+
+@dataclass
+class BagRun:
+    """The bag's messages the summary needs, by simulated time."""
+
+    phases: list[Phase] = field(default_factory=list)
+    servicer: dict[float, Any] = field(default_factory=dict)
+    target: dict[float, Any] = field(default_factory=dict)
+    min_distance: float = math.inf
+    sigmas: list[float] = field(default_factory=list)
+    solve_ms: list[float] = field(default_factory=list)
+    link_delays: list[float] = field(default_factory=list)
+    link_losses: list[float] = field(default_factory=list)
+
+
+def read_run(bag: Path) -> BagRun:
+    run = BagRun()
+    seen_transitions: set[int] = set()
+    for topic, _, msg in read_messages(bag, TOPICS):
+        if topic == "/space/obdh/mission_status":
+            if msg.transition_count in seen_transitions:
+                continue  # transient local: the recorder may get the current status twice
+            seen_transitions.add(msg.transition_count)
+            name = ".".join(filter(None, (msg.phase, msg.sub_state)))
+            stamp = seconds(msg.header.stamp)
+            if run.phases:
+                run.phases[-1].end = stamp
+            run.phases.append(Phase(name, stamp, None, msg.reason))
+        elif topic == "/space/servicer/state":
+            run.servicer[round(seconds(msg.header.stamp), 6)] = msg
+        elif topic == "/space/target/state":
+            run.target[round(seconds(msg.header.stamp), 6)] = msg
+        elif topic == "/space/servicer/collisions":
+            run.min_distance = min(run.min_distance, float(msg.min_distance))
+        elif topic == "/space/obdh/controller_status":
+            if msg.min_singular_value > 0:
+                run.sigmas.append(float(msg.min_singular_value))
+            run.solve_ms.append(float(msg.solve_time_ms))
+        elif topic == "/ground/link/status":
+            run.link_delays.append(float(msg.downlink_delay_s))
+            run.link_losses.append(max(float(msg.uplink_loss), float(msg.downlink_loss)))
+    return run
+
+
+def capture_errors(servicer: Any, target: Any) -> dict[str, float]:
+    tool, fixture = servicer.end_effector_pose, target.capture_point_pose
+    relative = rotation(tool).T @ rotation(fixture)
+    angle = math.degrees(math.acos(float(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0))))
+    speed = np.linalg.norm(vector(servicer.end_effector_twist.linear) - vector(target.capture_point_twist.linear))
+    return {"position_error_m": float(np.linalg.norm(position(tool) - position(fixture))),
+            "orientation_error_deg": angle, "relative_speed_mps": float(speed)}  # fmt: skip
+
+
+def percentile(values: Iterable[float], q: float) -> float | None:
+    values = list(values)
+    return float(np.percentile(values, q)) if values else None
+
+
+def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float) -> dict[str, Any]:
+    """The run's numbers (``summary.json`` before the success checks)."""
+    run = read_run(bag)
+    stamps = sorted(run.servicer)
+    capture = next((p for p in run.phases if p.name.startswith("robotic_operations.capture")), None)
+    summary: dict[str, Any] = {
+        "scenario": scenario,
+        "phases": [{"name": p.name, "start": p.start, "end": p.end, "reason": p.reason} for p in run.phases],
+        "final_state": run.phases[-1].name if run.phases else None,
+        "simulated_s": stamps[-1] if stamps else 0.0,
+        "capture": None,
+        "stabilisation": None,
+        "min_distance_m": None if math.isinf(run.min_distance) else run.min_distance,
+        "min_sigma": min(run.sigmas) if run.sigmas else None,
+        "max_torque_ratio": None,
+        "nmpc_solve_ms": {"median": percentile(run.solve_ms, 50), "p99": percentile(run.solve_ms, 99)},
+        "link": {
+            "mean_delay_s": float(np.mean(run.link_delays)) if run.link_delays else None,
+            "loss": max(run.link_losses) if run.link_losses else None,
+        },
+        "real_time_factor": (stamps[-1] / wall_s) if stamps and wall_s > 0 else None,
+        "tool_travel_m": None,
+    }
+    if stamps:
+        torques = np.array([np.abs(run.servicer[t].joint_torque) for t in stamps])
+        summary["max_torque_ratio"] = float(np.max(torques / np.asarray(torque_limit)))
+        tool = np.array([position(run.servicer[t].end_effector_pose) for t in stamps])
+        summary["tool_travel_m"] = float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1)))
+    if capture is not None:
+        at = max((t for t in stamps if t <= capture.start + 1e-9 and t in run.target), default=None)
+        if at is not None:
+            summary["capture"] = {"time_s": capture.start, **capture_errors(run.servicer[at], run.target[at])}
+    if capture is not None and run.target:
+        last = run.target[max(run.target)]
+        summary["stabilisation"] = {"final_target_rate_deg_s": math.degrees(float(np.linalg.norm(vector(
+            last.twist.angular))))}  # fmt: skip
+    return summary
+
+
+CHECKS = {  # success key → (summary value, comparison)
+    "final_state": (lambda s: s["final_state"], lambda value, wanted: value == wanted),
+    "max_capture_position_error_m": (lambda s: (s["capture"] or {}).get("position_error_m"), lambda v, w: v <= w),
+    "max_capture_orientation_error_deg": (lambda s: (s["capture"] or {}).get("orientation_error_deg"),
+                                          lambda v, w: v <= w),
+    "max_capture_relative_speed_mps": (lambda s: (s["capture"] or {}).get("relative_speed_mps"), lambda v, w: v <= w),
+    "max_final_target_rate_deg_s": (lambda s: (s["stabilisation"] or {}).get("final_target_rate_deg_s"),
+                                    lambda v, w: v <= w),
+    "min_distance_m": (lambda s: s["min_distance_m"], lambda v, w: v >= w),
+    "max_torque_ratio": (lambda s: s["max_torque_ratio"], lambda v, w: v <= w + 1e-9),
+    "min_tool_travel_m": (lambda s: s["tool_travel_m"], lambda v, w: v >= w),
+}  # fmt: skip
+
+
+def evaluate(summary: dict[str, Any], criteria: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each success criterion with the run's value and whether it held (a missing value fails)."""
+    checks = []
+    for name, wanted in criteria.items():
+        read, holds = CHECKS[name]
+        value = read(summary)
+        checks.append(
+            {"check": name, "wanted": wanted, "value": value, "ok": value is not None and holds(value, wanted)}
+        )
+    return checks
