@@ -1,51 +1,28 @@
-"""``./racoon run``: the main job, the full capture mission (issue 9).
+"""``./racoon run``: the main job — the full capture mission, headless, in lockstep (issue 9).
 
-The mission needs the dynamics, OBDH, relay and MCC nodes; the dashboard and the bringup do not exist yet. Until they
-do, this says plainly what the lab can and cannot do, and exits non-zero: there is no fake mission.
+It is ``./racoon lab capture`` with the run folder under ``runs/<timestamp>-capture`` (or ``--out``):
+every node, the recorder and the dashboard's ``.rrd``; a progress line; then the one-screen summary,
+``summary.json``, the phase timeline, and how to open what was written. Any ``./racoon lab`` option
+passes through (``--set target.omega_deg_s=[1.5,-1.0,2.5]``, ``--viewer serve``, ``--screenshot``).
+Exit code: 0 on success, 1 when the mission or a success check failed, 2 on bad usage.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-
-CAN = [
-    "build the workspace: racoon_msgs interfaces and the ament_python packages (./racoon setup)",
-    "inspect a live ROS graph on either segment: ./racoon topic list|echo|hz, ./racoon node list",
-    "run any installed executable like `ros2 run`: ./racoon exec PKG EXECUTABLE",
-    "simulate the servicer, arm and tumbling target: ./racoon exec racoon_dynamics dynamics",
-    "reproduce thesis §3.5 (CRBA/ABA costs): ./racoon repro crba-cost --out DIR",
-    "benchmark the simulation core, the planner and the NMPC: ./racoon bench dynamics planning nmpc",
-    "reproduce thesis ch. 5 (NMPC): ./racoon repro unfold-rmac-nmpc / ring-obstacles / line-singularity",
-    "reproduce thesis ch. 4 (STR, DLS, collision avoidance): ./racoon repro str-dls-single (and others)",
-    "fly the capture mission on the space segment: the dynamics and obdh nodes (racoon_obdh/README.md),\n"
-    "    commanded by signed telecommands; test/test_obdh_node.py runs it end to end in lockstep",
-    "relay telecommands and telemetry through the simulated GEO link: ./racoon exec racoon_relay relay\n"
-    "    (racoon_relay/README.md; ./racoon bench relay)",
-    "operate from the ground through the relay: ./racoon mcc start|soft-stop|resume|abort|mode|status,\n"
-    "    and Joy tele-operation with the mcc node (racoon_mcc/README.md)",
-    "run the test suite: ./racoon test",
-]
-CANNOT = [
-    "watch it: the predictive display and the Rerun dashboard (racoon_mcc, issue 8)",
-    "start the whole lab, record and replay bags (racoon_bringup, issue 9)",
-]
-EXIT_NOT_AVAILABLE = 3
+from racoon_bringup import lab
 
 
-def main() -> int:
-    print("RACOON: the whole lab cannot run yet; the dashboard and the one-command bringup are not built.\n")
-    print("What works today:")
-    for line in CAN:
-        print(f"  + {line}")
-    print("\nNot yet:")
-    for line in CANNOT:
-        print(f"  - {line}")
-    print(f"\nSee README.md in {ROOT}.")
-    return EXIT_NOT_AVAILABLE
+def main(argv: list[str]) -> int:
+    if argv and not argv[0].startswith("-"):
+        print("./racoon run flies the capture scenario; for another one use ./racoon lab SCENARIO", file=sys.stderr)
+        return lab.EXIT_BAD_USAGE
+    code = lab.main(["capture", *argv])
+    if code == lab.EXIT_SUCCESS:
+        print("replay it:    ./racoon replay RUN/bag   (with the dashboard: ./racoon exec racoon_mcc dashboard)")
+    return code
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -53,6 +53,7 @@ from racoon_common.domains import segment_domain
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console, describe_ack
 from racoon_mcc.messages import telecommand_msg
+from racoon_mcc.web_check import find_browser, free_port, scene_pixels, screenshot, viewer_url
 from racoon_msgs.msg import MissionStatus, Telecommand, TelecommandAck
 
 EXIT_SUCCESS, EXIT_FAILED, EXIT_BAD_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -205,10 +206,14 @@ class Operator:
 
 
 class Lab:
-    def __init__(self, scenario: scenarios.Scenario, run: Path, viewer: str = "none", quiet: bool = False) -> None:
+    def __init__(self, scenario: scenarios.Scenario, run: Path, viewer: str = "none", quiet: bool = False,
+                 screenshot: bool = False) -> None:  # fmt: skip
         self.scenario = scenario
         self.run = run
-        self.viewer = viewer
+        self.screenshot = screenshot and scenario.dashboard
+        self.viewer = "serve" if self.screenshot else viewer
+        self.ports = (free_port(), free_port()) if self.viewer == "serve" else (9876, 9090)
+        self.screenshot_result: dict[str, Any] = {}
         self.quiet = quiet
         self.processes: list[LabProcess] = []
         self.stop_requested: str | None = None
@@ -239,7 +244,8 @@ class Lab:
             plan.append(process("recorder", "racoon_bringup", ["-p", f"bag_path:={self.run / 'bag'}"], True, "record"))
         plan.append(process("relay", "racoon_relay", params_file("relay"), True))
         if self.scenario.dashboard:
-            rrd = ["-p", f"viewer:={self.viewer}", "-p", f"rrd_path:={self.run / 'dashboard.rrd'}"]
+            rrd = ["-p", f"viewer:={self.viewer}", "-p", f"rrd_path:={self.run / 'dashboard.rrd'}",
+                   "-p", f"grpc_port:={self.ports[0]}", "-p", f"web_port:={self.ports[1]}"]  # fmt: skip
             plan.append(process("dashboard", "racoon_mcc", [*rrd, *overrides("dashboard")], False))
         if self.scenario.joy:
             plan.append(process("mcc", "racoon_mcc", ["-p", f"key_file:={key}"], False))
@@ -304,7 +310,13 @@ class Lab:
             self._wait_ready(operator)
             self.say(operator.release_time())
             released_at = time.monotonic()
+            browser = threading.Thread(target=self._take_screenshot, daemon=True) if self.screenshot else None
+            if browser is not None:
+                browser.start()
             self._play(operator)
+            if browser is not None:
+                self.say("waiting for the browser's screenshot of the web viewer")
+                browser.join(timeout=120.0)
         except RuntimeError as error:
             self.failure = self.failure or str(error)
             self.say(f"the lab could not run: {self.failure}")
@@ -313,6 +325,20 @@ class Lab:
             self._shutdown()
             operator.close()
         return self._summarise(operator, wall)
+
+    def _take_screenshot(self) -> None:
+        """The served web viewer in headless Chromium, as a remote operator sees it (racoon_mcc.web_check)."""
+        out = self.run / "dashboard.png"
+        grpc_url = f"rerun+http://127.0.0.1:{self.ports[0]}/proxy"
+        try:
+            screenshot(find_browser(), viewer_url(self.ports[1], grpc_url), out, wait_s=30.0)
+        except RuntimeError as error:
+            self.screenshot_result = {"screenshot": None, "error": str(error)}
+            self.say(f"no screenshot: {error}")
+            return
+        pixels = scene_pixels(out)
+        self.screenshot_result = {"screenshot": str(out), "scene_pixels": pixels}
+        self.say(f"screenshot of the web viewer: {out} (scene pixels {pixels})")
 
     def _wait_ready(self, operator: Operator) -> None:
         deadline = time.monotonic() + 90.0
@@ -441,6 +467,7 @@ class Lab:
             "bag": str(bag) if bag.exists() else None,
             "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
             "logs": str(self.run / "logs"),
+            **self.screenshot_result,
         })  # fmt: skip
         if summary.get("phases"):
             summary["timeline_png"] = str(self._timeline(summary))
@@ -488,6 +515,10 @@ def print_summary(summary: dict[str, Any]) -> None:
         end = phase.get("end")
         print(f"  {phase.get('start', phase.get('t', 0)):6.2f} – {'' if end is None else f'{end:6.2f}':>6s} s  "
               f"{phase.get('name', phase.get('state', '')):40s} {phase.get('reason', '')[:40]}")  # fmt: skip
+    teleop = summary.get("teleop")
+    if teleop:
+        print(f"  manual from {teleop['manual_from_s']:.2f} s: tool moved {teleop['tool_travel_m'] * 1000:.1f} mm, "
+              f"final speed {teleop['final_tool_speed_mps'] * 1000:.2f} mm/s")  # fmt: skip
     capture = summary.get("capture")
     if capture:
         print(
@@ -509,7 +540,7 @@ def print_summary(summary: dict[str, Any]) -> None:
         )
     for check in summary.get("checks", []):
         print(f"  [{'ok' if check['ok'] else 'FAIL'}] {check['check']}: {check['value']} (wanted {check['wanted']})")
-    for label in ("bag", "rrd", "timeline_png", "logs"):
+    for label in ("bag", "rrd", "timeline_png", "screenshot", "logs"):
         if summary.get(label):
             print(f"  {label:13s} {summary[label]}")
     if summary.get("rrd"):
@@ -536,6 +567,11 @@ def parser() -> argparse.ArgumentParser:
         default="none",
         help="the dashboard's live viewer; the .rrd is saved in any case",
     )
+    p.add_argument(
+        "--screenshot",
+        action="store_true",
+        help="serve the web viewer and keep a headless-Chromium screenshot of it (RUN/dashboard.png)",
+    )
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -551,7 +587,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if run.exists() and any(run.iterdir()):
         print(f"lab: the run folder {run} is not empty", file=sys.stderr)
         return EXIT_BAD_USAGE
-    lab = Lab(scenario, run, args.viewer, args.quiet)
+    lab = Lab(scenario, run, args.viewer, args.quiet, args.screenshot)
 
     def stop(signum: int, _frame: object) -> None:
         lab.stop_requested = f"stopped by {signal.Signals(signum).name}"

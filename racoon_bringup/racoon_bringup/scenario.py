@@ -30,7 +30,7 @@ TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as t
 UNTIL = ("state", "time", "joy_done")
 SUCCESS_CHECKS = ("final_state", "max_capture_position_error_m", "max_capture_orientation_error_deg",
                   "max_capture_relative_speed_mps", "max_final_target_rate_deg_s", "min_distance_m",
-                  "max_torque_ratio", "min_tool_travel_m")  # fmt: skip
+                  "max_torque_ratio", "min_manual_tool_travel_m", "max_final_tool_speed_mps")  # fmt: skip
 # The dashboard's parameters (dashboard_node.py), for validating overrides: it has no config file.
 DASHBOARD_PARAMETERS = ("viewer", "rrd_path", "connect_url", "grpc_port", "web_port", "prediction",
                         "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s")  # fmt: skip

@@ -129,13 +129,21 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
             "loss": max(run.link_losses) if run.link_losses else None,
         },
         "real_time_factor": (stamps[-1] / wall_s) if stamps and wall_s > 0 else None,
-        "tool_travel_m": None,
+        "teleop": None,
     }
     if stamps:
         torques = np.array([np.abs(run.servicer[t].joint_torque) for t in stamps])
         summary["max_torque_ratio"] = float(np.max(torques / np.asarray(torque_limit)))
-        tool = np.array([position(run.servicer[t].end_effector_pose) for t in stamps])
-        summary["tool_travel_m"] = float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1)))
+    manual = next((p for p in run.phases if "mode set to manual" in p.reason), None)
+    if manual is not None and stamps:
+        window = [t for t in stamps if t >= manual.start]
+        tool = np.array([position(run.servicer[t].end_effector_pose) for t in window])
+        last = run.servicer[window[-1]]
+        summary["teleop"] = {
+            "manual_from_s": manual.start,
+            "tool_travel_m": float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1))),
+            "final_tool_speed_mps": float(np.linalg.norm(vector(last.end_effector_twist.linear))),
+        }
     if capture is not None:
         at = max((t for t in stamps if t <= capture.start + 1e-9 and t in run.target), default=None)
         if at is not None:
@@ -157,7 +165,8 @@ CHECKS = {  # success key → (summary value, comparison)
                                     lambda v, w: v <= w),
     "min_distance_m": (lambda s: s["min_distance_m"], lambda v, w: v >= w),
     "max_torque_ratio": (lambda s: s["max_torque_ratio"], lambda v, w: v <= w + 1e-9),
-    "min_tool_travel_m": (lambda s: s["tool_travel_m"], lambda v, w: v >= w),
+    "min_manual_tool_travel_m": (lambda s: (s["teleop"] or {}).get("tool_travel_m"), lambda v, w: v >= w),
+    "max_final_tool_speed_mps": (lambda s: (s["teleop"] or {}).get("final_tool_speed_mps"), lambda v, w: v <= w),
 }  # fmt: skip
 
 

@@ -17,5 +17,6 @@ joy:
   - {at: 3.0, axes: [0.8, 0, 0, 0, 0, 0], for: 1.0, then: silence}  # sideways, then the cable is pulled
 until: "joy_done:2.0"      # two simulated seconds after the last stroke
 success:
-  min_tool_travel_m: 0.02
+  min_manual_tool_travel_m: 0.03   # 0.03 m/s for 1 s back, 0.024 m/s for 1 s (+ dead man) sideways
+  max_final_tool_speed_mps: 0.003  # stopped: the dead man (0.5 s) and the link (0.27 s) later
   max_torque_ratio: 1.0
