@@ -314,6 +314,8 @@ class Lab:
             if browser is not None:
                 browser.start()
             self._play(operator)
+            if self.failure and "died" in self.failure:
+                self._await_safe_states()
             if browser is not None:
                 self.say("waiting for the browser's screenshot of the web viewer")
                 browser.join(timeout=120.0)
@@ -325,6 +327,15 @@ class Lab:
             self._shutdown()
             operator.close()
         return self._summarise(operator, wall)
+
+    def _await_safe_states(self, grace_s: float = 3.0) -> None:
+        """After a node died: give the others time to reach their safe states, and say which did."""
+        self.say(f"waiting {grace_s:.0f} s for the remaining nodes' safe states")
+        time.sleep(grace_s)
+        dynamics = next((p for p in self.processes if p.name == "dynamics" and p.alive()), None)
+        if dynamics is not None:
+            safe = [line for line in dynamics.text().splitlines() if "safe command" in line]
+            self.say(f"dynamics: {safe[-1].split(']: ', 1)[-1]}" if safe else "dynamics: no safe command yet")
 
     def _take_screenshot(self) -> None:
         """The served web viewer in headless Chromium, as a remote operator sees it (racoon_mcc.web_check)."""

@@ -1,0 +1,111 @@
+"""The whole lab in one command: ./racoon run and ./racoon lab, their summary, bag and .rrd, and their shutdown."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from racoon_bringup.bag import read_messages
+from racoon_mcc.dashboard import read_recording
+from racoon_testing import ManagedProcess, ProcessGroup
+
+pytestmark = pytest.mark.system
+
+SUMMARY_KEYS = ("success", "scenario", "phases", "capture", "stabilisation", "min_distance_m", "min_sigma",
+                "max_torque_ratio", "nmpc_solve_ms", "link", "real_time_factor", "bag", "rrd")  # fmt: skip
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie is gone
+
+
+def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    job = processes.racoon("run", "--out", str(run), "--set", "target.omega_deg_s=[0.5,2.0,1.0]")
+    assert job.wait(300) == 0, job.output
+    assert "RACOON lab — scenario capture: SUCCESS" in job.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert all(key in summary for key in SUMMARY_KEYS), sorted(summary)
+    assert summary["success"] and summary["final_state"] == "complete"
+    assert [p["name"] for p in summary["phases"]][:3] == ["station_keeping", "robotic_operations.approach",
+                                                          "robotic_operations.tracking.align"]  # fmt: skip
+    assert summary["phases"][1]["start"] < 1.0  # time was held until the lab was ready: the start is at t ≈ 0
+    assert summary["capture"]["position_error_m"] < 0.005 and summary["capture"]["orientation_error_deg"] < 2.0
+    assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
+    assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
+    assert summary["nmpc_solve_ms"]["median"] > 0 and summary["real_time_factor"] > 0.3
+    assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
+    assert (run / "phases.png").stat().st_size > 10_000
+    # The bag decodes with mcap_ros2, both domains in it; the .rrd holds the mission's events.
+    states = [m.phase for _, _, m in read_messages(Path(summary["bag"]), ["/space/obdh/mission_status"])]
+    assert states[-1] == "complete"
+    assert any(True for _ in read_messages(Path(summary["bag"]), ["/ground/mcc/telemetry"]))
+    events = [r["TextLog:text"][0] for r in read_recording(summary["rrd"])["/events"]]
+    assert any("→ complete" in text for text in events) and any("TC 1 sent: start" in text for text in events)
+    pids = json.loads((run / "pids.json").read_text())
+    assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+def test_a_tele_operation_session_from_a_joy_script(processes: ProcessGroup, tmp_path: Path) -> None:
+    lab = processes.racoon("lab", "teleop", "--out", str(tmp_path / "run"), "--quiet")
+    assert lab.wait(300) == 0, lab.output
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["success"], summary["checks"]
+    assert summary["teleop"]["tool_travel_m"] > 0.03 and summary["teleop"]["final_tool_speed_mps"] < 0.003
+    assert any(a["command"] == "set_mode" and a["status"] == 0 for a in summary["telecommands"])
+
+
+def test_unknown_keys_and_scenarios_are_refused(processes: ProcessGroup, tmp_path: Path) -> None:
+    for arguments, message in ((["--set", "target.spin_deg_s=[1,2,3]"], "the target has position"),
+                               (["--set", "obdh.capture_angle=1"], "obdh has no parameter 'capture_angle'"),
+                               (["--set", "pacing"], "expected key=value")):  # fmt: skip
+        lab = processes.racoon("lab", "capture", *arguments, "--out", str(tmp_path / "never"))
+        assert lab.wait(60) == 2 and message in lab.output, lab.output
+    lab = processes.racoon("lab", "no_such_scenario")
+    assert lab.wait(60) == 2 and "available: capture, teleop" in lab.output
+    assert not (tmp_path / "never").exists()
+
+
+def wait_for_run(lab: ManagedProcess, run: Path, text: str, timeout_s: float = 120.0) -> dict:
+    lab.wait_for(lambda line: text in line, timeout_s)
+    return json.loads((run / "pids.json").read_text())
+
+
+def test_sigint_stops_the_lab_and_leaves_no_process_behind(processes: ProcessGroup, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    lab = processes.racoon("lab", "capture", "--out", str(run))
+    pids = wait_for_run(lab, run, "simulated time released")
+    time.sleep(2.0)
+    os.killpg(lab.popen.pid, signal.SIGINT)
+    assert lab.wait(60) == 130, lab.output
+    assert not [name for name, pid in pids.items() if alive(pid)], pids
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["interrupted"] == "stopped by SIGINT" and not summary["success"]
+    assert any(True for _ in read_messages(run / "bag", ["/space/clock"]))  # the recorder closed its bag
+
+
+def test_a_dead_obdh_ends_the_run_as_a_failure_and_the_dynamics_goes_safe(processes: ProcessGroup,
+                                                                         tmp_path: Path) -> None:  # fmt: skip
+    run = tmp_path / "run"
+    lab = processes.racoon("lab", "capture", "--out", str(run))
+    pids = wait_for_run(lab, run, "simulated time released")
+    time.sleep(3.0)
+    os.kill(pids["obdh"], signal.SIGKILL)
+    assert lab.wait(60) == 1, lab.output
+    assert "obdh exited with code -9" in lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["failure"] == "obdh died (exit code -9)" and not summary["success"]
+    # In lockstep the dynamics' timeout then its watchdog decide: the safe command, logged.
+    assert "safe command" in (run / "logs" / "dynamics.log").read_text()
+    assert not [name for name, pid in pids.items() if alive(pid)], pids
