@@ -24,6 +24,7 @@ setup(
             "node = racoon_bringup.introspection:node_main",
             "record = racoon_bringup.recorder:main",
             "lab = racoon_bringup.lab:main",
+            "replay = racoon_bringup.replay:main",
         ]
     },
 )

@@ -18,10 +18,7 @@ def main(argv: list[str]) -> int:
     if argv and not argv[0].startswith("-"):
         print("./racoon run flies the capture scenario; for another one use ./racoon lab SCENARIO", file=sys.stderr)
         return lab.EXIT_BAD_USAGE
-    code = lab.main(["capture", *argv])
-    if code == lab.EXIT_SUCCESS:
-        print("replay it:    ./racoon replay RUN/bag   (with the dashboard: ./racoon exec racoon_mcc dashboard)")
-    return code
+    return lab.main(["capture", *argv])
 
 
 if __name__ == "__main__":

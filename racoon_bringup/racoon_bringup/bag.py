@@ -28,6 +28,10 @@ from rosbags.typesys.store import Typestore
 SEGMENTS = ("ground", "space")
 
 
+class BagError(ValueError):
+    """A bag that cannot be read (past what was read of it): corrupt, not MCAP, not the lab's."""
+
+
 def racoon_msgs_dir() -> Path:
     """The ``.msg`` files: installed (share/racoon_msgs/msg) or in the source tree."""
     source = Path(__file__).resolve().parents[2] / "racoon_msgs" / "msg"
@@ -86,6 +90,33 @@ class OfferedQos:
                    avoid_ros_namespace_conventions=False)  # fmt: skip
 
 
+def offered_from_yaml(text: str) -> list[OfferedQos]:
+    """The ``offered_qos_profiles`` a rosbag2 bag keeps per topic (YAML, policy names) back as values."""
+    import yaml  # noqa: PLC0415
+
+    def number(enum: type, value: object) -> int:
+        return int(enum[str(value).upper()].value) if value is not None else 0
+
+    def nanoseconds(value: dict | None) -> int:
+        if not value or value.get("sec", 0) >= 2**31:  # rmw's "infinite" is ~2^63 ns: no deadline
+            return 0
+        return int(value.get("sec", 0)) * 1_000_000_000 + int(value.get("nsec", 0))
+
+    return [OfferedQos(reliability=number(QosReliability, q.get("reliability")),
+                       durability=number(QosDurability, q.get("durability")),
+                       history=number(QosHistory, q.get("history")), depth=int(q.get("depth", 0)),
+                       deadline_ns=nanoseconds(q.get("deadline")))
+            for q in (yaml.safe_load(text) or [])]  # fmt: skip
+
+
+def message_class(msgtype: str) -> type:
+    """The generated Python class of ``pkg/msg/Name`` (importing it needs no running ROS)."""
+    import importlib  # noqa: PLC0415
+
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
 class BagWriter:
     """A thread-safe rosbag2/MCAP writer whose data reaches the disk at every ``flush()``."""
 
@@ -140,22 +171,58 @@ def mcap_file(bag: Path) -> Path:
     return files[0]
 
 
-def read_messages(bag: Path, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, Any]]:
-    """(bag topic, log time [ns], decoded message) in the order recorded, through the official ``mcap_ros2`` decoder.
+def records(bag: Path) -> Iterator[tuple[Any, Any, Any]]:
+    """(schema, channel, message) of the bag's MCAP stream in file order, through the ``mcap`` reader.
 
-    Works on a closed bag and on one whose writer was killed (no index, no metadata.yaml): the
-    MCAP stream is read record by record up to the last complete chunk.
+    A truncated tail (a killed writer) ends the stream quietly: everything before it is read.
+    Corruption raises ``BagError`` naming the byte, after what came before it was yielded.
     """
-    from mcap.exceptions import EndOfFile  # noqa: PLC0415
-    from mcap.reader import NonSeekingReader  # noqa: PLC0415
+    import struct  # noqa: PLC0415
+
+    from mcap.exceptions import EndOfFile, McapError  # noqa: PLC0415
+    from mcap.records import Channel, Message, Schema  # noqa: PLC0415
+    from mcap.stream_reader import StreamReader  # noqa: PLC0415
+
+    schemas: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    with mcap_file(bag).open("rb") as stream:
+        try:
+            for record in StreamReader(stream, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    channel = channels.get(record.channel_id)
+                    if channel is None or channel.schema_id not in schemas:
+                        raise BagError(f"{bag}: a message of an undeclared channel {record.channel_id}")
+                    yield schemas[channel.schema_id], channel, record
+        except EndOfFile:
+            return
+        except (McapError, struct.error, UnicodeDecodeError, ValueError, KeyError, OverflowError, MemoryError) as error:
+            if isinstance(error, BagError):
+                raise
+            raise BagError(f"{bag}: corrupt MCAP near byte {stream.tell()}: {type(error).__name__}: {error}") from None
+
+
+def read_messages(bag: Path, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+    """(bag topic, log time [ns], decoded message) in the order recorded, decoded by the official
+    ``mcap_ros2`` decoder from the definitions embedded in the bag. Works on a closed bag and on one
+    whose writer was killed (no index, no metadata.yaml); a corrupt one raises ``BagError``.
+    """
     from mcap_ros2.decoder import DecoderFactory  # noqa: PLC0415
 
+    factory = DecoderFactory()
+    decoders: dict[int, Any] = {}
     wanted = None if topics is None else set(topics)
-    with mcap_file(bag).open("rb") as stream:
-        reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
-        try:  # stream order: time-sorting would read the whole file before yielding anything
-            for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-                if wanted is None or channel.topic in wanted:
-                    yield channel.topic, message.log_time, decoded
-        except EndOfFile:
-            return  # a killed writer's bag ends mid-record: everything before it has been read
+    for schema, channel, message in records(bag):
+        if wanted is not None and channel.topic not in wanted:
+            continue
+        try:
+            if schema.id not in decoders:
+                decoders[schema.id] = factory.decoder_for(channel.message_encoding, schema)
+            decoded = decoders[schema.id](message.data)
+        except Exception as error:
+            raise BagError(f"{bag}: {channel.topic} at {message.log_time} does not decode: "
+                           f"{type(error).__name__}: {error}") from None  # fmt: skip
+        yield channel.topic, message.log_time, decoded

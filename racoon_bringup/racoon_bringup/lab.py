@@ -95,6 +95,14 @@ class LabProcess:
     def tail(self, lines: int = 8) -> str:
         return "\n".join(self.text().splitlines()[-lines:])
 
+    def cpu_seconds(self) -> float | None:
+        """User + system CPU time so far (Linux /proc), None once the process is gone."""
+        try:
+            fields = Path(f"/proc/{self.popen.pid}/stat").read_text().rsplit(")", 1)[1].split()  # type: ignore[union-attr]
+        except (OSError, AttributeError):
+            return None
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
     def stop(self, timeout_s: float = 10.0) -> None:
         if not self.alive():
             return
@@ -219,6 +227,7 @@ class Lab:
         self.stop_requested: str | None = None
         self.failure: str | None = None
         self.events: list[str] = []
+        self.cpu_percent: dict[str, float] = {}
         self.manual_sequence: int | None = None  # the set_mode telecommand the Joy strokes wait for
 
     # --- processes -----------------------------------------------------------------------------------------
@@ -310,6 +319,7 @@ class Lab:
             self._wait_ready(operator)
             self.say(operator.release_time())
             released_at = time.monotonic()
+            cpu_at_release = {p.name: p.cpu_seconds() for p in self.processes}
             browser = threading.Thread(target=self._take_screenshot, daemon=True) if self.screenshot else None
             if browser is not None:
                 browser.start()
@@ -324,6 +334,11 @@ class Lab:
             self.say(f"the lab could not run: {self.failure}")
         finally:
             wall = time.monotonic() - (released_at or wall_start)
+            if released_at is not None:  # each node's share of a core over the run, before they stop
+                for process in self.processes:
+                    now, then = process.cpu_seconds(), cpu_at_release.get(process.name)
+                    if now is not None and then is not None and wall > 0:
+                        self.cpu_percent[process.name] = round(100.0 * (now - then) / wall, 1)
             self._shutdown()
             operator.close()
         return self._summarise(operator, wall)
@@ -474,7 +489,7 @@ class Lab:
         summary.update({
             "success": self.failure is None and self.stop_requested is None and all(c["ok"] for c in checks),
             "checks": checks, "failure": self.failure, "interrupted": self.stop_requested,
-            "telecommands": operator.acks, "wall_s": wall_s,
+            "telecommands": operator.acks, "wall_s": wall_s, "cpu_percent": self.cpu_percent,
             "bag": str(bag) if bag.exists() else None,
             "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
             "logs": str(self.run / "logs"),
@@ -549,6 +564,9 @@ def print_summary(summary: dict[str, Any]) -> None:
             f"  real-time factor  {summary['real_time_factor']:.2f} (simulated {summary['simulated_s']:.1f} s "
             f"in {summary['wall_s']:.1f} s wall)"
         )
+    if summary.get("cpu_percent"):
+        shares = ", ".join(f"{name} {share:.0f} %" for name, share in summary["cpu_percent"].items())
+        print(f"  CPU               {sum(summary['cpu_percent'].values()) / 100:.2f} cores ({shares})")
     for check in summary.get("checks", []):
         print(f"  [{'ok' if check['ok'] else 'FAIL'}] {check['check']}: {check['value']} (wanted {check['wanted']})")
     for label in ("bag", "rrd", "timeline_png", "screenshot", "logs"):
@@ -556,6 +574,8 @@ def print_summary(summary: dict[str, Any]) -> None:
             print(f"  {label:13s} {summary[label]}")
     if summary.get("rrd"):
         print(f"  open it:      .venv/bin/rerun {summary['rrd']}")
+    if summary.get("bag"):
+        print(f"  replay it:    ./racoon replay {summary['bag']}   (the dashboard: ./racoon exec racoon_mcc dashboard)")
     print("=" * 78)
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from racoon_bringup.bag import BagWriter, OfferedQos, bag_topic
+from racoon_bringup.bag import BagWriter, OfferedQos, bag_topic, message_class
 from racoon_common.nodes import run_bridge
 from racoon_common.parameters import check_known
 
@@ -37,13 +37,16 @@ def offered_of(info: object) -> OfferedQos:
                       liveliness_lease_ns=int(profile.liveliness_lease_duration.nanoseconds))  # fmt: skip
 
 
-def subscription_qos(offered: Sequence[OfferedQos]) -> QoSProfile:
-    """What matches every offer and loses the least: reliable only if all offer it, transient local likewise."""
+def subscription_qos(offered: Sequence[OfferedQos], depth: int = DEPTH) -> QoSProfile:
+    """What matches every offer and loses the least: reliable only if all offer it, transient local likewise.
+
+    The replay publishes with the same choice, so it offers what the recorded publishers did.
+    """
     reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
     durable = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=DEPTH,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE,
     )
@@ -91,8 +94,8 @@ class Recorder:
                     self.refused.add(name)
                     continue
                 self.writer.add_topic(name, msgtype, offered)
-                node.create_subscription(node_type(msgtype), topic, self._writer_of(name), subscription_qos(offered),
-                                         raw=True)  # fmt: skip
+                profile = subscription_qos(offered)
+                node.create_subscription(message_class(msgtype), topic, self._writer_of(name), profile, raw=True)
                 self.subscribed.add(name)
 
     def _writer_of(self, name: str):  # noqa: ANN202
@@ -109,14 +112,6 @@ class Recorder:
         self.nodes["space"].get_logger().info(
             f"recorder closed: {total} messages on {len(self.writer.counts)} topics in {self.writer.path}"
         )
-
-
-def node_type(msgtype: str) -> type:
-    """The rclpy message class of ``pkg/msg/Name``."""
-    import importlib  # noqa: PLC0415
-
-    package, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -156,10 +156,26 @@ def apply_override(document: dict[str, Any], override: str) -> None:
     node[keys[-1]] = value
 
 
+TYPES: dict[str, tuple[type, ...]] = {  # what each top-level entry must be (None: absent)
+    "name": (str,), "description": (str,), "pacing": (str,), "until": (str,), "record": (bool,),
+    "dashboard": (bool, dict), "target": (dict,), "success": (dict,), "script": (list,), "joy": (list,),
+    "real_time_factor": (int, float), "timeout_s": (int, float), "max_sim_s": (int, float),
+    **{node: (dict,) for node in ("dynamics", "obdh", "relay")},
+}  # fmt: skip
+
+
 def from_document(document: dict[str, Any], origin: str) -> Scenario:
     unknown = sorted(set(document) - TOP_LEVEL)
     if unknown:
         raise ScenarioError(f"{origin}: unknown keys {unknown} (known: {', '.join(sorted(TOP_LEVEL))})")
+    for key, value in document.items():
+        wanted = TYPES[key]
+        if value is not None and (not isinstance(value, wanted) or (bool not in wanted and isinstance(value, bool))):
+            names = " or ".join(t.__name__ for t in wanted)
+            raise ScenarioError(f"{origin}: {key} must be a {names}, not {value!r}")
+    for step in (document.get("script") or []) + (document.get("joy") or []):
+        if not isinstance(step, dict):
+            raise ScenarioError(f"{origin}: each script step and Joy stroke is a mapping, not {step!r}")
     for key in ("name", "description"):
         if not isinstance(document.get(key), str):
             raise ScenarioError(f"{origin}: {key} must be a string")
@@ -194,6 +210,15 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     until = str(document.get("until", "state:complete"))
     if until.partition(":")[0] not in UNTIL or not until.partition(":")[2]:
         raise ScenarioError(f"{origin}: until {until!r}: one of {', '.join(UNTIL)} with a value")
+    for stroke in document.get("joy") or []:
+        axes = stroke.get("axes")
+        numbers_ok = all(isinstance(stroke.get(k), int | float) and not isinstance(stroke.get(k), bool)
+                         for k in ("at", "for"))  # fmt: skip
+        if not numbers_ok or stroke["at"] < 0 or stroke["for"] <= 0 or stroke.get("then", "zero") not in (
+            "zero", "silence") or not isinstance(axes, list) or not all(
+                isinstance(a, int | float) and not isinstance(a, bool) and -1 <= a <= 1 for a in axes):  # fmt: skip
+            raise ScenarioError(f"{origin}: a Joy stroke is {{at: s >= 0, axes: [-1..1, ...], for: s > 0, "
+                                f"then: zero|silence}}, not {stroke!r}")  # fmt: skip
     pacing = document.get("pacing", "lockstep")
     if pacing not in ("lockstep", "realtime"):
         raise ScenarioError(f"{origin}: pacing must be lockstep or realtime, not {pacing!r}")

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from racoon_dynamics.commands import CommandError, safe_torque, validate_command
 
@@ -58,3 +60,28 @@ def test_safe_torque_damps_within_the_limits() -> None:
     assert safe_torque(velocity, 2.0, LIMIT).tolist() == [-2.0, 2.0, 0.0, -2.2, 0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="damping"):
         safe_torque(velocity, -1.0, LIMIT)
+
+
+# Fuzzing (issue 10): whatever arrives on /servicer/joint_command, validation either returns a
+# finite, in-bound command in model order or raises CommandError with a reason — nothing else.
+FUZZ_EXAMPLES = 2000
+floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(max_examples=FUZZ_EXAMPLES, deadline=None)
+@given(
+    names=st.lists(st.sampled_from([*NAMES, "elbow", "", "joint_8"]), max_size=9),
+    torque=st.lists(floats, max_size=9),
+    gripper=st.integers(min_value=-(2**31), max_value=2**31),
+    apply_wrench=st.booleans(),
+    wrench=st.lists(floats, max_size=8),
+)
+def test_fuzzed_joint_commands_are_valid_or_refused_with_a_reason(names, torque, gripper, apply_wrench, wrench) -> None:
+    try:
+        command = validate_command(names, torque, gripper, apply_wrench, wrench, NAMES, LIMIT)
+    except CommandError as error:
+        assert str(error)  # a reason, always
+        return
+    assert command.joint_torque.shape == (7,) and np.all(np.isfinite(command.joint_torque))
+    assert np.all(np.abs(command.joint_torque) <= 10 * LIMIT)
+    assert command.base_wrench is None or np.all(np.isfinite(command.base_wrench))
