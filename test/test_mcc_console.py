@@ -92,7 +92,7 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     code, output = console(processes, key, "mode", "manual")  # while the arm still aligns, well off the target
     assert code == 0, output
     back = joystick(processes, {"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "zero"})
-    cut = joystick(processes, {"at": 1.5, "axes": [0, 0, -1, 0, 0, 0], "for": 0.6, "then": "silence"})
+    cut = joystick(processes, {"at": 1.5, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "silence"})
     time.sleep(3.0)
     observer.stop()
     samples = [e for e in observer.events() if e["event"] == "sample"]
@@ -122,5 +122,5 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     last = next(e["sim_time"] for e in cut if e["event"] == "stroke_end")
     stopped = last + 0.5 + 0.27 + 0.8  # dead man, uplink, and the arm's own settling
     travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
-    assert travel > 0.01, mcc.output[-3000:]  # it moved (0.03 m/s for 0.6 s, plus the dead man's 0.5 s)
+    assert travel > 0.01, mcc.output[-3000:]  # it moved (0.03 m/s for 1 s, plus the dead man's 0.5 s)
     assert speed_around(stopped) < 0.003

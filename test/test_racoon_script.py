@@ -71,7 +71,7 @@ def test_exec_of_an_unknown_executable_is_refused() -> None:
     assert "no executable 'nonexistent' in package 'racoon_bringup'" in result.stderr
 
 
-def test_run_says_plainly_what_it_cannot_do_yet() -> None:
-    result = racoon("run")
-    assert result.returncode == 3
-    assert "cannot run yet" in result.stdout
+def test_run_flies_only_the_capture_scenario_and_says_where_the_others_are() -> None:
+    result = racoon("run", "teleop")  # the mission itself runs in test_lab.py
+    assert result.returncode == 2
+    assert "./racoon run flies the capture scenario; for another one use ./racoon lab SCENARIO" in result.stderr

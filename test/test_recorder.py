@@ -56,7 +56,7 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
     phases = [m.sub_state or m.phase for t, _, m in read_messages(bag, ["/space/obdh/mission_status"])]
     assert phases[:3] == ["station_keeping", "approach", "tracking.align"], phases
     telemetry = [m.frame_counter for _, _, m in read_messages(bag, ["/ground/mcc/telemetry"])]
-    assert len(telemetry) > 20 and telemetry == sorted(telemetry)
+    assert len(telemetry) > 20 and telemetry == sorted(set(telemetry))  # in order, none twice
     # And rerun converts it (DESIGN §8: rerun's own MCAP importer).
     rerun = [str(ROOT / ".venv" / "bin" / "rerun"), "mcap", "convert", str(next(bag.glob("*.mcap")))]
     converted = subprocess.run([*rerun, "-o", str(tmp_path / "bag.rrd")], capture_output=True, text=True, timeout=120)

@@ -14,6 +14,7 @@ Parameters: ``bag_path`` (required; must not exist), ``discovery_period_s`` (0.5
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -73,6 +74,9 @@ class Recorder:
         self.subscribed: set[str] = set()
         self.refused: set[str] = set()
         self.stopped = False
+        # Both domains' executors run discover() from their own threads: one at a time, or a topic
+        # seen by both at once would get two subscriptions and every message twice.
+        self.discovering = threading.Lock()
         for node in self.nodes.values():
             node.create_timer(discovery, self.discover)
         space.create_timer(flush, self.writer.flush)
@@ -80,6 +84,10 @@ class Recorder:
         self.discover()
 
     def discover(self) -> None:
+        with self.discovering:
+            self._discover()
+
+    def _discover(self) -> None:
         for segment, node in self.nodes.items():
             for topic, types in node.get_topic_names_and_types():
                 name = bag_topic(segment, topic)

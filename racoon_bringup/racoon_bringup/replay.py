@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -127,9 +128,14 @@ class Player:
                     if wait <= 0:
                         break
                     time.sleep(min(wait, 0.05))
-                if self.stopping.is_set():
+                if self.stopping.is_set() or not self.context.ok():
+                    return  # Ctrl-C: rclpy shuts the contexts down before stop() is called
+                try:
+                    self.publishers[message.topic].publish(message.data)
+                except RCLError:
+                    if self.context.ok():
+                        raise
                     return
-                self.publishers[message.topic].publish(message.data)
             loops += 1
             self.logger.info(f"replay: end of the bag (pass {loops})")
             if not self.options.loop:

@@ -12,6 +12,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 
 from racoon_common.domains import segment_domain
 
@@ -58,6 +59,9 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     contexts = {segment: Context() for segment in ("ground", "space")}
     for segment, context in contexts.items():
         rclpy.init(args=args, context=context, domain_id=segment_domain(segment))
+    # rclpy installs its SIGINT/SIGTERM handlers only for the default context; without them a process of
+    # two explicit contexts ignores Ctrl-C and is killed instead (a recorder then never closes its bag).
+    install_signal_handlers(SignalHandlerOptions.ALL)
     nodes = {segment: Node(name if segment == "space" else f"{name}_ground", context=context)
              for segment, context in contexts.items()}  # fmt: skip
     try:

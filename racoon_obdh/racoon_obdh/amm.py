@@ -76,6 +76,7 @@ RULES: tuple[Rule, ...] = (
     Rule(APPROACH, "unfolded", ALIGN),
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
+    Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "grasp", CAPTURE, telecommand=True, mode=Mode.MANUAL),
     Rule(CAPTURE, "grasp_succeeded", STABILISATION),
     Rule(CAPTURE, "grasp_failed", CLOSE_IN),  # guarded by the retry count (see fire)

@@ -106,6 +106,8 @@ class OnboardConfig:
     unfolded_pose: tuple[float, ...] = tuple(THETA_1)
     stowed_pose: tuple[float, ...] = tuple(THETA_0)
     retreat_duration: float = 4.0
+    backoff_duration: float = 2.0  # abort from tracking: first back away from the fixture along the tool's z …
+    backoff_speed_mps: float = 0.1  # … at this speed, then the quintic to the stowed pose
     capture_gains: CaptureGains = field(default_factory=lambda: CaptureGains(2.0, 2.0, 2, 0.15))
     aligned_position_m: float = 0.005
     aligned_angle_deg: float = 1.0
@@ -113,6 +115,8 @@ class OnboardConfig:
     capture_angle_deg: float = 1.0
     capture_speed_mps: float = 0.005
     settle_periods: int = 20  # a condition must hold this many periods
+    reach_margin_deg: float = 2.0  # tracking with a joint this close to its limit: the fixture is leaving reach …
+    reach_periods: int = 50  # … for this many periods: abort and retreat (the AMM's out_of_reach)
     grasp_wait_s: float = 0.05  # the latch sensor answers within this after the gripper closed
     track_timeout_s: float = 2.0  # no navigation fix for this long while tracking: track lost
     unhealthy_periods: int = 10  # QP fallbacks in a row: controller unhealthy
@@ -192,6 +196,8 @@ class OnboardComputer:
         self.teleop: TeleopTwist | None = None
         self.teleop_until = -math.inf
         self.settled = 0
+        self.near_limit = 0  # periods in a row with a joint within reach_margin_deg of its limit
+        self.backoff_until = -math.inf  # aborting from tracking: backing away from the fixture until then
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -310,7 +316,10 @@ class OnboardComputer:
         if state == amm.APPROACH:
             self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
         elif state == amm.ABORTING:
-            self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)
+            near_the_target = bool(self.mission.history) and self.mission.history[-1].source in TRACKING
+            self.backoff_until = time + c.backoff_duration if near_the_target else -math.inf
+            if not near_the_target:
+                self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)  # else after the back-off
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
         if state not in TRACKING:
@@ -377,9 +386,25 @@ class OnboardComputer:
         if self.mission.holding_target:  # never let go of a 200 kg tumbling body: hold it, then safe hold
             self.mission.event("retreated", time, "target held: the compound is held, no retreat")
             return self._compound_hold(q, v, readings)
+        if time < self.backoff_until:  # straight back from the fixture first: a joint-space path could sweep past it
+            approach = self.kinematics.tool_pose().rotation[:, self.config.capture_gains.approach_axis]
+            back = np.concatenate([-self.config.backoff_speed_mps * approach, np.zeros(3)])
+            command = Command(self._rate_command(time, q, v, self.ik.step(q, back).joint_rate, report), GRIPPER_OPEN)
+            if time + self.config.sample_time >= self.backoff_until:
+                self._plan(time + self.config.sample_time, q, np.array(self.config.stowed_pose),
+                           self.config.retreat_duration)  # fmt: skip
+            return command
         command = self._follow_trajectory(time, q, v, report, "retreated")
         command.gripper = GRIPPER_OPEN
         return command
+
+    def _rate_command(self, time: float, q: np.ndarray, v: np.ndarray, joint_rate: np.ndarray, report: PeriodReport
+                      ) -> np.ndarray:  # fmt: skip
+        """NMPC torques following a constant joint rate over the horizon, from where the arm is."""
+        ts = self.config.sample_time
+        position = q[7:] + np.outer(np.arange(1, self.nmpc.config.horizon + 1) * ts, joint_rate)
+        reference = np.hstack([position, np.tile(joint_rate, (self.nmpc.config.horizon, 1))])
+        return self._nmpc(q, v, reference, self.collision_dampers(time), report)
 
     def _track(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                ) -> Command:  # fmt: skip
@@ -397,10 +422,7 @@ class OnboardComputer:
             twist = capture_point_twist(tool, capture, capture_twist, "close_in", c.capture_gains)
         result = self.ik.step(q, twist)
         report.min_singular_value = result.sigma_min
-        ts = c.sample_time
-        position = q[7:] + np.outer(np.arange(1, self.nmpc.config.horizon + 1) * ts, result.joint_rate)
-        reference = np.hstack([position, np.tile(result.joint_rate, (self.nmpc.config.horizon, 1))])
-        torque = self._nmpc(q, v, reference, self.collision_dampers(time), report)
+        torque = self._rate_command(time, q, v, result.joint_rate, report)
         # Capture errors in the capture frame.
         axis = c.capture_gains.approach_axis
         offset = capture.rotation.T @ (tool.translation - capture.translation)
@@ -410,6 +432,9 @@ class OnboardComputer:
         speed = float(np.linalg.norm(tool_twist[:3] - capture_twist[:3]))
         report.position_error_m, report.angle_error_deg, report.relative_speed_mps = distance, angle, speed
         gripper = GRIPPER_KEEP
+        if state in (amm.ALIGN, amm.CLOSE_IN) and self.mission.mode == amm.Mode.AUTONOMOUS:
+            self._watch_reach(time, q)
+            state = self.mission.state
         if state == amm.ALIGN:
             axis_angle = math.degrees(math.acos(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1, 1)))
             if self._held(lateral < c.aligned_position_m and axis_angle < c.aligned_angle_deg):
@@ -439,6 +464,21 @@ class OnboardComputer:
             self.mission.event("grasp_failed", time, "gripper closed on nothing")
             return GRIPPER_OPEN
         return GRIPPER_KEEP
+
+    def _watch_reach(self, time: float, q: np.ndarray) -> None:
+        """The tumble can carry the fixture out of the arm's reach (a start a few seconds late does, in the
+        default scenario: joint 1 runs into its limit during close-in). Tracking on against a joint limit
+        only drags the arm along it, so the AMM aborts and retreats, saying which joint ran out."""
+        joints = q[7:]
+        margins = np.degrees(np.minimum(joints - self.servicer.position_lower, self.servicer.position_upper - joints))
+        self.near_limit = self.near_limit + 1 if margins.min() < self.config.reach_margin_deg else 0
+        if self.near_limit >= self.config.reach_periods:
+            joint = int(np.argmin(margins))
+            reason = (f"capture point out of reach: joint {joint + 1} within {margins[joint]:.1f} deg of its limit "
+                      f"for {self.near_limit * self.config.sample_time:.1f} s")  # fmt: skip
+            self.near_limit = 0
+            if self.mission.event("out_of_reach", time, reason) is not None:
+                self._enter(amm.ABORTING, time, q)
 
     def _held(self, condition: bool) -> bool:
         self.settled = self.settled + 1 if condition else 0

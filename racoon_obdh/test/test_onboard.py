@@ -19,7 +19,7 @@ from racoon_obdh.teleop import TeleopTwist
 class Loop:
     """The simulator and the OBDH, one control period at a time (what the two nodes do over DDS)."""
 
-    def __init__(self, dynamics: DynamicsConfig | None = None) -> None:
+    def __init__(self, dynamics: DynamicsConfig | None = None, start_at: float = 0.0) -> None:
         self.core = DynamicsCore(dynamics or DynamicsConfig(flying_mode="free_flying"))
         self.sim = self.core.simulator
         self.computer = OnboardComputer(self.core.servicer, self.core.target)
@@ -29,7 +29,14 @@ class Loop:
         self.saturated = 0
         self.min_distance = math.inf
         self.grasp = None
-        self.computer.start(self.sim.time)
+        self.start_at = start_at
+        self.started = False
+        self._start_when_due()
+
+    def _start_when_due(self) -> None:
+        if not self.started and self.sim.time >= self.start_at - 1e-9:
+            self.computer.start(self.sim.time)
+            self.started = True
 
     def readings(self, result: PeriodResult) -> Readings:
         navigation = None if result.navigation is None or self.navigation_blocked else result.navigation.pose_in_base
@@ -37,6 +44,7 @@ class Loop:
                         result.attitude.rate_body, navigation, self.sim.attached)  # fmt: skip
 
     def step(self) -> None:
+        self._start_when_due()
         command, self.report = self.computer.step(self.sim.time, self.readings(self.result))
         self.core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
         self.result = self.core.advance_period()
@@ -140,6 +148,17 @@ def test_manual_mode_keeps_the_anti_collision_constraints(tracking: Loop) -> Non
         loop.run_until(lambda: loop.sim.time > computer.teleop_until - 0.01, 3.0)
     assert loop.min_distance >= 0.02  # 30 cm asked for; the dampers stopped the arm short of d_uf
     assert not loop.sim.attached
+
+
+def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() -> None:
+    # Started 3 s late, the default tumble carries the fixture towards joint 1's limit during close-in.
+    loop = Loop(start_at=3.04)
+    loop.run_until(loop.in_state(amm.ABORTING), 25.0)
+    last = loop.computer.mission.history[-1]
+    assert last.event == "out_of_reach" and last.source == amm.CLOSE_IN
+    assert "capture point out of reach: joint 1 within" in last.reason
+    loop.run_until(loop.in_state(amm.SAFE_HOLD), 15.0)  # the retreat to the stowed pose, then safe hold
+    assert loop.min_distance > 0.02
 
 
 def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
