@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -14,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from racoon_common.domains import DomainLease
+from racoon_common.processes import stop_group
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "test" / "programs"
@@ -108,19 +108,9 @@ class ManagedProcess:
 
     def stop(self, timeout_s: float = 5.0) -> int | None:
         """SIGINT to the process group, then SIGKILL if it does not end."""
-        if self.popen.poll() is None:
-            for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 5.0)):
-                try:
-                    os.killpg(self.popen.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    self.popen.wait(timeout=wait_s)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
+        code = stop_group(self.popen, timeout_s)
         self._reader.join(timeout=5)
-        return self.popen.returncode
+        return code
 
 
 class ProcessGroup:

@@ -24,7 +24,10 @@ def console(processes: ProcessGroup, key: Path, *arguments: str, timeout: float 
 def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: ProcessGroup, tmp_path: Path) -> None:
     key = tmp_path / "telecommand.key"
     write_key(key)
-    start_space_segment(processes, key)
+    # The console starts the mission after discovery, seconds into the run: the fixture then tumbles out of
+    # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_onboard.py covers it).
+    # This test is about the console's commands, so the arm is left to trail the fixture.
+    start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",))
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output

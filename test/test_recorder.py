@@ -12,7 +12,15 @@ import yaml
 
 from racoon_bringup.bag import read_messages
 from racoon_common.telecommand_auth import write_key
-from racoon_testing import ROOT, ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
+from racoon_testing import (
+    ROOT,
+    ManagedProcess,
+    ProcessGroup,
+    executable,
+    start_relay,
+    start_space_segment,
+    wait_for_uplink,
+)
 
 pytestmark = pytest.mark.system
 
@@ -35,12 +43,18 @@ def start_recorder(processes: ProcessGroup, bag: Path):
     return recorder
 
 
-def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes: ProcessGroup, tmp_path: Path) -> None:
+def recorded_flight(processes: ProcessGroup, tmp_path: Path, until: str) -> tuple[Path, ManagedProcess]:
+    """The recorder up first, then the lab's space segment and relay, flown until ``until``."""
     key = tmp_path / "telecommand.key"
     write_key(key)
     bag = tmp_path / "bag"
     recorder = start_recorder(processes, bag)
-    fly(processes, key, "state:align")
+    fly(processes, key, until)
+    return bag, recorder
+
+
+def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes: ProcessGroup, tmp_path: Path) -> None:
+    bag, recorder = recorded_flight(processes, tmp_path, "state:align")
     time.sleep(1.0)
     assert recorder.stop(15) == 0, recorder.output
     assert "recorder closed:" in recorder.output
@@ -64,11 +78,7 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
 
 
 def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(processes: ProcessGroup, tmp_path: Path) -> None:
-    key = tmp_path / "telecommand.key"
-    write_key(key)
-    bag = tmp_path / "bag"
-    recorder = start_recorder(processes, bag)
-    fly(processes, key, "state:approach")
+    bag, recorder = recorded_flight(processes, tmp_path, "state:approach")
     time.sleep(3.0)  # a few flushes (one per second)
     recorder.popen.send_signal(signal.SIGKILL)
     recorder.wait(10)

@@ -50,6 +50,7 @@ from racoon_bringup.summary import evaluate, summarise
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
+from racoon_common.processes import stop_group
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console, describe_ack
 from racoon_mcc.messages import telecommand_msg
@@ -104,19 +105,8 @@ class LabProcess:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        if not self.alive():
-            return
-        assert self.popen is not None
-        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 5.0)):
-            try:
-                os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                return
-            try:
-                self.popen.wait(timeout=wait_s)
-                return
-            except subprocess.TimeoutExpired:
-                continue
+        if self.popen is not None:
+            stop_group(self.popen, timeout_s)
 
 
 @dataclass
