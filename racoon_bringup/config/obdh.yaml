@@ -6,6 +6,7 @@ obdh:
   ros__parameters:
     telemetry_rate_hz: 10.0         # downlink frames per simulated second
     telemetry_deadline_s: 1.0       # telemetry QoS deadline: the ground calls the link lost after this
+    sensor_timeout_s: 2.0           # wall seconds without sensor frames: "the dynamics is gone" (logged once)
     telecommand_max_age_s: 30.0     # older time tags are refused (expired)
     telecommand_max_future_s: 2.0   # time tags further ahead are refused
     replay_window: 64               # sequences this far behind the newest are refused

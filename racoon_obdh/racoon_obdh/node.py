@@ -30,6 +30,7 @@ import contextlib
 import math
 import queue
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -37,6 +38,8 @@ import numpy as np
 import pinocchio as pin
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as WallClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
@@ -156,6 +159,7 @@ class ObdhNode(Node):
         self.declare_parameter("telecommand_max_age_s", 30.0)
         self.declare_parameter("telecommand_max_future_s", 2.0)
         self.declare_parameter("replay_window", 64)
+        self.declare_parameter("sensor_timeout_s", 2.0)
         # rclpy keeps overrides and declarations in private dicts; there is no public accessor.
         check_known(self._parameter_overrides, self._parameters, "obdh")
         config = from_parameters(
@@ -173,6 +177,9 @@ class ObdhNode(Node):
         )
         self.telemetry_period = 1.0 / float(self.get_parameter("telemetry_rate_hz").value)
         telemetry_deadline = float(self.get_parameter("telemetry_deadline_s").value)
+        self.sensor_timeout = float(self.get_parameter("sensor_timeout_s").value)
+        if not self.sensor_timeout > 0:
+            raise ValueError("sensor_timeout_s must be > 0")
         if not (math.isfinite(self.telemetry_period) and self.telemetry_period > 0 and telemetry_deadline > 0):
             raise ValueError("telemetry_rate_hz and telemetry_deadline_s must be > 0")
 
@@ -212,6 +219,12 @@ class ObdhNode(Node):
         self.published_transitions = 0
         self.overruns = 0
         self.last_command = Command(np.zeros(7))
+        self.last_sensor_wall = time.monotonic()
+        self.sensors_lost = False
+        # Wall clock: with the dynamics gone, simulated time stops too, and so would a sim-time timer.
+        self.sensor_watchdog = self.create_timer(
+            0.5, self.watch_sensors, clock=WallClock(clock_type=ClockType.STEADY_TIME)
+        )
         self.periods: queue.Queue[Period] = queue.Queue(maxsize=1)
         self.stopping = threading.Event()
         self.worker = threading.Thread(target=self.control_loop, name="obdh-control", daemon=True)
@@ -223,7 +236,19 @@ class ObdhNode(Node):
 
     # --- sensors (executor thread: store, then hand a complete period to the control thread) -------
 
+    def watch_sensors(self) -> None:
+        """The OBDH steps only on sensor frames: without them it sends no command. Say so, once."""
+        silent = time.monotonic() - self.last_sensor_wall
+        if silent > self.sensor_timeout and not self.sensors_lost:
+            self.sensors_lost = True
+            self.get_logger().error(f"no sensor data for {silent:.1f} s (wall): the dynamics is gone or stalled; "
+                                    f"no joint command is sent until it is back")  # fmt: skip
+        elif silent <= self.sensor_timeout and self.sensors_lost:
+            self.sensors_lost = False
+            self.get_logger().info("sensor data back: control resumes")
+
     def on_encoders(self, msg: JointState) -> None:
+        self.last_sensor_wall = time.monotonic()
         try:
             order = [list(msg.name).index(name) for name in self.joint_names] if msg.name else list(range(7))
             position = np.array([msg.position[i] for i in order], dtype=float)
