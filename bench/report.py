@@ -1,0 +1,137 @@
+"""The benchmark report: ``docs/performance.md`` from ``bench/results/*.json`` (run last by ``./racoon bench``).
+
+Every figure is shown against the baseline its benchmark measured in the same run (or the fixed
+reference it names: the thesis's 10-ms control period, one core, the wall clock), with its goal.
+A benchmark whose results file is missing is listed as not run; nothing here measures anything.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results"
+REPORT = ROOT / "docs" / "performance.md"
+Row = tuple[str, str, str, str, bool | None]  # figure, measured, against, goal, met
+
+
+def dynamics(r: dict) -> list[Row]:
+    i = r["integrators"]
+    return [
+        ("physics: simulated / wall time (1 kHz RK4, 100 Hz periods)", f"{r['real_time_factor']:.1f}×", "wall clock",
+         f"≥ {r['real_time_factor_goal']:g}×", r["real_time_factor"] >= r["real_time_factor_goal"]),
+        ("physics: control period p99", f"{r['period_wall_us']['p99']:.0f} µs", "10-ms period",
+         "—", None),
+        ("RK4 step vs semi-implicit Euler", f"{i['rk4_cost_over_euler']:.1f}× the cost", "Euler, same run",
+         "—", None),
+    ]  # fmt: skip
+
+
+def planning(r: dict) -> list[Row]:
+    return [("task-priority IK step (STR, two control points) median", f"{r['ik_step']['median_us']:.0f} µs "
+             f"({r['ik_step_over_baseline']:.1f}× a plain pseudo-inverse step)", "pinv step, same run",
+             f"≤ {r['goal_median_us']:g} µs", r["ik_step"]["median_us"] <= r["goal_median_us"])]  # fmt: skip
+
+
+def nmpc(r: dict) -> list[Row]:
+    step, goal, qp = r["nmpc_step"], r["nmpc_step_goal"], r["qp_solvers"]
+    return [
+        ("NMPC step median / p99", f"{step['median_ms']:.2f} / {step['p99_ms']:.2f} ms "
+         f"({r['nmpc_step_over_control_period']:.3f} of the period)", "thesis's 10-ms period",
+         f"≤ {goal['median_ms']:g} / {goal['p99_ms']:g} ms",
+         step["median_ms"] <= goal["median_ms"] and step["p99_ms"] <= goal["p99_ms"]),
+        ("QP: Hildreth over ProxQP (median)", f"{r['hildreth_over_proxqp']:.1f}×", "ProxQP, same QPs", "≥ 100×",
+         r["hildreth_over_proxqp"] >= 100),
+        ("QP: OSQP over ProxQP (median)", f"{r['osqp_over_proxqp']:.1f}×", "ProxQP, same QPs", "—", None),
+        ("QP: ProxQP median", f"{qp['proxqp']['median_ms']:.2f} ms", "—", "—", None),
+    ]  # fmt: skip
+
+
+def relay(r: dict) -> list[Row]:
+    down, base = r["downlink_added"], r["baseline_dds"]
+    own = down["median_ms"] - 2 * base["median_ms"]  # a relayed frame makes two DDS hops
+    return [("relay: latency added beyond the modelled delay, p99", f"{down['p99_ms']:.2f} ms "
+             f"(plain DDS hop {base['p99_ms']:.2f} ms; relay's own ≈ {own:.1f} ms median)", "a DDS hop, same run",
+             "≤ 2 ms", down["p99_ms"] <= 2.0),
+            ("relay: CPU", f"{r['relay_cpu_percent']:.1f} % of a core", "one core", "—", None)]  # fmt: skip
+
+
+def dashboard(r: dict) -> list[Row]:
+    lock, real, core = r["lockstep"], r["realtime"], r["core_ms_per_frame"]
+    return [
+        ("dashboard: real-time factor, real-time lab, without / with", f"{real['without']['real_time_factor']:.2f} / "
+         f"{real['with_dashboard']['real_time_factor']:.2f}", "the lab without it", "≥ 0.99 with it",
+         real["with_dashboard"]["real_time_factor"] >= 0.99),
+        ("dashboard: lockstep lab, without / with", f"{lock['without']['real_time_factor']:.2f} / "
+         f"{lock['with_dashboard']['real_time_factor']:.2f} (×{lock['factor_ratio']:.2f})", "the lab without it",
+         "—", None),
+        ("dashboard: core per telemetry frame, batched / one call per value",
+         f"{core['batched']:.1f} / {core['one_call_per_value']:.1f} ms", "unbatched, same frames", "—", None),
+    ]  # fmt: skip
+
+
+def lab(r: dict) -> list[Row]:
+    lock, real = r["lockstep"], r["realtime"]
+    lost = real["recorder_missing"]["servicer_state"] + real["recorder_missing"]["telemetry_frames"]
+    latency = real["state_to_command_ms"]
+    return [
+        ("lab: capture mission in lockstep, simulated / wall", f"{lock['real_time_factor']:.2f}×", "wall clock",
+         "≥ 4×", lock["real_time_factor"] >= 4),
+        ("lab (real time): control deadline misses", f"{100 * real['deadline_miss_ratio']:.2f} % of "
+         f"{real['periods']} periods", "all periods", "< 0.1 %", real["deadline_miss_ratio"] < 0.001),
+        ("lab (real time): state → command latency, median / p99", f"{latency['median']:.1f} / {latency['p99']:.1f} ms",
+         "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
+        ("lab (real time): CPU", f"{real['cpu_cores']:.2f} cores", "one core", "≤ 1.2", real["cpu_cores"] <= 1.2),
+        ("lab (real time): messages lost by the recorder", f"{lost}", "all recorded", "0", lost == 0),
+    ]  # fmt: skip
+
+
+SECTIONS: dict[str, Callable[[dict], list[Row]]] = {
+    "dynamics": dynamics, "planning": planning, "nmpc": nmpc, "relay": relay, "dashboard": dashboard, "lab": lab,
+}  # fmt: skip
+
+
+def render(results: dict[str, dict[str, Any] | None]) -> str:
+    lines = ["# Performance", "",
+             f"Generated by `./racoon bench` (`bench/report.py`) on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, "
+             f"{platform.machine()}, Python {platform.python_version()}; each benchmark's own date and machine are in "
+             "`bench/results/NAME.json`. Every figure is against a baseline measured in the same run, or the fixed "
+             "reference named.", "",
+             "| benchmark | figure | measured | against | goal | |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for name, section in SECTIONS.items():
+        result = results.get(name)
+        if result is None:
+            lines.append(f"| {name} | not run | — | — | — | |")
+            continue
+        when = str(result.get("date", "?"))[:16]
+        cpus = (result.get("machine") or {}).get("cpus", "?") if isinstance(result.get("machine"), dict) else "?"
+        for figure, measured, against, goal, met in section(result):
+            mark = "" if met is None else ("met" if met else "**not met**")
+            lines.append(f"| {name} ({when}, {cpus} cpus) | {figure} | {measured} | {against} | {goal} | {mark} |")
+    lines += [
+        "",
+        "Goals not met are reported, not hidden: see the notes of issues 3, 5, 7 and 9 for what was tried.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    results: dict[str, dict[str, Any] | None] = {}
+    for name in SECTIONS:
+        path = RESULTS / f"{name}.json"
+        results[name] = json.loads(path.read_text()) if path.exists() else None
+    REPORT.write_text(render(results))
+    print(f"report: {REPORT.relative_to(ROOT)} ({sum(r is not None for r in results.values())} of "
+          f"{len(SECTIONS)} benchmarks)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
