@@ -15,8 +15,9 @@ from pathlib import Path
 import pytest
 
 from racoon_bringup.bag import read_messages
+from racoon_common.telecommand_auth import write_key
 from racoon_mcc.dashboard import read_recording
-from racoon_testing import ManagedProcess, ProcessGroup, executable
+from racoon_testing import CONFIG, ManagedProcess, ProcessGroup, executable, start_space_segment
 
 pytestmark = pytest.mark.system
 
@@ -79,3 +80,36 @@ def test_a_relay_outage_holds_the_obdh_and_the_ground_sees_the_link_go(processes
             for _, _, m in read_messages(run / "bag", ["/ground/link/status"])]  # fmt: skip
     down = next(t for t, up in link if not up)
     assert 6.0 <= down <= 7.0  # the ground knows within 1 s
+
+
+def test_a_killed_obdh_leaves_the_dynamics_safe_and_a_restarted_one_holds(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    key = tmp_path / "telecommand.key"
+    write_key(key)
+    obdh = start_space_segment(processes, key)
+    operator = processes.program(
+        "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key),
+        "--script", '[{"on": "start", "command": "start"}]', "--until", "time:2.0", "--timeout", "60",
+    )  # fmt: skip
+    assert operator.wait(90) == 0, operator.output  # 2 s into the unfolding: past fresh_start_max_s (1 s)
+    obdh.popen.send_signal(signal.SIGKILL)
+    obdh.wait(10)
+    dynamics = next(p for p in processes.processes if p.name == "dynamics")
+    # Lockstep: the dynamics waits out its timeout, holds the last command for its deadline, then goes safe.
+    dynamics.wait_for(lambda line: "safe command" in line, 30)
+    again = processes.start("obdh_restarted", [
+        str(executable("racoon_obdh", "obdh")), "--ros-args", "--params-file", str(CONFIG / "obdh.yaml"),
+        "-p", f"key_file:={key}",
+    ])  # fmt: skip
+    again.wait_for(lambda line: "obdh up" in line, 60)
+    watcher = processes.program(
+        "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", "[]",
+        "--until", "state:safe_hold", "--linger", "2.0", "--timeout", "60",
+    )  # fmt: skip
+    assert watcher.wait(90) == 0, watcher.output + again.output
+    statuses = [e for e in watcher.events() if e["event"] == "status"]
+    assert statuses[-1]["phase"] == "safe_hold" and "started at t=" in statuses[-1]["reason"], (statuses, again.output)
+    assert "mid-run" in statuses[-1]["reason"]
+    # Telecommands are volatile: the start that the first OBDH executed is not delivered to the second.
+    assert "accepted" not in again.output and not [e for e in watcher.events() if e["event"] == "ack"]

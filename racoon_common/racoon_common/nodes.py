@@ -79,16 +79,21 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
         with contextlib.suppress(ExternalShutdownException):
             executors["ground"].spin()
 
-    threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True).start()
+    ground_thread = threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True)
+    ground_thread.start()
     try:
         executors["space"].spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         bridge.stop()
-        for segment, executor in executors.items():
+        for executor in executors.values():
             executor.shutdown()
-            nodes[segment].destroy_node()
+        # The ground executor's thread must be out of rclpy before the nodes go: a thread still inside
+        # it at interpreter exit ends the process in std::terminate (seen once: exit -6 after Ctrl-C).
+        ground_thread.join(timeout=5.0)
+        for segment, node in nodes.items():
+            node.destroy_node()
             rclpy.try_shutdown(context=contexts[segment])
     return 0
 

@@ -73,6 +73,7 @@ class Rule:
 RULES: tuple[Rule, ...] = (
     Rule(STATION_KEEPING, "start", APPROACH, telecommand=True),
     Rule(SAFE_HOLD, "start", APPROACH, telecommand=True),
+    Rule(STATION_KEEPING, "started_mid_run", SAFE_HOLD),  # a restarted OBDH never resumes what it forgot
     Rule(APPROACH, "unfolded", ALIGN),
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),

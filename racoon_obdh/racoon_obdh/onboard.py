@@ -115,6 +115,7 @@ class OnboardConfig:
     capture_angle_deg: float = 1.0
     capture_speed_mps: float = 0.005
     settle_periods: int = 20  # a condition must hold this many periods
+    fresh_start_max_s: float = 1.0  # a first sensor frame later than this: (re)started mid-run → safe hold
     reach_margin_deg: float = 2.0  # tracking with a joint this close to its limit: the fixture is leaving reach …
     reach_periods: int = 50  # … for this many periods: abort and retreat (the AMM's out_of_reach)
     grasp_wait_s: float = 0.05  # the latch sensor answers within this after the gripper closed
@@ -197,6 +198,7 @@ class OnboardComputer:
         self.teleop_until = -math.inf
         self.settled = 0
         self.near_limit = 0  # periods in a row with a joint within reach_margin_deg of its limit
+        self.first_period = True
         self.backoff_until = -math.inf  # aborting from tracking: backing away from the fixture until then
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
@@ -274,6 +276,11 @@ class OnboardComputer:
         fix_time = time if readings.target_fix_time is None else readings.target_fix_time
         self.estimator.step(fix_time, base, readings.target_in_base)
         self._watch_guards(time)
+        if self.first_period:
+            self.first_period = False
+            if time > self.config.fresh_start_max_s:  # a restart: whatever the arm was doing, nobody commands it now
+                self.mission.event("started_mid_run", time, f"OBDH started at t={time:.2f} s, mid-run: safe hold "
+                                   "where the arm is; a new start telecommand is needed")  # fmt: skip
         state = self.mission.state
         if state != self.entered:
             self._enter(state, time, q)
