@@ -31,7 +31,7 @@ def lab_run(processes: ProcessGroup, run: Path, *overrides: str) -> tuple[Manage
 def test_a_dead_dynamics_stops_the_obdh_commanding_and_it_says_so(processes: ProcessGroup, tmp_path: Path) -> None:
     run = tmp_path / "run"
     lab, pids = lab_run(processes, run)
-    lab.wait_for(lambda line: "tracking.align" in line or "t=  5" in line, 60)
+    time.sleep(5.0)  # into the mission (it completes about 15 s after the release)
     os.kill(pids["dynamics"], signal.SIGKILL)
     assert lab.wait(60) == 1, lab.output
     summary = json.loads((run / "summary.json").read_text())

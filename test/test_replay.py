@@ -22,7 +22,7 @@ def test_a_replayed_bag_drives_the_dashboard_pauses_and_loops(processes: Process
     dashboard = processes.start("dashboard", [str(executable("racoon_mcc", "dashboard")), "--ros-args",
                                               "-p", "viewer:=none", "-p", f"rrd_path:={rrd}"])  # fmt: skip
     dashboard.wait_for(lambda line: "dashboard up" in line, 30)
-    replay = processes.racoon("replay", str(run / "bag"), "--rate", "3", "--loop")
+    replay = processes.racoon("replay", str(run / "bag"), "--rate", "3", "--loop", "--delay", "3")
     replay.wait_for(lambda line: "replay up" in line, 30)
     replay.popen.send_signal(signal.SIGUSR1)
     replay.wait_for(lambda line: "paused" in line, 10)

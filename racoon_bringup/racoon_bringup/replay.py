@@ -1,4 +1,4 @@
-"""``./racoon replay BAG [--rate R] [--start T] [--loop] [--topics …]``: a recorded run, played back.
+"""``./racoon replay BAG [--rate R] [--start T] [--loop] [--delay S] [--topics …]``: a recorded run, played back.
 
 Each message goes out on the domain it was recorded on (``/space/…`` on the space domain,
 ``/ground/…`` on the ground one, under its original name), serialized as recorded, with the
@@ -108,6 +108,8 @@ class Player:
             self.logger.info("paused")
 
     def play(self) -> None:
+        if self.stopping.wait(self.options.delay):
+            return
         origin_ns = self.messages[0].log_time_ns + int(self.options.start * 1e9)
         loops = 0
         while not self.stopping.is_set():
@@ -173,10 +175,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=1.0, help="speed against the recorded time")
     parser.add_argument("--start", type=float, default=0.0, help="seconds into the bag to start at")
     parser.add_argument("--loop", action="store_true")
+    parser.add_argument(
+        "--delay",
+        type=float,
+        default=0.0,
+        help="seconds to wait before playing: subscribers need up to ~3 s to discover the publishers",
+    )
     parser.add_argument("--topics", nargs="+", default=None, help="bag topics to play (/space/…, /ground/…)")
     args, ros_args = parser.parse_known_args(argv)
-    if not args.rate > 0 or args.start < 0:
-        print("replay: --rate must be > 0 and --start >= 0", file=sys.stderr)
+    if not args.rate > 0 or args.start < 0 or args.delay < 0:
+        print("replay: --rate must be > 0, --start and --delay >= 0", file=sys.stderr)
         return 2
     try:
         mcap_file(args.bag)
