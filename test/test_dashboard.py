@@ -68,7 +68,9 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     delays = [r["Scalars:scalars"][0] for r in recording["/hud/link/one_way_delay_ms"]]
     assert delays and all(d == pytest.approx(270.0) for d in delays)
     for series in ("min_singular_value", "min_distance_m", "solve_time_ms"):
-        assert len(recording[f"/hud/controller/{series}"]) == len(tool)
+        # One frame each: Ctrl-C's KeyboardInterrupt can land inside the last callback, between its
+        # transforms and its scalars (rclpy raises it in the main thread, wherever that is).
+        assert abs(len(recording[f"/hud/controller/{series}"]) - len(tool)) <= 1
 
     # The events: every AMM transition at the stamp the OBDH gave it, the telecommand and its ack.
     events = [(r["sim"], r["TextLog:text"][0]) for r in recording["/events"]]

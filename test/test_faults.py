@@ -75,7 +75,7 @@ def test_a_relay_outage_holds_the_obdh_and_the_ground_sees_the_link_go(processes
     assert 11.0 - 0.1 < hold["start"] < 11.5 and "link lost" in hold["reason"]  # down at 6 s, held 5 s later
     after = phases[phases.index(hold) + 1]
     assert after["reason"].startswith("guards clear"), phases
-    assert 36.0 <= after["start"] < 37.5  # the link back at 36 s: the OBDH resumes
+    assert 35.9 <= after["start"] < 37.5  # the link back at 36 s (to a control period): the OBDH resumes
     link = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.up)
             for _, _, m in read_messages(run / "bag", ["/ground/link/status"])]  # fmt: skip
     down = next(t for t, up in link if not up)
