@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "test"))  # the system tests' process harness: one way to start the lab
 
 from racoon_common.domains import lease_domain_pair  # noqa: E402
+from racoon_common.processes import cpu_seconds  # noqa: E402
 from racoon_common.telecommand_auth import write_key  # noqa: E402
 from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink  # noqa: E402
 
@@ -74,11 +75,6 @@ def core_cost_ms(batch_frames: int, prediction: bool, folder: Path) -> float:
     cost = 1000.0 * (time.perf_counter() - start) / CORE_FRAMES
     recording.disconnect()
     return cost
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def run_lab(pacing: str, with_dashboard: bool, folder: Path) -> dict:

@@ -28,8 +28,8 @@ from scipy import sparse
 from racoon_obdh.control import qp as qp_module
 from racoon_obdh.control import repro_tracking as ring
 from racoon_obdh.control.qp import HildrethSolver, ProxQPSolver, kkt_residual
+from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.trajectories import figure_eight
 
 RESULTS = Path(__file__).resolve().parent / "results" / "nmpc.json"
 MAX_QPS = 150
@@ -60,11 +60,8 @@ def record_qps() -> tuple[list[tuple[np.ndarray, ...]], list[dict[str, float]]]:
     controllers.NMPC.step = timed_step
     try:
         kinematics = ServicerKinematics()
-        centre = ring.start_tool_position(kinematics)
-        reference = ring.plan_reference(
-            lambda t: figure_eight(t, centre, 0.20, 0.16, ring.DURATION, axes=(1, 2)), kinematics
-        )
-        ring.closed_loop(reference, ring.place_obstacles(reference, kinematics), collision=True, singularity=False)
+        planned = manoeuvres.plan("ring", kinematics, ring.start_configuration(kinematics), ring.THETA_1, 4.0, ring.TS)
+        ring.closed_loop(planned.reference, planned.keep_out, collision=True, singularity=False)
     finally:
         controllers.solve_prioritized = original
         controllers.NMPC.step = original_step

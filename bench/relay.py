@@ -35,6 +35,7 @@ from rclpy.serialization import serialize_message
 from racoon_common import qos
 from racoon_common.conversions import stamp_of
 from racoon_common.domains import lease_domain_pair
+from racoon_common.processes import cpu_seconds
 from racoon_msgs.msg import Telecommand, Telemetry
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,11 +81,6 @@ def summary(values: list[float]) -> dict[str, float]:
         "median_ms": statistics.median(values) * 1e3,
         "p99_ms": percentile(values, 0.99) * 1e3,
     }
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main() -> int:

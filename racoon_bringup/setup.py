@@ -1,3 +1,5 @@
+from pathlib import Path
+
 from setuptools import find_packages, setup
 
 package_name = "racoon_bringup"
@@ -10,7 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", ["config/dynamics.yaml", "config/obdh.yaml", "config/relay.yaml"]),
-        (f"share/{package_name}/scenarios", ["scenarios/capture.yaml", "scenarios/teleop.yaml"]),
+        (f"share/{package_name}/scenarios", sorted(str(p) for p in Path("scenarios").glob("*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -66,6 +66,32 @@ def test_a_tele_operation_session_from_a_joy_script(processes: ProcessGroup, tmp
     assert any(a["command"] == "set_mode" and a["status"] == 0 for a in summary["telecommands"])
 
 
+@pytest.mark.parametrize(("scenario", "constraint"), [("unfold", None), ("ring", "collision"),
+                                                     ("line", "singularity")])  # fmt: skip
+def test_the_thesis_manoeuvres_as_lab_scenarios(processes: ProcessGroup, tmp_path: Path, scenario: str,
+                                                constraint: str | None) -> None:  # fmt: skip
+    """Thesis §5.5.2–5.5.3 flown by the lab: telecommands through the relay, the AMM's manoeuvre state,
+    the NMPC's dampers holding the keep-out distance (ring) and the singular value (line)."""
+    run = tmp_path / "run"
+    lab = processes.racoon("lab", scenario, "--out", str(run), "--quiet")
+    assert lab.wait(300) == 0, lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"], summary["checks"]
+    expected = ["unfold"] if scenario == "unfold" else ["unfold", scenario]
+    assert [m["path"] for m in summary["manoeuvres"] if m["done"]] == expected
+    assert summary["final_state"] == "station_keeping" and summary["max_torque_ratio"] <= 1.0 + 1e-9
+    if scenario == "ring":
+        assert summary["planner_min_distance_m"] >= 0.019
+    if scenario == "line":
+        assert 0.019 <= summary["min_sigma"] < 0.05  # the line reached the influence zone, the dampers held σ_uf
+    if constraint is not None:  # the passive constraints did the work, not a slack reference
+        active = 0
+        for _, _, status in read_messages(Path(summary["bag"]), ["/space/obdh/controller_status"]):
+            classes = dict(zip(status.constraint_classes, status.constraint_active, strict=True))
+            active += int(classes.get(constraint, 0) > 0)
+        assert active > 20, f"{constraint} dampers active in {active} periods"
+
+
 def test_unknown_keys_and_scenarios_are_refused(processes: ProcessGroup, tmp_path: Path) -> None:
     for arguments, message in ((["--set", "target.spin_deg_s=[1,2,3]"], "the target has position"),
                                (["--set", "obdh.capture_angle=1"], "obdh has no parameter 'capture_angle'"),
@@ -73,7 +99,7 @@ def test_unknown_keys_and_scenarios_are_refused(processes: ProcessGroup, tmp_pat
         lab = processes.racoon("lab", "capture", *arguments, "--out", str(tmp_path / "never"))
         assert lab.wait(60) == 2 and message in lab.output, lab.output
     lab = processes.racoon("lab", "no_such_scenario")
-    assert lab.wait(60) == 2 and "available: capture, teleop" in lab.output
+    assert lab.wait(60) == 2 and "available: capture, line, ring, teleop, unfold" in lab.output
     assert not (tmp_path / "never").exists()
 
 

@@ -50,7 +50,7 @@ from racoon_bringup.summary import evaluate, summarise
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
-from racoon_common.processes import stop_group
+from racoon_common.processes import cpu_seconds, stop_group
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console, describe_ack
 from racoon_mcc.messages import telecommand_msg
@@ -97,12 +97,8 @@ class LabProcess:
         return "\n".join(self.text().splitlines()[-lines:])
 
     def cpu_seconds(self) -> float | None:
-        """User + system CPU time so far (Linux /proc), None once the process is gone."""
-        try:
-            fields = Path(f"/proc/{self.popen.pid}/stat").read_text().rsplit(")", 1)[1].split()  # type: ignore[union-attr]
-        except (OSError, AttributeError):
-            return None
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        """User + system CPU time so far, None once the process is gone."""
+        return None if self.popen is None else cpu_seconds(self.popen.pid)
 
     def stop(self, timeout_s: float = 10.0) -> None:
         if self.popen is not None:
@@ -201,6 +197,32 @@ class Operator:
 
     def stick(self, axes: Sequence[float]) -> None:
         self.joy.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
+
+
+@dataclass
+class Playback:
+    """Where the scenario's script and Joy strokes are in a run."""
+
+    steps: list[dict[str, Any]]
+    strokes: list[dict[str, Any]]
+    last_sent_at: float | None = None
+    transitions_at_send: int = 0  # the AMM's transition count the lab had seen when it sent the last step
+    joy_origin: float | None = None
+    joy_done_at: float | None = None
+
+    def due(self, when: str, state: str, t: float, transitions: int) -> bool:
+        """Whether a step's trigger holds: ``start``; ``state:S``, the AMM in S, entered since the last
+        step was sent (so a script can wait for a state it starts in, once it has left it); ``time:T``;
+        ``after:DT`` since the last step."""
+        kind, _, value = str(when).partition(":")
+        if kind == "start":
+            return True
+        if kind == "state":
+            entered_since = self.last_sent_at is None or transitions > self.transitions_at_send
+            return entered_since and value in state
+        if kind == "time":
+            return t >= float(value)
+        return self.last_sent_at is not None and t >= self.last_sent_at + float(value)  # after:dt
 
 
 class Lab:
@@ -377,60 +399,75 @@ class Lab:
         return next(p for p in self.processes if p.name == name)
 
     def _play(self, operator: Operator) -> None:
-        scenario = self.scenario
-        steps = list(scenario.script)
-        last_sent_at: float | None = None
-        joy_origin: float | None = None
-        joy_done_at: float | None = None
-        strokes = list(scenario.joy)
-        until_kind, _, until_value = scenario.until.partition(":")
+        """Run the scenario's script until it ends (its ``until``) or fails; ``self.failure`` says why."""
+        play = Playback(list(self.scenario.script), list(self.scenario.joy))
         started = time.monotonic()
         last_progress = started  # the first line after a period: a rate over nothing means nothing
         while True:
-            now_wall = time.monotonic()
             self.check_processes()
             t = operator.clock or 0.0
-            state = operator.state
-            if self.failure or self.stop_requested:
+            with operator.lock:  # the OBDH's count of transitions: 0 in the state it starts in
+                state = operator.state
+                transitions = max((entry["count"] for entry in operator.transitions), default=0)
+            if self._finished(play, t, state, transitions, time.monotonic() - started):
                 return
-            if now_wall - started > scenario.timeout_s:
-                self.failure = f"timeout: {scenario.timeout_s:.0f} wall seconds"
+            self._send_due_steps(operator, play, t, state, transitions)
+            waiting_for_manual = play.strokes and play.joy_origin is None and self.manual_sequence is not None
+            if waiting_for_manual and not self._manual_mode_acknowledged(operator, play, t):
                 return
-            if t >= scenario.max_sim_s:
-                self.failure = f"max_sim_s: {scenario.max_sim_s:.0f} simulated seconds"
-                return
-            if until_kind == "state" and until_value in state:
-                return
-            if any(f in state for f in FAILURE_STATES):
-                self.failure = f"the AMM ended in {state}"
-                return
-            if until_kind == "time" and t >= float(until_value):
-                return
-            if until_kind == "joy_done" and joy_done_at is not None and t >= joy_done_at + float(until_value):
-                return
-            while steps and self._triggered(steps[0]["when"], state, t, last_sent_at):
-                step = steps.pop(0)
-                sequence = operator.send(step["command"], [str(a) for a in step.get("arguments", [])])
-                last_sent_at = t
-                self.say(f"t={t:.2f} s: telecommand {sequence} {step['command']} {' '.join(step.get('arguments', []))}")
-                if step["command"] == "set_mode" and strokes:
-                    self.manual_sequence = sequence  # the strokes start once this is acknowledged
-            if strokes and joy_origin is None and self.manual_sequence is not None:
-                ack = next((a for a in operator.acks if a["sequence"] == self.manual_sequence), None)
-                if ack is not None:
-                    if ack["status"] != TelecommandAck.ACCEPTED:
-                        self.failure = f"manual mode refused: {ack['text']}"
-                        return
-                    joy_origin = t
-            if strokes and joy_origin is not None:
-                joy_done_at = self._joy(operator, strokes, joy_origin, t, joy_done_at)
-            if now_wall - last_progress >= (1.0 if sys.stdout.isatty() else 5.0) and not self.quiet:
-                rate = t / max(now_wall - started, 1e-9)
-                line = f"t={t:6.2f} s  {state or '—':42s} real-time factor {rate:4.2f}"
-                print(f"\r[lab] {line}" if sys.stdout.isatty() else f"[lab] {line}", end="" if sys.stdout.isatty()
-                      else "\n", flush=True)  # fmt: skip
-                last_progress = now_wall
+            if play.strokes and play.joy_origin is not None:
+                play.joy_done_at = self._joy(operator, play.strokes, play.joy_origin, t, play.joy_done_at)
+            if time.monotonic() - last_progress >= (1.0 if sys.stdout.isatty() else 5.0) and not self.quiet:
+                self._progress(t, state, time.monotonic() - started)
+                last_progress = time.monotonic()
             time.sleep(0.01)
+
+    def _finished(self, play: Playback, t: float, state: str, transitions: int, wall_s: float) -> bool:
+        scenario = self.scenario
+        kind, _, value = scenario.until.partition(":")
+        if self.failure or self.stop_requested:
+            return True
+        if wall_s > scenario.timeout_s:
+            self.failure = f"timeout: {scenario.timeout_s:.0f} wall seconds"
+            return True
+        if t >= scenario.max_sim_s:
+            self.failure = f"max_sim_s: {scenario.max_sim_s:.0f} simulated seconds"
+            return True
+        if kind == "state" and not play.steps and transitions > play.transitions_at_send and value in state:
+            return True  # reached after the script's last telecommand, not the state the lab started in
+        if any(f in state for f in FAILURE_STATES):
+            self.failure = f"the AMM ended in {state}"
+            return True
+        if kind == "time" and t >= float(value):
+            return True
+        return kind == "joy_done" and play.joy_done_at is not None and t >= play.joy_done_at + float(value)
+
+    def _send_due_steps(self, operator: Operator, play: Playback, t: float, state: str, transitions: int) -> None:
+        while play.steps and play.due(play.steps[0]["when"], state, t, transitions):
+            step = play.steps.pop(0)
+            arguments = [str(a) for a in step.get("arguments", [])]
+            sequence = operator.send(step["command"], arguments)
+            play.last_sent_at, play.transitions_at_send = t, transitions
+            self.say(f"t={t:.2f} s: telecommand {sequence} {step['command']} {' '.join(arguments)}")
+            if step["command"] == "set_mode" and play.strokes:
+                self.manual_sequence = sequence  # the strokes start once this is acknowledged
+
+    def _manual_mode_acknowledged(self, operator: Operator, play: Playback, t: float) -> bool:
+        """Start the Joy strokes' clock at the manual-mode ack; False (a failure) if it was refused."""
+        with operator.lock:
+            ack = next((a for a in operator.acks if a["sequence"] == self.manual_sequence), None)
+        if ack is None:
+            return True
+        if ack["status"] != TelecommandAck.ACCEPTED:
+            self.failure = f"manual mode refused: {ack['text']}"
+            return False
+        play.joy_origin = t
+        return True
+
+    def _progress(self, t: float, state: str, wall_s: float) -> None:
+        line = f"t={t:6.2f} s  {state or '—':42s} real-time factor {t / max(wall_s, 1e-9):4.2f}"
+        tty = sys.stdout.isatty()
+        print(f"\r[lab] {line}" if tty else f"[lab] {line}", end="" if tty else "\n", flush=True)
 
     def _joy(
         self, operator: Operator, strokes: list[dict], origin: float, t: float, done: float | None
@@ -448,17 +485,6 @@ class Lab:
                 return None
         last = max(origin + float(s["at"]) + float(s["for"]) for s in strokes)
         return last if t >= last else None
-
-    @staticmethod
-    def _triggered(when: str, state: str, t: float, last_sent_at: float | None) -> bool:
-        kind, _, value = str(when).partition(":")
-        if kind == "start":
-            return True
-        if kind == "state":
-            return value in state
-        if kind == "time":
-            return t >= float(value)
-        return last_sent_at is not None and t >= last_sent_at + float(value)  # after:dt
 
     def _shutdown(self) -> None:
         order = [p for p in reversed(self.processes) if p.name != STOP_ORDER_LAST]
@@ -543,20 +569,26 @@ def print_summary(summary: dict[str, Any]) -> None:
         )
     if summary.get("stabilisation"):
         print(f"  final target rate {summary['stabilisation']['final_target_rate_deg_s']:.4f} °/s")
-    for name, unit, scale in (("min_distance_m", "mm", 1000), ("min_sigma", "", 1), ("max_torque_ratio", "", 1)):
+    for manoeuvre in summary.get("manoeuvres") or []:
+        outcome = "done" if manoeuvre["done"] else "NOT done"
+        print(f"  manoeuvre {manoeuvre['path']:6s} from {manoeuvre['start']:.2f} s: {outcome} — "
+              f"{manoeuvre['reason'].split(': ', 1)[-1][:50]}")  # fmt: skip
+    quantities = (("min_distance_m", "mm", 1000), ("planner_min_distance_m", "mm", 1000), ("min_sigma", "", 1),
+                  ("max_torque_ratio", "", 1))  # fmt: skip
+    for name, unit, scale in quantities:
         if summary.get(name) is not None:
-            print(f"  {name:18s} {summary[name] * scale:.3f} {unit}")
+            print(f"  {name:22s} {summary[name] * scale:.3f} {unit}")
     solve = summary.get("nmpc_solve_ms") or {}
     if solve.get("median") is not None:
-        print(f"  NMPC step         median {solve['median']:.2f} ms, p99 {solve['p99']:.2f} ms")
+        print(f"  NMPC step              median {solve['median']:.2f} ms, p99 {solve['p99']:.2f} ms")
     if summary.get("real_time_factor"):
         print(
-            f"  real-time factor  {summary['real_time_factor']:.2f} (simulated {summary['simulated_s']:.1f} s "
+            f"  real-time factor       {summary['real_time_factor']:.2f} (simulated {summary['simulated_s']:.1f} s "
             f"in {summary['wall_s']:.1f} s wall)"
         )
     if summary.get("cpu_percent"):
         shares = ", ".join(f"{name} {share:.0f} %" for name, share in summary["cpu_percent"].items())
-        print(f"  CPU               {sum(summary['cpu_percent'].values()) / 100:.2f} cores ({shares})")
+        print(f"  CPU                    {sum(summary['cpu_percent'].values()) / 100:.2f} cores ({shares})")
     for check in summary.get("checks", []):
         print(f"  [{'ok' if check['ok'] else 'FAIL'}] {check['check']}: {check['value']} (wanted {check['wanted']})")
     for label in ("bag", "rrd", "timeline_png", "screenshot", "logs"):

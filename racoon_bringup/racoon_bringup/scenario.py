@@ -30,7 +30,8 @@ TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as t
 UNTIL = ("state", "time", "joy_done")
 SUCCESS_CHECKS = ("final_state", "max_capture_position_error_m", "max_capture_orientation_error_deg",
                   "max_capture_relative_speed_mps", "max_final_target_rate_deg_s", "min_distance_m",
-                  "max_torque_ratio", "min_manual_tool_travel_m", "max_final_tool_speed_mps")  # fmt: skip
+                  "max_torque_ratio", "min_manual_tool_travel_m", "max_final_tool_speed_mps", "manoeuvres_done",
+                  "min_planner_distance_m", "min_sigma", "max_final_joint_speed_rad_s")  # fmt: skip
 # The dashboard's parameters (dashboard_node.py), for validating overrides: it has no config file.
 DASHBOARD_PARAMETERS = ("viewer", "rrd_path", "connect_url", "grpc_port", "web_port", "prediction",
                         "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s")  # fmt: skip
@@ -135,8 +136,10 @@ def apply_override(document: dict[str, Any], override: str) -> None:
         name = ".".join(keys[1:])
         if name not in known:
             raise ScenarioError(f"--set {path}: {head} has no parameter {name!r}")
-        if not isinstance(document.get(head), dict):  # ``dashboard: true`` becomes a section of parameters
-            document[head] = {} if head != "dashboard" else {"enabled": bool(document.get(head, True))}
+        if head == "dashboard":  # ``dashboard: true`` becomes a section of parameters
+            document[head] = dashboard_section(document.get(head, True))
+        elif not isinstance(document.get(head), dict):
+            document[head] = {}
         document[head][name] = value
         return
     if head == "target" and len(keys) == 2:
@@ -154,6 +157,13 @@ def apply_override(document: dict[str, Any], override: str) -> None:
     if head == "success" and len(keys) == 2 and keys[1] not in SUCCESS_CHECKS:
         raise ScenarioError(f"--set {path}: no success check {keys[1]!r} (known: {', '.join(SUCCESS_CHECKS)})")
     node[keys[-1]] = value
+
+
+def dashboard_section(entry: Any) -> dict[str, Any]:
+    """``dashboard: true | false`` or its parameters (with an optional ``enabled``), as parameters."""
+    if isinstance(entry, dict):
+        return dict(entry)
+    return {"enabled": True if entry is None else bool(entry)}
 
 
 TYPES: dict[str, tuple[type, ...]] = {  # what each top-level entry must be (None: absent)
@@ -182,8 +192,8 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     parameters: dict[str, dict[str, Any]] = {}
     for node in NODE_SECTIONS:
         section = document.get(node, {}) or {}
-        if node == "dashboard":  # ``dashboard: true | false`` or its parameters (and ``enabled``)
-            section = {k: v for k, v in section.items() if k != "enabled"} if isinstance(section, dict) else {}
+        if node == "dashboard":
+            section = {k: v for k, v in dashboard_section(section).items() if k != "enabled"}
         if not isinstance(section, dict):
             raise ScenarioError(f"{origin}: {node} must map parameter names to values")
         known = set(DASHBOARD_PARAMETERS) if node == "dashboard" else set(flatten(node_defaults(node)))
@@ -222,8 +232,7 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     pacing = document.get("pacing", "lockstep")
     if pacing not in ("lockstep", "realtime"):
         raise ScenarioError(f"{origin}: pacing must be lockstep or realtime, not {pacing!r}")
-    dashboard = document.get("dashboard", True)
-    enabled = dashboard.get("enabled", True) if isinstance(dashboard, dict) else bool(dashboard)
+    enabled = bool(dashboard_section(document.get("dashboard", True)).get("enabled", True))
     numbers = {}
     for key, default in (("real_time_factor", 1.0), ("timeout_s", 300.0), ("max_sim_s", 120.0)):
         value = document.get(key, default)

@@ -2,7 +2,8 @@
 
 Truth comes from the simulator's own topics in the bag (``/space/servicer/state``,
 ``/space/target/state``, ``/space/servicer/collisions``); the OBDH's view from
-``/space/obdh/mission_status`` and ``/space/obdh/controller_status``; the link as the ground saw
+``/space/obdh/mission_status`` and ``/space/obdh/controller_status`` (its ``min_distance`` is the
+planner's, keep-out volumes included: the simulator knows only the target); the link as the ground saw
 it from ``/ground/link/status``. The capture errors are the simulator's at the stamp of the AMM's
 ``capture`` transition: tool against fixture position, the angle between their frames, and their
 relative speed — the quantities the dynamics' latch checks (racoon_dynamics.simulator.grasp_errors).
@@ -59,6 +60,7 @@ class BagRun:
     servicer: dict[float, Any] = field(default_factory=dict)
     target: dict[float, Any] = field(default_factory=dict)
     min_distance: float = math.inf
+    planner_min_distance: float = math.inf  # what the OBDH's planner saw: the target estimate, keep-out volumes
     sigmas: list[float] = field(default_factory=list)
     solve_ms: list[float] = field(default_factory=list)
     link_delays: list[float] = field(default_factory=list)
@@ -85,8 +87,10 @@ def read_run(bag: Path) -> BagRun:
         elif topic == "/space/servicer/collisions":
             run.min_distance = min(run.min_distance, float(msg.min_distance))
         elif topic == "/space/obdh/controller_status":
-            if msg.min_singular_value > 0:
+            if msg.min_singular_value > 0:  # NaN when the phase has no tool task
                 run.sigmas.append(float(msg.min_singular_value))
+            if math.isfinite(msg.min_distance):
+                run.planner_min_distance = min(run.planner_min_distance, float(msg.min_distance))
             run.solve_ms.append(float(msg.solve_time_ms))
         elif topic == "/ground/link/status":
             run.link_delays.append(float(msg.downlink_delay_s))
@@ -101,6 +105,22 @@ def capture_errors(servicer: Any, target: Any) -> dict[str, float]:
     speed = np.linalg.norm(vector(servicer.end_effector_twist.linear) - vector(target.capture_point_twist.linear))
     return {"position_error_m": float(np.linalg.norm(position(tool) - position(fixture))),
             "orientation_error_deg": angle, "relative_speed_mps": float(speed)}  # fmt: skip
+
+
+def manoeuvres(phases: list[Phase]) -> list[dict[str, Any]]:
+    """The arm's test manoeuvres the run flew: path, start, end, and whether it completed (the AMM's
+    ``manoeuvre_done`` back to station keeping, whose reason says how close to its end it came)."""
+    flown = []
+    for index, phase in enumerate(phases):
+        if phase.name != "robotic_operations.manoeuvre" or "path=" not in phase.reason:
+            continue  # a resume after a pause re-enters the state: the same manoeuvre, not a new one
+        after = next((p for p in phases[index + 1 :] if p.name != "robotic_operations.manoeuvre" and p.name not in (
+            "paused", "hold")), None)  # fmt: skip
+        done = after is not None and after.name == "station_keeping" and "done" in after.reason
+        path = phase.reason.split("path=", 1)[1].split()[0]
+        end, reason = (after.start, after.reason) if after is not None else (None, "")
+        flown.append({"path": path, "start": phase.start, "end": end, "done": done, "reason": reason})
+    return flown
 
 
 def percentile(values: Iterable[float], q: float) -> float | None:
@@ -121,6 +141,7 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
         "capture": None,
         "stabilisation": None,
         "min_distance_m": None if math.isinf(run.min_distance) else run.min_distance,
+        "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,
         "nmpc_solve_ms": {"median": percentile(run.solve_ms, 50), "p99": percentile(run.solve_ms, 99)},
@@ -130,10 +151,13 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
         },
         "real_time_factor": (stamps[-1] / wall_s) if stamps and wall_s > 0 else None,
         "teleop": None,
+        "manoeuvres": manoeuvres(run.phases),
+        "final_joint_speed_rad_s": None,
     }
     if stamps:
         torques = np.array([np.abs(run.servicer[t].joint_torque) for t in stamps])
         summary["max_torque_ratio"] = float(np.max(torques / np.asarray(torque_limit)))
+        summary["final_joint_speed_rad_s"] = float(np.max(np.abs(run.servicer[stamps[-1]].joint_velocity)))
     manual = next((p for p in run.phases if "mode set to manual" in p.reason), None)
     if manual is not None and stamps:
         window = [t for t in stamps if t >= manual.start]
@@ -167,6 +191,10 @@ CHECKS = {  # success key → (summary value, comparison)
     "max_torque_ratio": (lambda s: s["max_torque_ratio"], lambda v, w: v <= w + 1e-9),
     "min_manual_tool_travel_m": (lambda s: (s["teleop"] or {}).get("tool_travel_m"), lambda v, w: v >= w),
     "max_final_tool_speed_mps": (lambda s: (s["teleop"] or {}).get("final_tool_speed_mps"), lambda v, w: v <= w),
+    "manoeuvres_done": (lambda s: [m["path"] for m in s["manoeuvres"] if m["done"]], lambda v, w: v == list(w)),
+    "min_planner_distance_m": (lambda s: s["planner_min_distance_m"], lambda v, w: v >= w),
+    "min_sigma": (lambda s: s["min_sigma"], lambda v, w: v >= w),
+    "max_final_joint_speed_rad_s": (lambda s: s["final_joint_speed_rad_s"], lambda v, w: v <= w),
 }  # fmt: skip
 
 

@@ -14,13 +14,18 @@ from racoon_bringup.scenario import ScenarioError, apply_override, load
 
 
 def test_every_shipped_scenario_loads_and_its_parameters_exist() -> None:
-    assert scenario.available() == ["capture", "teleop"]
+    assert scenario.available() == ["capture", "line", "ring", "teleop", "unfold"]
     capture = load("capture")
     assert capture.until == "state:complete" and capture.pacing == "lockstep" and capture.record
     assert capture.parameters["dynamics"]["target_omega_deg_s"] == [0.5, 2.0, 1.0]
     assert capture.script == [{"when": "start", "command": "start"}]
     teleop = load("teleop")
     assert teleop.joy and teleop.until == "joy_done:2.0"
+    for name in ("unfold", "ring", "line"):  # the thesis's manoeuvres: each flies the unfold first
+        manoeuvre = load(name)
+        assert manoeuvre.script[0]["arguments"] == ["path=unfold"] and manoeuvre.until == "state:station_keeping"
+        assert manoeuvre.success["manoeuvres_done"][-1] == name
+        assert manoeuvre.parameters["dynamics"]["target_position"][1] > 5.0  # the target far off
 
 
 def test_overrides_reach_the_nodes_by_their_parameter_names() -> None:
@@ -66,7 +71,7 @@ def test_a_scenario_file_of_ones_own(tmp_path: Path) -> None:
     path.write_text("name: [unclosed")
     with pytest.raises(ScenarioError, match="not valid YAML"):
         load(str(path))
-    with pytest.raises(ScenarioError, match="available: capture, teleop"):
+    with pytest.raises(ScenarioError, match="available: capture, line, ring, teleop, unfold"):
         load("no_such")
 
 

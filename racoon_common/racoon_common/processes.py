@@ -1,10 +1,12 @@
-"""Stopping a child process the lab's way: SIGINT to its process group, SIGKILL if it will not end."""
+"""Child processes the lab's way: stopping one (SIGINT to its group, SIGKILL if it will not end) and
+what it uses (CPU time, resident memory, open file handles, from Linux's /proc)."""
 
 from __future__ import annotations
 
 import os
 import signal
 import subprocess
+from pathlib import Path
 
 
 def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5.0) -> int | None:
@@ -24,3 +26,30 @@ def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5
             except subprocess.TimeoutExpired:
                 continue
     return popen.returncode
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of ``pid`` so far, None once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def resident_bytes(pid: int) -> int | None:
+    """Resident set size of ``pid`` (VmRSS), None once it is gone."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    line = next((line for line in status.splitlines() if line.startswith("VmRSS:")), None)
+    return None if line is None else int(line.split()[1]) * 1024
+
+
+def open_files(pid: int) -> int | None:
+    """How many file descriptors ``pid`` holds (sockets included), None once it is gone."""
+    try:
+        return sum(1 for _ in Path(f"/proc/{pid}/fd").iterdir())
+    except OSError:
+        return None

@@ -45,7 +45,8 @@ RELAY_GROUND_NODE = "relay_ground"  # the relay's node on the ground domain (rac
 def parser() -> argparse.ArgumentParser:
     root = argparse.ArgumentParser(prog="./racoon mcc", description="RACOON operator console (ground segment)")
     root.add_argument("verb", choices=[*COMMANDS, "status"])
-    root.add_argument("values", nargs="*", help="mode: manual | autonomous; set: name=value ...")
+    values_help = "mode: manual | autonomous; set: name=value ...; manoeuvre: unfold | ring | line"
+    root.add_argument("values", nargs="*", help=values_help)
     root.add_argument("--key", default=os.environ.get("RACOON_TC_KEY", ""), help="telecommand key file")
     root.add_argument("--timeout", type=float, default=15.0, help="wall seconds to wait for the answer")
     root.add_argument("--wait", default="", help="status: wait until the AMM state contains this")
@@ -65,6 +66,10 @@ def arguments_of(args: argparse.Namespace) -> list[str]:
         if not args.values or not all("=" in v and v.partition("=")[0] for v in args.values):
             raise ValueError("set needs name=value pairs, e.g. set capture_speed_mps=0.004")
         return list(args.values)  # the OBDH checks names and ranges (NACK_MALFORMED with the reason)
+    if args.verb == "manoeuvre":
+        if len(args.values) != 1:
+            raise ValueError("manoeuvre needs one path: unfold, ring or line")
+        return [f"path={args.values[0]}"]  # the OBDH checks the name (NACK_MALFORMED with the reason)
     if args.verb == "teleop":
         raw = {"linear": args.linear, "angular": args.angular, "frame": args.frame, "duration": args.duration}
         return parse_teleop(raw).arguments()  # the limits checked here too, before the uplink

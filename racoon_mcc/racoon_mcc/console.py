@@ -27,6 +27,7 @@ COMMANDS = {
     "mode": "set_mode",
     "teleop": "teleop",
     "set": "set_parameter",
+    "manoeuvre": "manoeuvre",
 }
 STATUS_NAMES = ("ACCEPTED", "NACK_MALFORMED", "NACK_AUTH", "NACK_REPLAY", "NACK_EXPIRED", "NACK_STATE",
                 "NACK_UNKNOWN", "NACK_LINK")  # fmt: skip

@@ -2,6 +2,11 @@
 
     station_keeping → robotic_operations { approach → tracking { align → close_in } → capture
                                            → stabilisation } → complete
+    station_keeping → robotic_operations.manoeuvre → station_keeping
+
+The second line is the arm's test manoeuvres (telecommand ``manoeuvre path=unfold|ring|line``,
+thesis §5.5.2–5.5.3; racoon_obdh.planning.manoeuvres): a checkout of the arm before, or instead of,
+a capture — a robotic operation like the others, so every intervention and guard below holds for it.
 
 plus the operator's interventions — soft stop (pause in place, resumable), hard stop (terminate to
 a safe hold; a new start is needed), abort (highest priority from anywhere: open the gripper if
@@ -30,6 +35,7 @@ APPROACH = f"{OPERATIONS}.approach"
 ALIGN = f"{OPERATIONS}.tracking.align"
 CLOSE_IN = f"{OPERATIONS}.tracking.close_in"
 CAPTURE = f"{OPERATIONS}.capture"
+MANOEUVRE = f"{OPERATIONS}.manoeuvre"
 STABILISATION = f"{OPERATIONS}.stabilisation"
 STATION_KEEPING = "station_keeping"
 PAUSED = "paused"
@@ -38,8 +44,8 @@ ABORTING = "aborting"
 SAFE_HOLD = "safe_hold"
 COMPLETE = "complete"
 
-STATES = (STATION_KEEPING, APPROACH, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, PAUSED, HOLD, ABORTING, SAFE_HOLD,
-          COMPLETE)  # fmt: skip
+STATES = (STATION_KEEPING, APPROACH, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, MANOEUVRE, PAUSED, HOLD, ABORTING,
+          SAFE_HOLD, COMPLETE)  # fmt: skip
 
 
 class Mode(enum.IntEnum):
@@ -82,6 +88,9 @@ RULES: tuple[Rule, ...] = (
     Rule(CAPTURE, "grasp_succeeded", STABILISATION),
     Rule(CAPTURE, "grasp_failed", CLOSE_IN),  # guarded by the retry count (see fire)
     Rule(STABILISATION, "stabilised", COMPLETE),
+    Rule(STATION_KEEPING, "manoeuvre", MANOEUVRE, telecommand=True),
+    Rule(SAFE_HOLD, "manoeuvre", MANOEUVRE, telecommand=True),
+    Rule(MANOEUVRE, "manoeuvre_done", STATION_KEEPING),
     Rule(f"{OPERATIONS}.*", "soft_stop", PAUSED, telecommand=True),
     Rule(HOLD, "soft_stop", PAUSED, telecommand=True),
     Rule(PAUSED, "resume", "resume", telecommand=True),
@@ -190,7 +199,8 @@ class MissionManager:
             return Decision(True, "twist accepted")
         if name == "set_parameter":  # stays in place; the OBDH applies the values (checked before)
             return Decision(True, "parameters set: " + ", ".join(f"{k}={v}" for k, v in sorted(arguments.items())))
-        transition = self._fire(name, now, f"telecommand {name}")
+        said = " ".join(f"{key}={value}" for key, value in sorted(arguments.items()))
+        transition = self._fire(name, now, f"telecommand {name} {said}".rstrip())
         return Decision(True, transition.reason, transition)
 
     def event(self, name: str, now: float = 0.0, reason: str = "") -> Transition | None:

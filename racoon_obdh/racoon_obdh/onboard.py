@@ -25,7 +25,11 @@ What each AMM state does (racoon_obdh.amm):
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
   detumbled by the base's reaction wheels (free-flying); the thesis leaves this to future work;
 - aborting — open the gripper (unless the target is held), retreat along a quintic to the stowed
-  pose with the anti-collision dampers active, then safe hold.
+  pose with the anti-collision dampers active, then safe hold;
+- manoeuvre — a test manoeuvre (racoon_obdh.planning.manoeuvres: unfold, ring, line), planned when
+  the telecommand is accepted, tracked by the NMPC with the anti-collision dampers (the target and
+  the manoeuvre's keep-out volumes) and the anti-singularity dampers (eq. 5.42–5.45); a pause or a
+  hold freezes its clock, the resume continues it; back to station keeping at rest after its end.
 
 The target's bus and panels, placed from the estimate, give the NMPC its anti-collision dampers in
 every phase. Guards for the AMM each period: the target track (no relative-navigation fix for
@@ -45,13 +49,14 @@ import pinocchio as pin
 
 from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
-from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper
+from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
 from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
+from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.collision_avoidance import Obstacle
 from racoon_obdh.planning.servicer_ik import ServicerIK
-from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
 from racoon_obdh.target_estimation import TargetEstimator
 from racoon_obdh.teleop import TeleopTwist, parse_teleop
@@ -60,6 +65,7 @@ THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (fold
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
+INTERRUPTIONS = (amm.PAUSED, amm.HOLD)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
 
 
@@ -97,6 +103,16 @@ def parse_in_flight(arguments: dict[str, str]) -> dict[str, float | int]:
             value = int(value)
         values[name] = value
     return values
+
+
+def parse_manoeuvre(arguments: dict[str, str]) -> str:
+    """The ``manoeuvre`` telecommand's one argument, ``path``; ValueError names what is wrong."""
+    path = arguments.get("path", "")
+    extra = sorted(set(arguments) - {"path"})
+    if extra or path not in manoeuvres.MANOEUVRES:
+        raise ValueError(f"manoeuvre needs path={'|'.join(manoeuvres.MANOEUVRES)} and nothing else, got "
+                         f"{' '.join(f'{k}={v[:20]}' for k, v in arguments.items()) or 'nothing'}")  # fmt: skip
+    return path
 
 
 @dataclass(frozen=True)
@@ -180,7 +196,10 @@ class OnboardComputer:
         self.config = config or OnboardConfig()
         self.servicer = servicer
         self.kinematics = ServicerKinematics(servicer)
-        self.ik = ServicerIK(self.kinematics)
+        self.ik = ServicerIK(self.kinematics)  # the tool task, avoiding the target
+        self.keep_out = ServicerIK(self.kinematics)  # a manoeuvre's keep-out volumes (none outside one)
+        self.planner_kinematics = ServicerKinematics(servicer)  # planning must not move the period's kinematics
+        self.probe = ServicerKinematics(servicer)  # the singular values' gradients
         c = self.config
         self.nmpc = NMPC(servicer.model, servicer.torque_limit, servicer.position_lower, servicer.position_upper,
                          servicer.velocity_limit, NMPCConfig(sample_time=c.sample_time))  # fmt: skip
@@ -191,6 +210,9 @@ class OnboardComputer:
         self.guards = amm.Guards()
         self.entered: str | None = None  # the state whose entry action ran
         self.trajectory: Quintic | None = None  # unfold or retreat
+        self.manoeuvre: manoeuvres.Manoeuvre | None = None
+        self.manoeuvre_start = 0.0  # when its clock started (moved on by a pause's length at the resume)
+        self.manoeuvre_elapsed = 0.0
         self.trajectory_start = 0.0
         self.hold_position = np.zeros(7)
         self.grasp_closed_at: float | None = None
@@ -220,14 +242,20 @@ class OnboardComputer:
 
     def telecommand(self, name: str, arguments: dict[str, str], now: float) -> amm.Decision:
         """A verified telecommand: executed, or refused with the reason (the node nacks it)."""
-        teleop, changes = None, None
+        teleop, changes, path = None, None, None
         try:
             if name == "teleop":
                 teleop = parse_teleop(arguments)
             elif name == "set_parameter":
                 changes = parse_in_flight(arguments)
+            elif name == "manoeuvre":
+                path = parse_manoeuvre(arguments)
         except ValueError as error:  # TeleopError is one
             return amm.Decision(False, str(error), refusal="arguments")
+        if path is not None and self.mission.allowed(name):
+            if self.first_period:
+                return amm.Decision(False, "no sensor frame yet: the arm's pose is unknown", refusal="state")
+            self._plan_manoeuvre(path)
         decision = self.mission.command(name, arguments, now)
         if decision.accepted and teleop is not None:
             self.teleop, self.teleop_until = teleop, now + teleop.duration_s
@@ -236,6 +264,14 @@ class OnboardComputer:
             self.mission.link_timeout_s = self.config.link_timeout_s
             self.mission.max_grasp_retries = self.config.max_grasp_retries
         return decision
+
+    def _plan_manoeuvre(self, path: str) -> None:
+        """Plan from where the arm is (last period's estimate); its keep-out volumes replace any before."""
+        c = self.config
+        self.manoeuvre = manoeuvres.plan(path, self.planner_kinematics, self.last_q, np.array(c.unfolded_pose),
+                                         c.unfold_duration, c.sample_time)  # fmt: skip
+        self.keep_out.set_obstacles(self.manoeuvre.keep_out)
+        self.manoeuvre_elapsed = 0.0
 
     def start(self, time: float) -> None:
         decision = self.telecommand("start", {}, time)
@@ -289,6 +325,8 @@ class OnboardComputer:
             command = self._follow_trajectory(time, q, v, report, "unfolded")
         elif state == amm.ABORTING:
             command = self._abort(time, q, v, readings, report)
+        elif state == amm.MANOEUVRE and self.manoeuvre is not None:
+            command = self._fly_manoeuvre(time, q, v, report)
         elif state in TRACKING and self.estimator.initialised:
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
@@ -322,6 +360,7 @@ class OnboardComputer:
         self.hold_position = q[7:].copy()
         if state == amm.APPROACH:
             self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
+            self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
             near_the_target = bool(self.mission.history) and self.mission.history[-1].source in TRACKING
             self.backoff_until = time + c.backoff_duration if near_the_target else -math.inf
@@ -329,6 +368,9 @@ class OnboardComputer:
                 self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)  # else after the back-off
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
+        elif state == amm.MANOEUVRE:
+            resumed = bool(self.mission.history) and self.mission.history[-1].source in INTERRUPTIONS
+            self.manoeuvre_start = time - (self.manoeuvre_elapsed if resumed else 0.0)
         if state not in TRACKING:
             self.teleop, self.teleop_until = None, -math.inf
 
@@ -344,16 +386,17 @@ class OnboardComputer:
         return torque
 
     def collision_dampers(self, time: float) -> list[VelocityDamper]:
-        """Anti-collision dampers (eq. 5.41) between the arm and the estimated target, two points per obstacle."""
-        if not self.estimator.initialised:
-            return []
-        target, _, _, _ = self.estimator.predict(time)
-        self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
+        """Anti-collision dampers (eq. 5.41), two points per obstacle: the estimated target's shapes and a
+        manoeuvre's keep-out volumes."""
+        points = [(self.keep_out, point) for point in self.keep_out.control_points()] if self.keep_out.obstacles else []
+        if self.estimator.initialised:
+            target, _, _, _ = self.estimator.predict(time)
+            self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
+            points += [(self.ik, point) for point in self.ik.control_points()]
         dampers = []
-        points = self.ik.control_points()
-        self.closest_distance = min([self.closest_distance, *(p.distance for p in points)])
-        for point in points:
-            joint = self.ik.link_objects[point.link].parentJoint
+        self.closest_distance = min([self.closest_distance, *(p.distance for _, p in points)])
+        for ik, point in points:
+            joint = ik.link_objects[point.link].parentJoint
             candidates = [(point.nearest, point.distance)]
             if point.mpd is not None and point.mpd_distance is not None:
                 candidates.append((point.mpd, point.mpd_distance))
@@ -387,6 +430,30 @@ class OnboardComputer:
             error = np.degrees(np.abs(q[7:] - self.trajectory(self.trajectory.duration)[0]).max())
             self.mission.event(done, time, f"{done.replace('_', ' ')}: {error:.1f} deg from the planned pose")
         return Command(torque, GRIPPER_OPEN if elapsed < ts else GRIPPER_KEEP)
+
+    def _fly_manoeuvre(self, time: float, q: np.ndarray, v: np.ndarray, report: PeriodReport) -> Command:
+        """Track the manoeuvre's joint reference with the passive constraints; done at rest after its end."""
+        assert self.manoeuvre is not None
+        reference = self.manoeuvre.reference
+        elapsed = time - self.manoeuvre_start
+        self.manoeuvre_elapsed = elapsed
+        k = reference.index(elapsed)
+        jacobian = self.kinematics.tool_jacobian()
+        sigmas = np.linalg.svd(jacobian, compute_uv=False)
+        dampers = self.collision_dampers(time)
+        low = np.flatnonzero(sigmas < self.dampers.sigma_influence) if self.manoeuvre.task_space else []
+        if len(low):  # every singular value in the influence zone gets its damper (§5.3.2)
+            dampers += singularity_dampers(singular_value_gradients(self.probe, q, low), sigmas[low], self.dampers)
+        torque = self._nmpc(q, v, reference.window(k, self.nmpc.config.horizon), dampers, report)
+        if self.manoeuvre.task_space:
+            report.min_singular_value = float(sigmas[-1])
+        report.position_error_m = float(np.linalg.norm(self.kinematics.tool_pose().translation - reference.tool[k]))
+        if elapsed > reference.duration and np.abs(v[6:]).max() < 0.01:
+            error = np.degrees(np.abs(q[7:] - reference.position[-1]).max())
+            self.mission.event("manoeuvre_done", time, f"manoeuvre {self.manoeuvre.name} done: at rest "
+                               f"{error:.2f} deg from its end pose, tool {report.position_error_m * 1000:.1f} mm "
+                               "from its path's end")  # fmt: skip
+        return Command(torque, GRIPPER_KEEP)
 
     def _abort(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                ) -> Command:  # fmt: skip

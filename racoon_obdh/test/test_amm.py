@@ -80,7 +80,7 @@ def test_refusals_name_the_state_and_what_is_allowed() -> None:
     assert (
         decision.reason
         == "command 'resume' is not allowed in state 'station_keeping' (mode autonomous; allowed: abort, "
-        "set_parameter, start)"
+        "manoeuvre, set_parameter, start)"
     )
     assert "unknown command 'fly'" in manager.command("fly").reason
     manager.command("start")

@@ -19,7 +19,8 @@ from racoon_obdh.teleop import TeleopTwist
 class Loop:
     """The simulator and the OBDH, one control period at a time (what the two nodes do over DDS)."""
 
-    def __init__(self, dynamics: DynamicsConfig | None = None, start_at: float = 0.0) -> None:
+    def __init__(self, dynamics: DynamicsConfig | None = None, start_at: float | None = 0.0) -> None:
+        """``start_at``: when the operator's start telecommand comes (None: never)."""
         self.core = DynamicsCore(dynamics or DynamicsConfig(flying_mode="free_flying"))
         self.sim = self.core.simulator
         self.computer = OnboardComputer(self.core.servicer, self.core.target)
@@ -34,7 +35,7 @@ class Loop:
         self._start_when_due()
 
     def _start_when_due(self) -> None:
-        if not self.started and self.sim.time >= self.start_at - 1e-9:
+        if not self.started and self.start_at is not None and self.sim.time >= self.start_at - 1e-9:
             self.computer.start(self.sim.time)
             self.started = True
 

@@ -6,26 +6,22 @@
 - ``./racoon repro line-singularity --out DIR``: the tool tracks a line that stretches the arm into
   its singularity; anti-singularity dampers (eq. 5.42–5.45) against the same run without them.
 
-The planner's part: a joint reference from the task path by closed-loop IK on the generalized
-Jacobian (eq. 4.26, 5.6), integrated with the free-floating base, unaware of obstacles and
-singularities (DLS keeps it finite through the singular stretch). The controller's part: the NMPC
-tracks that reference on the racoon_dynamics core (1 kHz physics, noisy encoders, Kalman
-observer), with the passive constraints computed each period from the current state.
-
-The thesis gives the obstacles' geometry only in its figure. Here they are placed from the
-reference itself: each sits 0.03 m beside a link's swept path at chosen times, so that following
-the reference blindly hits it, while the arm starts more than d_if away from all three.
+The planner's part (racoon_obdh.planning.manoeuvres, the same paths the OBDH flies as its
+``manoeuvre`` telecommand): a joint reference from the task path by closed-loop IK on the
+generalized Jacobian (eq. 4.26, 5.6), integrated with the free-floating base, unaware of obstacles
+and singularities (DLS keeps it finite through the singular stretch), and the ring's obstacles
+placed from that reference. The controller's part (here): the NMPC tracks the reference on the
+racoon_dynamics core (1 kHz physics, noisy encoders, Kalman observer), with the passive
+constraints computed each period from the current state.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 
-import coal
 import numpy as np
 import pinocchio as pin
 
@@ -36,131 +32,25 @@ from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, co
 from racoon_obdh.control.controllers import NMPC, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator
 from racoon_obdh.control.observer import JointKalmanFilter
+from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.collision_avoidance import Obstacle
-from racoon_obdh.planning.servicer_ik import ServicerIK, sphere
-from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.task_priority import DLSParameters, dls_inverse
-from racoon_obdh.planning.trajectories import figure_eight, line
+from racoon_obdh.planning.servicer_ik import ServicerIK
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
-DURATION = 10.0
 TS = 0.01
 HORIZON = 20
 DAMPERS = DamperParameters()
-START_CLEARANCE = 0.12  # [m] the arm starts this far from every obstacle (beyond d_if)
 
 
-@dataclass
-class Reference:
-    t: np.ndarray
-    position: np.ndarray  # joint positions, steps × 7
-    rate: np.ndarray
-    tool: np.ndarray  # the task path's tool positions, steps × 3
-
-    def window(self, k: int) -> np.ndarray:
-        """Np × 14 rows [θ_ref, θ̇_ref] for k+1 … k+Np (held at the end)."""
-        rows = [min(k + i, len(self.t) - 1) for i in range(1, HORIZON + 1)]
-        return np.hstack([self.position[rows], self.rate[rows]])
-
-
-PathFunction = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-
-def plan_reference(path: PathFunction, kinematics: ServicerKinematics, gain: float = 5.0) -> Reference:
-    """Closed-loop IK (eq. 4.26) on the GJM with DLS, the base moving as momentum conservation says."""
+def start_configuration(kinematics: ServicerKinematics) -> np.ndarray:
+    """The unfolded arm θ₁ on a base at the origin, where both runs start."""
     q = pin.neutral(kinematics.model)
     q[7:] = THETA_1
-    kinematics.update(q)
-    orientation = kinematics.tool_pose().rotation.copy()
-    steps = round(DURATION / TS) + 1
-    record = {"t": [], "position": [], "rate": [], "tool": []}
-    for k in range(steps):
-        t = k * TS
-        desired, velocity, _ = path(t)
-        kinematics.update(q)
-        tool = kinematics.tool_pose()
-        error = np.concatenate([desired - tool.translation, pin.log3(orientation @ tool.rotation.T)])
-        twist = np.concatenate([velocity, np.zeros(3)]) + gain * error
-        rate = dls_inverse(kinematics.tool_jacobian(), DLSParameters(0.05, 0.05)) @ twist
-        record["t"].append(t)
-        record["position"].append(q[7:].copy())
-        record["rate"].append(rate)
-        record["tool"].append(desired)
-        v = np.concatenate([kinematics.base_velocity_map @ rate, rate])
-        q = pin.integrate(kinematics.model, q, TS * v)
-    return Reference(*(np.array(record[key]) for key in ("t", "position", "rate", "tool")))
+    return q
 
 
-def start_tool_position(kinematics: ServicerKinematics) -> np.ndarray:
-    q = pin.neutral(kinematics.model)
-    q[7:] = THETA_1
-    kinematics.update(q)
-    return kinematics.tool_pose().translation.copy()
-
-
-def link_point(reference: Reference, kinematics: ServicerKinematics, k: int, joint: str, along: float) -> tuple:
-    q = pin.neutral(kinematics.model)
-    q[7:] = reference.position[k]
-    kinematics.update(q)
-    frame = kinematics.data.oMi[kinematics.model.getJointId(joint)]
-    return frame.translation + along * frame.rotation[:, 2], frame.rotation
-
-
-def place_obstacles(reference: Reference, kinematics: ServicerKinematics) -> list[Obstacle]:
-    """Two spheres and a cylinder on three links' swept paths (see the module docstring).
-
-    Each is placed where its link's point has moved farthest from its start within a third of the
-    run, just beside the link (the reference passes 5 mm into it), and kept only where the arm's
-    start is at least START_CLEARANCE from it.
-    """
-    picks = [("sphere_A", "joint_7", 0.05, 0.04, (0.10, 0.45)), ("sphere_B", "joint_6", 0.04, 0.04, (0.55, 0.95)),
-             ("cylinder_C", "joint_5", 0.10, 0.03, (0.55, 0.95))]  # fmt: skip
-    steps = len(reference.t)
-    start = ServicerIK(kinematics, [])
-    obstacles: list[Obstacle] = []
-    for name, joint, along, radius, (first, last) in picks:
-        start_point, _ = link_point(reference, kinematics, 0, joint, along)
-
-        def moved(i: int, _joint: str = joint, _along: float = along, _start: np.ndarray = start_point) -> float:
-            return float(np.linalg.norm(link_point(reference, kinematics, i, _joint, _along)[0] - _start))
-
-        window = sorted(range(int(first * steps), int(last * steps), 5), key=moved, reverse=True)
-        link_radius = 0.06
-        for k in window:
-            point, frame_rotation = link_point(reference, kinematics, k, joint, along)
-            outward = frame_rotation[:, 0]  # beside the link, across its axis
-            centre = point + (radius + link_radius - 0.005) * outward
-            if name.startswith("sphere"):
-                candidate = sphere(name, centre, radius)
-            else:
-                axis = frame_rotation[:, 1]
-                rotation = np.column_stack([np.cross(axis, outward), outward, axis])
-                candidate = Obstacle(name, coal.Cylinder(radius, 0.12), coal.Transform3s(rotation, centre))
-            q = pin.neutral(kinematics.model)
-            q[7:] = reference.position[0]
-            kinematics.update(q)
-            start.set_obstacles([candidate])
-            if start.control_points()[0].distance >= START_CLEARANCE:
-                obstacles.append(candidate)
-                break
-    return obstacles
-
-
-def sigma_gradients(q: np.ndarray, indices: np.ndarray, probe: ServicerKinematics, step: float = 1e-6) -> np.ndarray:
-    """∇_θ σ_i of the tool GJM by central differences, one row per index i."""
-    gradients = np.zeros((len(indices), 7))
-    for j in range(7):
-        values = []
-        for h in (step, -step):
-            moved = q.copy()
-            moved[7 + j] += h
-            probe.update(moved)
-            values.append(np.linalg.svd(probe.tool_jacobian(), compute_uv=False)[indices])
-        gradients[:, j] = (values[0] - values[1]) / (2 * step)
-    return gradients
-
-
-def closed_loop(reference: Reference, obstacles: list[Obstacle], collision: bool, singularity: bool) -> dict:
+def closed_loop(reference: manoeuvres.Reference, obstacles: list[Obstacle], collision: bool, singularity: bool) -> dict:
     core = DynamicsCore(DynamicsConfig(initial_joint_position=tuple(THETA_1)))
     servicer = core.servicer
     sim = core.simulator
@@ -195,8 +85,8 @@ def closed_loop(reference: Reference, obstacles: list[Obstacle], collision: bool
         s = np.linalg.svd(jacobian, compute_uv=False)
         low = np.flatnonzero(s < DAMPERS.sigma_influence)
         if singularity and low.size:  # every singular value in the influence zone gets its damper (§5.3.2)
-            dampers += singularity_dampers(sigma_gradients(q, low, probe), s[low], DAMPERS)
-        torque, diagnostics = nmpc.step(q, v, reference.window(k), dampers)
+            dampers += singularity_dampers(singular_value_gradients(probe, q, low), s[low], DAMPERS)
+        torque, diagnostics = nmpc.step(q, v, reference.window(k, HORIZON), dampers)
         core.receive_command(ValidCommand(torque, 0, None))
         result = core.advance_period()
         measurement = result.joints
@@ -232,10 +122,9 @@ def plot(runs: dict[str, dict], quantity: str, limit: float, label: str, path: P
 def ring_main(argv: Sequence[str] | None = None) -> int:
     out = output_folder("Reproduce thesis Fig. 5.10: the ring past three obstacles.", argv)
     kinematics = ServicerKinematics()
-    centre = start_tool_position(kinematics)
     print("planning the joint reference for the figure eight ...", flush=True)
-    reference = plan_reference(lambda t: figure_eight(t, centre, 0.20, 0.16, DURATION, axes=(1, 2)), kinematics)
-    obstacles = place_obstacles(reference, kinematics)
+    ring = manoeuvres.plan("ring", kinematics, start_configuration(kinematics), THETA_1, 4.0, TS)
+    reference, obstacles = ring.reference, ring.keep_out
     runs = {}
     for name, on in (("constrained", True), ("unconstrained", False)):
         print(f"closed loop, {name} ...", flush=True)
@@ -266,12 +155,8 @@ def ring_main(argv: Sequence[str] | None = None) -> int:
 def line_main(argv: Sequence[str] | None = None) -> int:
     out = output_folder("Reproduce thesis Fig. 5.11: a line into a singularity.", argv)
     kinematics = ServicerKinematics()
-    start = start_tool_position(kinematics)
-    shoulder = np.array([0.0, 0.0, 0.96])
-    outward = (start - shoulder) / np.linalg.norm(start - shoulder)
-    end = shoulder + 1.25 * outward  # beyond the arm's reach from the shoulder (1.13 m): it must stretch
     print("planning the joint reference for the line ...", flush=True)
-    reference = plan_reference(lambda t: line(t, start, end, DURATION), kinematics)
+    reference = manoeuvres.plan("line", kinematics, start_configuration(kinematics), THETA_1, 4.0, TS).reference
     runs = {}
     for name, on in (("constrained", True), ("unconstrained", False)):
         print(f"closed loop, {name} ...", flush=True)

@@ -72,3 +72,19 @@ class ServicerKinematics:
         skew = np.array([[0.0, -offset[2], offset[1]], [offset[2], 0.0, -offset[0]], [-offset[1], offset[0], 0.0]])
         linear = jacobian[:3] - skew @ jacobian[3:]  # v_p = v_j + ω × r
         return self._generalized(linear) if generalized else linear[:, NV_BASE:]
+
+
+def singular_value_gradients(probe: ServicerKinematics, q: np.ndarray, indices: np.ndarray, step: float = 1e-6
+                             ) -> np.ndarray:  # fmt: skip
+    """∇_θ σ_i of the tool's GJM by central differences, one row per index i (the anti-singularity
+    dampers' Jacobians, eq. 5.43). ``probe`` is a kinematics instance this may move."""
+    gradients = np.zeros((len(indices), probe.n_joints))
+    for j in range(probe.n_joints):
+        values = []
+        for h in (step, -step):
+            moved = np.array(q, dtype=float)
+            moved[7 + j] += h  # q: base position and quaternion (7 entries), then the joints
+            probe.update(moved)
+            values.append(np.linalg.svd(probe.tool_jacobian(), compute_uv=False)[indices])
+        gradients[:, j] = (values[0] - values[1]) / (2 * step)
+    return gradients

@@ -1,0 +1,30 @@
+"""The summary's reading of the AMM's phases (racoon_bringup.summary), and the success checks on it."""
+
+from __future__ import annotations
+
+from racoon_bringup.summary import Phase, evaluate, manoeuvres
+
+PHASES = [
+    Phase("station_keeping", 0.0, 0.3, "OBDH started"),
+    Phase("robotic_operations.manoeuvre", 0.3, 4.3, "telecommand manoeuvre path=unfold"),
+    Phase("station_keeping", 4.3, 4.9, "manoeuvre unfold done: at rest 0.03 deg from its end pose"),
+    Phase("robotic_operations.manoeuvre", 4.9, 7.0, "telecommand manoeuvre path=ring"),
+    Phase("paused", 7.0, 9.0, "telecommand soft_stop"),
+    Phase("robotic_operations.manoeuvre", 9.0, 17.0, "telecommand resume"),
+    Phase("station_keeping", 17.0, None, "manoeuvre ring done: at rest 1.98 deg from its end pose"),
+]
+
+
+def test_manoeuvres_are_read_from_the_phases_a_pause_inside_one_included() -> None:
+    flown = manoeuvres(PHASES)
+    assert [(m["path"], m["start"], m["end"], m["done"]) for m in flown] == [("unfold", 0.3, 4.3, True),
+                                                                             ("ring", 4.9, 17.0, True)]  # fmt: skip
+
+
+def test_an_aborted_manoeuvre_is_not_done_and_fails_its_check() -> None:
+    aborted = [*PHASES[:4], Phase("aborting", 7.0, 11.0, "telecommand abort"), Phase("safe_hold", 11.0, None, "")]
+    flown = manoeuvres(aborted)
+    assert [m["done"] for m in flown] == [True, False] and flown[1]["end"] == 7.0
+    summary = {"manoeuvres": flown}
+    assert not evaluate(summary, {"manoeuvres_done": ["unfold", "ring"]})[0]["ok"]
+    assert evaluate({"manoeuvres": manoeuvres(PHASES)}, {"manoeuvres_done": ["unfold", "ring"]})[0]["ok"]
