@@ -27,6 +27,7 @@ setup(
             "record = racoon_bringup.recorder:main",
             "lab = racoon_bringup.lab:main",
             "replay = racoon_bringup.replay:main",
+            "space_agent = racoon_bringup.space_agent:main",
         ]
     },
 )

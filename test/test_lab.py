@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -53,6 +54,31 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert any(True for _ in read_messages(Path(summary["bag"]), ["/ground/mcc/telemetry"]))
     events = [r["TextLog:text"][0] for r in read_recording(summary["rrd"])["/events"]]
     assert any("→ complete" in text for text in events) and any("TC 1 sent: start" in text for text in events)
+    pids = json.loads((run / "pids.json").read_text())
+    assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+def test_the_capture_mission_over_three_hosts(processes: ProcessGroup, tmp_path: Path) -> None:
+    """Ground, relay and space as network namespaces (racoon_bringup.hosts): the relay's host is the
+    only path between the segments, and the mission completes across it."""
+    run = tmp_path / "run"
+    lab = processes.racoon("lab", "capture", "--hosts", "netns", "--out", str(run), "--quiet")
+    code = lab.wait(400)
+    if code == 2 and "cannot create network namespaces" in lab.output:
+        reason = lab.output.strip().splitlines()[-1]
+        print(f"three-host lab test skipped: {reason}")
+        pytest.skip(reason)
+    assert code == 0, lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"] and summary["final_state"] == "complete", summary["checks"]
+    hosts = summary["hosts"]
+    assert hosts["dynamics"] == hosts["obdh"] and hosts["dynamics"].startswith("racoon-space-")
+    assert hosts["relay"] == hosts["recorder"] and hosts["relay"].startswith("racoon-relay-")
+    assert hosts["dashboard"].startswith("racoon-ground-")
+    assert summary["capture"]["position_error_m"] < 0.005
+    assert any(True for _ in read_messages(Path(summary["bag"]), ["/ground/mcc/telemetry"]))  # telemetry reached ground
+    left = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert not [name for name in hosts.values() if name in left]  # the lab removed its hosts
     pids = json.loads((run / "pids.json").read_text())
     assert not [name for name, pid in pids.items() if alive(pid)]
 

@@ -24,14 +24,17 @@ lab: the same shutdown, the summary marked interrupted; no process is left behin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
 import threading
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -43,9 +46,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
-from std_srvs.srv import Trigger
 
 from racoon_bringup import scenario as scenarios
+from racoon_bringup.hosts import Hosts, HostsUnavailableError, three_hosts
+from racoon_bringup.space_agent import matched_pairs
 from racoon_bringup.summary import evaluate, summarise
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
@@ -61,6 +65,10 @@ EXIT_SUCCESS, EXIT_FAILED, EXIT_BAD_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CRITICAL = ("dynamics", "obdh", "relay", "recorder")
 FAILURE_STATES = ("safe_hold",)
 STOP_ORDER_LAST = "recorder"  # stopped last: the bag holds everything up to the end
+# Which segment's host each process runs on with --hosts netns. The recorder, like the relay, needs
+# both domains, and the relay's host is the one that has both links.
+HOSTS = {"recorder": "relay", "relay": "relay", "dashboard": "ground", "mcc": "ground", "dynamics": "space",
+         "obdh": "space"}  # fmt: skip
 
 
 def install_prefix() -> Path:
@@ -70,12 +78,17 @@ def install_prefix() -> Path:
     return Path(get_package_prefix("racoon_bringup")).parent
 
 
+def executable(package: str, name: str) -> str:
+    return str(install_prefix() / package / "lib" / package / name)
+
+
 @dataclass
 class LabProcess:
     name: str
     command: list[str]
     log: Path
     critical: bool
+    host: str  # the segment's host it runs on: ground, relay or space (racoon_bringup.hosts)
     popen: subprocess.Popen | None = None
     reported: bool = False
 
@@ -115,46 +128,114 @@ class Expectation:
     subscriber: str
 
 
+class SpaceAgent:
+    """racoon_bringup.space_agent on the space host: which of the space segment's expected pairs are
+    matched, and the release of simulated time (the lab's own participants are on the ground side)."""
+
+    def __init__(self, expectations: list[Expectation], env: dict[str, str], log: Path,
+                 hosts: Hosts | None = None) -> None:  # fmt: skip
+        self.expectations = expectations
+        command = [executable("racoon_bringup", "space_agent"), "--expect",
+                   json.dumps([[e.topic, e.publisher, e.subscriber] for e in expectations])]  # fmt: skip
+        if hosts is not None:
+            command, env = hosts.command("space", command), {**env, **hosts.environment("space")}
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with log.open("w") as errors:
+            self.popen = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=errors,
+                                          text=True, env=env, start_new_session=True)  # fmt: skip
+        self.matched: set[int] = set()
+        self.replies: queue.Queue[dict[str, Any]] = queue.Queue()
+        threading.Thread(target=self._read, name="space-agent", daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            try:
+                event = json.loads(line)
+            except ValueError:
+                continue
+            if event.get("event") == "matched":
+                self.matched = set(event["pairs"])
+            elif event.get("event") in ("released", "error"):
+                self.replies.put(event)
+
+    def is_matched(self, expectation: Expectation) -> bool:
+        return self.expectations.index(expectation) in self.matched
+
+    def release(self, timeout_s: float = 15.0) -> str:
+        assert self.popen.stdin is not None
+        self.popen.stdin.write("release\n")
+        self.popen.stdin.flush()
+        try:
+            reply = self.replies.get(timeout=timeout_s)
+        except queue.Empty:
+            raise RuntimeError("the space agent did not answer the release of time") from None
+        if reply["event"] == "error":
+            raise RuntimeError(reply["message"])
+        return str(reply["message"])
+
+    def stop(self) -> None:
+        with contextlib.suppress(OSError):
+            if self.popen.stdin is not None:
+                self.popen.stdin.close()  # its end of input: the agent ends by itself
+        try:
+            self.popen.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            stop_group(self.popen, 5.0)
+
+
 @dataclass
 class Operator:
-    """The lab's own view and voice on both domains (two rclpy contexts, spun in threads)."""
+    """The lab's own view and voice on the ground domain (an rclpy context spun in a thread), and its
+    hands on the space segment through the space agent."""
 
     key: Path
-    contexts: dict[str, Context] = field(default_factory=dict)
-    nodes: dict[str, Node] = field(default_factory=dict)
+    agent: SpaceAgent | None = None  # started with the nodes
     state: str = ""
     clock: float | None = None
     acks: list[dict[str, Any]] = field(default_factory=list)
     transitions: list[dict[str, Any]] = field(default_factory=list)
 
-    def open(self) -> None:
-        for segment in ("ground", "space"):
-            context = Context()
-            rclpy.init(context=context, domain_id=segment_domain(segment))
-            self.contexts[segment] = context
-            self.nodes[segment] = Node(f"lab_{segment}", context=context)
-        ground = self.nodes["ground"]
+    def open(self, hosts: Hosts | None = None) -> None:
+        if hosts is None:
+            self._join()
+        else:  # the participant on the ground host: a thread moved there creates it
+            saved = dict(os.environ)
+            os.environ.update(hosts.environment("ground"))
+            joiner = threading.Thread(target=self._join, args=(hosts,), name="join-ground")
+            joiner.start()
+            joiner.join()
+            os.environ.clear()
+            os.environ.update(saved)
+            if not hasattr(self, "node"):
+                raise RuntimeError("the lab could not join the ground host's DDS domain")
+        ground = self.node
         self.console = Console(self.key, source="lab")
         self.telecommands = ground.create_publisher(Telecommand, "/mcc/telecommand", qos.telecommand())
         self.joy = ground.create_publisher(Joy, "/joy", 10)
         ground.create_subscription(Clock, "/clock", self._on_clock, qos.clock())
         ground.create_subscription(MissionStatus, "/mcc/mission_status", self._on_status, qos.status())
         ground.create_subscription(TelecommandAck, "/mcc/telecommand_ack", self._on_ack, qos.telecommand())
-        self.start_client = self.nodes["space"].create_client(Trigger, "/dynamics/start")
         self.lock = threading.Lock()
-        self.executors = []
-        for segment, node in self.nodes.items():
-            executor = SingleThreadedExecutor(context=self.contexts[segment])
-            executor.add_node(node)
-            threading.Thread(target=executor.spin, name=f"lab-{segment}", daemon=True).start()
-            self.executors.append(executor)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(ground)
+        threading.Thread(target=self.executor.spin, name="lab-ground", daemon=True).start()
+
+    def _join(self, hosts: Hosts | None = None) -> None:
+        if hosts is not None:
+            hosts.enter("ground")
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=segment_domain("ground"))
+        self.node = Node("lab_ground", context=self.context)
 
     def close(self) -> None:
-        for executor in self.executors:
-            executor.shutdown()
-        for segment, node in self.nodes.items():
-            node.destroy_node()
-            rclpy.try_shutdown(context=self.contexts[segment])
+        if hasattr(self, "executor"):
+            self.executor.shutdown()
+            self.node.destroy_node()
+        if hasattr(self, "context"):
+            rclpy.try_shutdown(context=self.context)
+        if self.agent is not None:
+            self.agent.stop()
 
     def _on_clock(self, msg: Clock) -> None:
         self.clock = seconds_of(msg.clock)
@@ -174,21 +255,14 @@ class Operator:
                               "t": seconds_of(msg.header.stamp)})  # fmt: skip
 
     def matched(self, expectation: Expectation) -> bool:
-        node = self.nodes[expectation.segment]
-        publishers = {i.node_name for i in node.get_publishers_info_by_topic(expectation.topic)}
-        subscribers = {i.node_name for i in node.get_subscriptions_info_by_topic(expectation.topic)}
-        return expectation.publisher in publishers and expectation.subscriber in subscribers
+        if expectation.segment == "space":
+            return self.agent is not None and self.agent.is_matched(expectation)
+        return bool(matched_pairs(self.node, [(expectation.topic, expectation.publisher, expectation.subscriber)]))
 
-    def release_time(self, timeout_s: float = 10.0) -> str:
-        if not self.start_client.wait_for_service(timeout_sec=timeout_s):
-            raise RuntimeError("the dynamics' /dynamics/start service did not appear")
-        future = self.start_client.call_async(Trigger.Request())
-        deadline = time.monotonic() + timeout_s
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        if not future.done():
-            raise RuntimeError("/dynamics/start did not answer")
-        return str(future.result().message)
+    def release_time(self) -> str:
+        if self.agent is None:
+            raise RuntimeError("no space agent: time cannot be released")
+        return self.agent.release()
 
     def send(self, command: str, arguments: list[str]) -> int:
         signed = self.console.telecommand(command, arguments, self.clock or 0.0)
@@ -227,8 +301,9 @@ class Playback:
 
 class Lab:
     def __init__(self, scenario: scenarios.Scenario, run: Path, viewer: str = "none", quiet: bool = False,
-                 screenshot: bool = False) -> None:  # fmt: skip
+                 screenshot: bool = False, hosts: Hosts | None = None) -> None:  # fmt: skip
         self.scenario = scenario
+        self.hosts = hosts  # None: every process on this host; else each on its segment's network namespace
         self.run = run
         self.screenshot = screenshot and scenario.dashboard
         self.viewer = "serve" if self.screenshot else viewer
@@ -244,18 +319,17 @@ class Lab:
 
     # --- processes -----------------------------------------------------------------------------------------
     def _plan(self, key: Path) -> list[LabProcess]:
-        prefix = install_prefix()
         config = scenarios.config_file("dynamics").parent
-
-        def executable(package: str, name: str) -> str:
-            return str(prefix / package / "lib" / package / name)
 
         def overrides(node: str) -> list[str]:
             return [a for n, v in self.scenario.node_parameters(node).items() for a in ("-p", f"{n}:={json.dumps(v)}")]
 
         def process(name: str, package: str, ros_args: list[str], critical: bool, program: str = "") -> LabProcess:
             command = [executable(package, program or name), "--ros-args", *ros_args]
-            return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical)
+            host = HOSTS[name]
+            if self.hosts is not None:
+                command = self.hosts.command(host, command)
+            return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical, host)
 
         def params_file(node: str) -> list[str]:
             return ["--params-file", str(config / f"{node}.yaml"), *overrides(node)]
@@ -324,10 +398,12 @@ class Lab:
         try:
             self.processes = self._plan(key)
             for process in self.processes:
-                process.start(env)
+                process.start(env if self.hosts is None else {**env, **self.hosts.environment(process.host)})
             (self.run / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.processes}) + "\n")
             self.say(f"started {', '.join(p.name for p in self.processes)} (logs in {self.run / 'logs'})")
-            operator.open()
+            space = [e for e in self.expectations() if e.segment == "space"]
+            operator.agent = SpaceAgent(space, env, self.run / "logs" / "space_agent.log", self.hosts)
+            operator.open(self.hosts)
             self._wait_ready(operator)
             self.say(operator.release_time())
             released_at = time.monotonic()
@@ -509,6 +585,7 @@ class Lab:
             "bag": str(bag) if bag.exists() else None,
             "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
             "logs": str(self.run / "logs"),
+            "hosts": None if self.hosts is None else {p.name: self.hosts.names[p.host] for p in self.processes},
             **self.screenshot_result,
         })  # fmt: skip
         if summary.get("phases"):
@@ -625,6 +702,13 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="serve the web viewer and keep a headless-Chromium screenshot of it (RUN/dashboard.png)",
     )
+    p.add_argument(
+        "--hosts",
+        choices=("one", "netns"),
+        default="one",
+        help="one: every node on this host; netns: ground, relay and space as three network namespaces "
+        "joined only through the relay's host (needs root; racoon_bringup.hosts)",
+    )
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -640,15 +724,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if run.exists() and any(run.iterdir()):
         print(f"lab: the run folder {run} is not empty", file=sys.stderr)
         return EXIT_BAD_USAGE
-    lab = Lab(scenario, run, args.viewer, args.quiet, args.screenshot)
+    if args.hosts == "netns" and (args.screenshot or args.viewer != "none"):
+        print("lab: with --hosts netns the viewer would live on the ground host, out of this host's reach; "
+              "open the .rrd afterwards", file=sys.stderr)  # fmt: skip
+        return EXIT_BAD_USAGE
+    with ExitStack() as stack:
+        try:
+            hosts = stack.enter_context(three_hosts()) if args.hosts == "netns" else None
+        except HostsUnavailableError as error:
+            print(f"lab: --hosts netns: {error}", file=sys.stderr)
+            return EXIT_BAD_USAGE
+        lab = Lab(scenario, run, args.viewer, args.quiet, args.screenshot, hosts)
 
-    def stop(signum: int, _frame: object) -> None:
-        lab.stop_requested = f"stopped by {signal.Signals(signum).name}"
+        def stop(signum: int, _frame: object) -> None:
+            lab.stop_requested = f"stopped by {signal.Signals(signum).name}"
 
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-    lab.say(f"scenario {scenario.name}: {scenario.description}; {scenario.pacing} pacing; run folder {run}")
-    summary = lab.execute()
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+        where = "" if hosts is None else f"; hosts {', '.join(hosts.names.values())}"
+        lab.say(f"scenario {scenario.name}: {scenario.description}; {scenario.pacing} pacing; run folder {run}{where}")
+        summary = lab.execute()
     print_summary(summary)
     if lab.stop_requested:
         return EXIT_INTERRUPTED
