@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import platform
+import shutil
 import sys
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -92,9 +93,32 @@ def lab(r: dict) -> list[Row]:
     ]  # fmt: skip
 
 
+def soak(r: dict) -> list[Row]:
+    goals, solve = r["goals"], r["solve_ms"]
+    worst_memory = max(r["processes"].items(), key=lambda item: item[1]["rss_growth"])
+    worst_files = max(r["processes"].items(), key=lambda item: item[1]["fds_growth"])
+    return [
+        ("soak: manoeuvres through the lab, lockstep", f"{r['manoeuvres_done']} of {r['manoeuvres_started']} done "
+         f"in {r['simulated_minutes']:.1f} simulated min ({r['wall_minutes']:.1f} wall)", "—", "all done",
+         r["manoeuvres_done"] >= r["manoeuvres_started"] - 1),  # the last may be cut by the end of the run
+        ("soak: resident memory, last fifth / second fifth (worst process)",
+         f"×{worst_memory[1]['rss_growth']:.3f} ({worst_memory[0]}: {worst_memory[1]['rss_mb_start']:.0f} → "
+         f"{worst_memory[1]['rss_mb_end']:.0f} MiB)", "the run's second fifth", f"≤ ×{goals['rss_growth']:g}",
+         worst_memory[1]["rss_growth"] <= goals["rss_growth"]),
+        ("soak: open file descriptors, last fifth − second fifth (worst process)",
+         f"{worst_files[1]['fds_growth']:+d} ({worst_files[0]})", "the run's second fifth",
+         f"≤ +{goals['fds_growth']}", worst_files[1]["fds_growth"] <= goals["fds_growth"]),
+        ("soak: NMPC step median, last fifth / second fifth", f"×{solve['growth']:.3f} ({solve['median_early']:.2f} → "
+         f"{solve['median_late']:.2f} ms)", "the run's second fifth", f"≤ ×{goals['solve_growth']:g}",
+         solve["growth"] <= goals["solve_growth"]),
+    ]  # fmt: skip
+
+
 SECTIONS: dict[str, Callable[[dict], list[Row]]] = {
     "dynamics": dynamics, "planning": planning, "nmpc": nmpc, "relay": relay, "dashboard": dashboard, "lab": lab,
+    "soak": soak,
 }  # fmt: skip
+FIGURES = {"soak": "soak.png"}  # a benchmark's figure, copied from bench/results/ into docs/figures/
 
 
 def render(results: dict[str, dict[str, Any] | None]) -> str:
@@ -116,9 +140,12 @@ def render(results: dict[str, dict[str, Any] | None]) -> str:
             lines.append(f"| {name} ({when}, {cpus} cpus) | {figure} | {measured} | {against} | {goal} | {mark} |")
     lines += [
         "",
-        "Goals not met are reported, not hidden: see the notes of issues 3, 5, 7 and 9 for what was tried.",
+        "Goals not met are reported, not hidden: see the notes of issues 3, 5, 7, 9 and 10 for what was tried.",
         "",
     ]
+    for name, figure in FIGURES.items():
+        if results.get(name) is not None and (ROOT / "docs" / "figures" / figure).exists():
+            lines += [f"![{name}](figures/{figure})", ""]
     return "\n".join(lines)
 
 
@@ -127,6 +154,9 @@ def main() -> int:
     for name in SECTIONS:
         path = RESULTS / f"{name}.json"
         results[name] = json.loads(path.read_text()) if path.exists() else None
+    for name, figure in FIGURES.items():
+        if results.get(name) is not None and (RESULTS / figure).exists():
+            shutil.copyfile(RESULTS / figure, ROOT / "docs" / "figures" / figure)
     REPORT.write_text(render(results))
     print(f"report: {REPORT.relative_to(ROOT)} ({sum(r is not None for r in results.values())} of "
           f"{len(SECTIONS)} benchmarks)")  # fmt: skip

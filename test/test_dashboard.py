@@ -10,7 +10,7 @@ import pytest
 
 from racoon_common.telecommand_auth import write_key
 from racoon_dynamics.models import load_servicer, load_visuals
-from racoon_mcc.dashboard import read_recording
+from racoon_mcc.dashboard import read_recording, recording_files
 from racoon_mcc.web_check import find_browser, free_port
 from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
 
@@ -27,6 +27,7 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     relay = start_relay(processes)
     dashboard = processes.start("dashboard", [
         str(executable("racoon_mcc", "dashboard")), "--ros-args", "-p", "viewer:=none", "-p", f"rrd_path:={rrd}",
+        "-p", "rrd_segment_s:=6.0",  # an ~18-s mission in 6-s files: their memory is freed (dashboard_node.py)
     ])  # fmt: skip
     dashboard.wait_for(lambda line: "dashboard up" in line, 30)
     operator = processes.program(
@@ -41,10 +42,16 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
                    for e in operator.events() if e["event"] == "status"]  # fmt: skip
     assert dashboard.stop(15) == 0, dashboard.output
 
-    recording = read_recording(rrd)
+    recording = read_recording(rrd)  # the first file and its segments
     # The scene: every visual shape of both URDFs, drawn once, then placed frame by frame.
     servicer = load_servicer()
     visual, target_shapes = load_visuals(servicer)
+    files = recording_files(rrd)
+    assert len(files) >= 3, files
+    for file in files:  # each segment stands alone: the scene and frames of its own
+        alone = read_recording(file)
+        assert all(any(r["sim"] is None for r in alone[f"/world/target/{shape.name}"]) for shape in target_shapes)
+        assert any(r["sim"] is not None for r in alone["/world/tool"])
     for obj in visual.geometryObjects:
         rows = recording[f"/world/servicer/{obj.name}"]
         assert any(r["sim"] is None and ("Boxes3D:half_sizes" in r or "Cylinders3D:radii" in r) for r in rows)

@@ -17,6 +17,7 @@ import pytest
 from racoon_bringup.bag import read_messages
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.dashboard import read_recording
+from racoon_msgs.msg import ServicerState
 from racoon_testing import CONFIG, ManagedProcess, ProcessGroup, executable, start_space_segment
 
 pytestmark = pytest.mark.system
@@ -26,6 +27,19 @@ def lab_run(processes: ProcessGroup, run: Path, *overrides: str) -> tuple[Manage
     lab = processes.racoon("lab", "capture", "--out", str(run), *overrides)
     lab.wait_for(lambda line: "simulated time released" in line, 120)
     return lab, json.loads((run / "pids.json").read_text())
+
+
+def ticks(bag: Path, topic: str) -> list[int]:
+    """The control periods (stamp / 10 ms) of a topic's messages in the bag, sorted, each once."""
+    return sorted({round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100)
+                   for _, _, m in read_messages(bag, [topic])})  # fmt: skip
+
+
+def assert_unbroken(periods: list[int], until: int) -> None:
+    """Every control period from the first up to ``until`` is there: nothing before the fault was lost."""
+    assert periods and periods[-1] >= until, (periods[-1:], until)
+    wanted = list(range(periods[0], until + 1))
+    assert [t for t in periods if t <= until] == wanted, sorted(set(wanted) - set(periods))[:10]
 
 
 def test_a_dead_dynamics_stops_the_obdh_commanding_and_it_says_so(processes: ProcessGroup, tmp_path: Path) -> None:
@@ -39,9 +53,34 @@ def test_a_dead_dynamics_stops_the_obdh_commanding_and_it_says_so(processes: Pro
     obdh_log = (run / "logs" / "obdh.log").read_text()
     assert "no sensor data for" in obdh_log and "no joint command is sent" in obdh_log
     # The bag holds the run up to the kill: the servicer's state without a gap, to its last period.
-    ticks = sorted({round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100)
-                    for _, _, m in read_messages(run / "bag", ["/space/servicer/state"])})  # fmt: skip
-    assert ticks[-1] > 300 and ticks == list(range(ticks[0], ticks[-1] + 1))
+    states = ticks(run / "bag", "/space/servicer/state")
+    assert states[-1] > 300
+    assert_unbroken(states, states[-1])
+
+
+def test_the_obdh_killed_mid_track_leaves_the_dynamics_safe_within_two_periods(processes: ProcessGroup,
+                                                                               tmp_path: Path) -> None:  # fmt: skip
+    run = tmp_path / "run"
+    lab, pids = lab_run(processes, run)
+    lab.wait_for(lambda line: "robotic_operations.tracking" in line, 90)  # the progress line: aligning or closing in
+    os.kill(pids["obdh"], signal.SIGKILL)
+    assert lab.wait(60) == 1, lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["failure"] == "obdh died (exit code -9)"
+    assert any(p["name"].startswith("robotic_operations.tracking") for p in summary["phases"])
+    commands = ticks(run / "bag", "/space/servicer/joint_command")
+    last_command = commands[-1]
+    assert_unbroken(commands, last_command)  # every command the OBDH sent before it died is in the bag
+    states = {round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100): m
+              for _, _, m in read_messages(run / "bag", ["/space/servicer/state"])}  # fmt: skip
+    assert_unbroken(sorted(states), last_command)
+    deadline = ServicerState.COMMAND_SAFE_DEADLINE
+    safe = min(t for t, m in states.items() if t > last_command and m.command_state == deadline)
+    # The last command (period k) drives k → k+1; the dynamics holds it through k+1 and k+2 (its 2-period
+    # deadline) and applies the safe command from k+3. A state stamped t reports the period that ended at t.
+    assert safe == last_command + 4, (last_command, safe)
+    assert all(states[t].command_state == ServicerState.COMMAND_NOMINAL for t in range(last_command + 1, safe))
+    assert "deadline" in states[safe].command_reason or "no command" in states[safe].command_reason
 
 
 def test_the_dashboard_killed_and_restarted_goes_unnoticed_by_the_mission(processes: ProcessGroup,
@@ -58,6 +97,8 @@ def test_the_dashboard_killed_and_restarted_goes_unnoticed_by_the_mission(proces
     assert "dashboard exited with code -9" in lab.output
     summary = json.loads((run / "summary.json").read_text())
     assert summary["success"] and summary["final_state"] == "complete"
+    states = ticks(run / "bag", "/space/servicer/state")
+    assert_unbroken(states, states[-1])  # the dashboard's death cost the recording nothing
     assert again.stop(15) == 0, again.output
     events = [r["TextLog:text"][0] for r in read_recording(rrd)["/events"]]
     assert any("→ complete" in text for text in events)  # the new one picked the run up where it was
@@ -80,6 +121,8 @@ def test_a_relay_outage_holds_the_obdh_and_the_ground_sees_the_link_go(processes
             for _, _, m in read_messages(run / "bag", ["/ground/link/status"])]  # fmt: skip
     down = next(t for t, up in link if not up)
     assert 6.0 <= down <= 7.0  # the ground knows within 1 s
+    states = ticks(run / "bag", "/space/servicer/state")
+    assert_unbroken(states, states[-1])  # the space side went on recording through the outage
 
 
 def test_a_killed_obdh_leaves_the_dynamics_safe_and_a_restarted_one_holds(

@@ -57,6 +57,7 @@ from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console, describe_ack
+from racoon_mcc.dashboard import recording_files
 from racoon_mcc.messages import telecommand_msg
 from racoon_mcc.web_check import find_browser, free_port, scene_pixels, screenshot, viewer_url
 from racoon_msgs.msg import MissionStatus, Telecommand, TelecommandAck
@@ -584,6 +585,8 @@ class Lab:
             "telecommands": operator.acks, "wall_s": wall_s, "cpu_percent": self.cpu_percent,
             "bag": str(bag) if bag.exists() else None,
             "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
+            "rrd_files": [str(f) for f in recording_files(self.run / "dashboard.rrd")]
+            if (self.run / "dashboard.rrd").exists() else [],
             "logs": str(self.run / "logs"),
             "hosts": None if self.hosts is None else {p.name: self.hosts.names[p.host] for p in self.processes},
             **self.screenshot_result,

@@ -34,7 +34,8 @@ SUCCESS_CHECKS = ("final_state", "max_capture_position_error_m", "max_capture_or
                   "min_planner_distance_m", "min_sigma", "max_final_joint_speed_rad_s")  # fmt: skip
 # The dashboard's parameters (dashboard_node.py), for validating overrides: it has no config file.
 DASHBOARD_PARAMETERS = ("viewer", "rrd_path", "connect_url", "grpc_port", "web_port", "prediction",
-                        "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s")  # fmt: skip
+                        "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s",
+                        "rrd_segment_s")  # fmt: skip
 
 
 class ScenarioError(ValueError):

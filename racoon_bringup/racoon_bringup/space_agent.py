@@ -23,11 +23,10 @@ import time
 from collections.abc import Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from racoon_common.domains import segment_domain
+from racoon_common.nodes import run_node
 
 
 def say(event: str, **fields: object) -> None:
@@ -45,24 +44,50 @@ def matched_pairs(node: Node, expected: Sequence[Sequence[str]]) -> list[int]:
     return found
 
 
-def release(node: Node, client: rclpy.client.Client, timeout_s: float) -> None:
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        say("error", message="the dynamics' /dynamics/start service did not appear")
-        return
-    future = client.call_async(Trigger.Request())
-    deadline = time.monotonic() + timeout_s
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    if future.done():
-        say("released", message=str(future.result().message))
-    else:
-        say("error", message="/dynamics/start did not answer")
+class SpaceAgent(Node):
+    """Announces the expected pairs' matches on each change; releases time when told (a timer, no blocking)."""
+
+    def __init__(self, expected: Sequence[Sequence[str]], release_timeout_s: float = 10.0) -> None:
+        super().__init__("lab_space")
+        self.expected = expected
+        self.client = self.create_client(Trigger, "/dynamics/start")
+        self.commands: list[str] = []
+        self.release_deadline: float | None = None
+        self.release_timeout_s = release_timeout_s
+        self.last: list[int] | None = None
+        self.create_timer(0.05, self.tick)
+        threading.Thread(target=self.read_commands, name="stdin", daemon=True).start()
+        say("up")
+
+    def read_commands(self) -> None:
+        for line in sys.stdin:
+            self.commands.append(line.strip())
+        rclpy.try_shutdown(context=self.context)  # the lab closed its end: the agent's work is over
+
+    def tick(self) -> None:
+        pairs = matched_pairs(self, self.expected)
+        if pairs != self.last:
+            say("matched", pairs=pairs)
+            self.last = pairs
+        while self.commands:
+            if self.commands.pop(0) == "release":
+                self.release_deadline = time.monotonic() + self.release_timeout_s
+        if self.release_deadline is None:
+            return
+        if self.client.service_is_ready():
+            self.release_deadline = None
+            self.client.call_async(Trigger.Request()).add_done_callback(
+                lambda future: say("released", message=str(future.result().message))
+            )
+        elif time.monotonic() > self.release_deadline:
+            self.release_deadline = None
+            say("error", message="the dynamics' /dynamics/start service did not appear")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="space_agent", description=__doc__.splitlines()[0])
     parser.add_argument("--expect", default="[]", help="JSON list of [topic, publisher node, subscriber node]")
-    args = parser.parse_args(argv)
+    args, ros_args = parser.parse_known_args(argv)
     try:
         expected = json.loads(args.expect)
         if not all(isinstance(e, list) and len(e) == 3 and all(isinstance(x, str) for x in e) for e in expected):
@@ -70,40 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:
         print(f"space_agent: --expect: {error}", file=sys.stderr)
         return 2
-    rclpy.init(domain_id=segment_domain("space"))
-    node = Node("lab_space")
-    client = node.create_client(Trigger, "/dynamics/start")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
-    commands: list[str] = []
-    done = threading.Event()
-
-    def read_commands() -> None:
-        for line in sys.stdin:
-            commands.append(line.strip())
-        done.set()
-
-    threading.Thread(target=read_commands, daemon=True).start()
-    say("up")
-    last: list[int] | None = None
-    try:
-        while not done.is_set():
-            pairs = matched_pairs(node, expected)
-            if pairs != last:
-                say("matched", pairs=pairs)
-                last = pairs
-            while commands:
-                if commands.pop(0) == "release":
-                    release(node, client, 10.0)
-            time.sleep(0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(lambda: SpaceAgent(expected), "space_agent", "space", ros_args)
 
 
 if __name__ == "__main__":

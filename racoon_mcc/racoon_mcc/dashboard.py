@@ -280,8 +280,23 @@ class Dashboard:
         self.frames_since_flush = 0
 
 
+def segment_path(path: str | Path, number: int) -> Path:
+    """The recording's ``number``-th file: ``dashboard.rrd``, then ``dashboard.001.rrd``, ``dashboard.002.rrd`` …"""
+    path = Path(path)
+    return path if number == 0 else path.with_name(f"{path.stem}.{number:03d}{path.suffix}")
+
+
+def recording_files(path: str | Path) -> list[Path]:
+    """A recording's first file and the segments that followed it, in order."""
+    files = [Path(path)]
+    while segment_path(path, len(files)).exists():
+        files.append(segment_path(path, len(files)))
+    return files
+
+
 def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
-    """Every row of an ``.rrd``, by entity path, through rerun's own reader (``rerun.chunk.RrdReader``).
+    """Every row of an ``.rrd`` and of its segments, by entity path, through rerun's own reader
+    (``rerun.chunk.RrdReader``).
 
     Each row maps component columns (``"Scalars:scalars"``, ``"TextLog:text"``, …) to values, and
     ``"sim"`` to the simulated time in seconds (None for static rows); rows are in time order.
@@ -290,7 +305,8 @@ def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
 
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     # ``stream()`` reads the whole file; ``store()`` would need the footer a still-open or killed writer lacks.
-    for chunk in rerun.chunk.RrdReader(str(path)).stream():
+    chunks = (chunk for file in recording_files(path) for chunk in rerun.chunk.RrdReader(str(file)).stream())
+    for chunk in chunks:
         batch = chunk.to_record_batch()
         names = [name for name in batch.schema.names if name not in ("log_time", "rerun.controls.RowId", TIMELINE)]
         table = batch.select(names).to_pydict()

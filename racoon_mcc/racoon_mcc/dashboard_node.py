@@ -9,6 +9,13 @@ for remote operators: open ``http://HOST:web_port``), ``spawn`` (a native viewer
 saves every run to that file (empty: no file). ``prediction`` (true) draws the predicted present,
 forward-simulated at ``prediction_rate_hz`` over each frame's age (the ground's /clock minus the
 frame's stamp). ``batch_frames`` (10) telemetry frames of HUD scalars go out in one batch.
+
+``rrd_segment_s`` (300): with ``viewer:=none``, the file is cut into segments of that many simulated
+seconds — ``dashboard.rrd``, ``dashboard.001.rrd``, … each with the scene, readable alone, and read
+together by ``read_recording``. Why: rerun's file sink keeps an index entry of every chunk it wrote
+in memory for the file's footer, so one file of a long run grows the process by ~10 MB a minute at
+10 Hz telemetry (bench/soak). A new segment closes the old footer and frees that index. With a live
+viewer the sinks cannot be swapped without dropping its connection, so there is one file (0: always).
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known
 from racoon_dynamics.models import load_servicer, load_target
 from racoon_mcc.console import describe_ack
-from racoon_mcc.dashboard import Dashboard, TelemetryFrame
+from racoon_mcc.dashboard import Dashboard, TelemetryFrame, segment_path
 from racoon_mcc.prediction import DelayedState, PredictiveDisplay
 from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck, Telemetry
 
@@ -38,7 +45,8 @@ class DashboardNode(Node):
         super().__init__("dashboard")
         defaults = {"viewer": "serve", "rrd_path": "", "connect_url": "rerun+http://127.0.0.1:9876/proxy",
                     "grpc_port": 9876, "web_port": 9090, "prediction": True, "prediction_rate_hz": 250.0,
-                    "batch_frames": 10, "near_collision_m": 0.05, "link_lost_after_s": 2.0}  # fmt: skip
+                    "batch_frames": 10, "near_collision_m": 0.05, "link_lost_after_s": 2.0,
+                    "rrd_segment_s": 300.0}  # fmt: skip
         for name, value in defaults.items():
             self.declare_parameter(name, value)
         check_known(self._parameter_overrides, self._parameters, "dashboard")
@@ -47,6 +55,8 @@ class DashboardNode(Node):
             raise ValueError(f"parameter viewer must be one of {', '.join(VIEWERS)}, not {p['viewer']!r}")
         if not (p["prediction_rate_hz"] > 0 and p["near_collision_m"] > 0 and p["link_lost_after_s"] > 0):
             raise ValueError("prediction_rate_hz, near_collision_m and link_lost_after_s must be > 0")
+        if not p["rrd_segment_s"] >= 0:
+            raise ValueError(f"parameter rrd_segment_s must be ≥ 0 (0: one file), not {p['rrd_segment_s']!r}")
         servicer, target = load_servicer(), load_target()
         self.recording = rr.RecordingStream("racoon_dashboard")
         where = self._open_sinks(p)
@@ -55,6 +65,10 @@ class DashboardNode(Node):
                                    batch_frames=int(p["batch_frames"]),
                                    near_collision_m=p["near_collision_m"])  # fmt: skip
         self.dashboard.log_scene()
+        self.rrd_path = p["rrd_path"]
+        self.segment_s = float(p["rrd_segment_s"]) if p["viewer"] == "none" and p["rrd_path"] else 0.0
+        self.segment = 0
+        self.segment_started: float | None = None
         self.joint_names = servicer.joint_names
         self.onboard_time: float | None = None
         self.link_delay_s = 0.0
@@ -123,6 +137,22 @@ class DashboardNode(Node):
         self.telemetry_lost = False
         age = self.link_delay_s if self.onboard_time is None else max(self.onboard_time - stamp, 0.0)
         self.dashboard.telemetry(frame, age)
+        self._next_segment_if_due(stamp)
+
+    def _next_segment_if_due(self, stamp: float) -> None:
+        if not self.segment_s:
+            return
+        if self.segment_started is None or stamp < self.segment_started:  # the first frame, or a replay looping
+            self.segment_started = stamp
+        if stamp < self.segment_started + self.segment_s:
+            return
+        self.dashboard.flush()
+        self.segment += 1
+        self.segment_started = stamp
+        path = segment_path(self.rrd_path, self.segment)
+        self.recording.set_sinks(rr.FileSink(str(path)))  # the old file gets its footer, its index is freed
+        self.dashboard.log_scene()  # each segment stands alone: the scene, the blueprint
+        self.get_logger().info(f"recording segment {self.segment}: {path} from t={stamp:.1f} s")
 
     def on_telemetry_lost(self, _info: object) -> None:
         if self.onboard_time is not None and not self.telemetry_lost:  # once per loss, not every deadline

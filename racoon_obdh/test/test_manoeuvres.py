@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_onboard import Loop
 
 from racoon_dynamics.core import DynamicsConfig
@@ -142,3 +144,33 @@ def test_every_manoeuvre_starts_where_the_arm_is() -> None:
         planned = manoeuvres.plan(name, kinematics, start, THETA_1, 4.0, 0.01)
         assert np.allclose(planned.reference.q[0], start)
         assert planned.reference.window(len(planned.reference.t) - 1, 20)[:, 7:].max() == 0.0  # at rest at the end
+
+
+KNOWN_KEYS = ("path", "mode", "linear", "angular", "frame", "duration", "capture_position_m", "link_timeout_s",
+              "max_grasp_retries")  # fmt: skip
+FUZZ_LOOP: list[Loop] = []
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    command=st.one_of(st.sampled_from(amm.TELECOMMANDS), st.text(max_size=20)),
+    arguments=st.dictionaries(st.one_of(st.sampled_from(KNOWN_KEYS), st.text(max_size=12)),
+                              st.one_of(st.sampled_from(["ring", "line", "unfold", "manual", "tool", "0.3", "nan",
+                                                         "1e309", "-1", "0,0,0.01", ""]), st.text(max_size=30)),
+                              max_size=4),
+)  # fmt: skip
+def test_verified_telecommands_with_fuzzed_names_and_arguments_are_executed_or_refused_with_a_reason(
+    command: str, arguments: dict[str, str]
+) -> None:
+    """Past the signature check (test_telecommands fuzzes that), what the operator may send reaches the
+    OBDH's decoder and the AMM: every outcome is an accepted decision or a refusal with its reason, the
+    state stays one of the AMM's, and the next control period still commands the arm."""
+    if not FUZZ_LOOP:
+        FUZZ_LOOP.append(loop_at(THETA_1))
+    loop = FUZZ_LOOP[0]
+    decision = loop.computer.telecommand(command, arguments, loop.sim.time)
+    assert decision.reason
+    assert decision.accepted or decision.refusal in ("unknown", "arguments", "state")
+    assert loop.computer.mission.state in amm.STATES
+    loop.step()
+    assert loop.report is not None and np.all(np.isfinite(loop.sim.joint_position))
