@@ -400,10 +400,11 @@ class Lab:
             self.processes = self._plan(key)
             for process in self.processes:
                 process.start(env if self.hosts is None else {**env, **self.hosts.environment(process.host)})
-            (self.run / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.processes}) + "\n")
-            self.say(f"started {', '.join(p.name for p in self.processes)} (logs in {self.run / 'logs'})")
             space = [e for e in self.expectations() if e.segment == "space"]
             operator.agent = SpaceAgent(space, env, self.run / "logs" / "space_agent.log", self.hosts)
+            pids = {p.name: p.popen.pid for p in self.processes} | {"space_agent": operator.agent.popen.pid}
+            (self.run / "pids.json").write_text(json.dumps(pids) + "\n")
+            self.say(f"started {', '.join(p.name for p in self.processes)} (logs in {self.run / 'logs'})")
             operator.open(self.hosts)
             self._wait_ready(operator)
             self.say(operator.release_time())
