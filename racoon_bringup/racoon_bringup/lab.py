@@ -260,6 +260,19 @@ class Operator:
             return self.agent is not None and self.agent.is_matched(expectation)
         return bool(matched_pairs(self.node, [(expectation.topic, expectation.publisher, expectation.subscriber)]))
 
+    def writers_matched(self) -> bool:
+        """Whether the lab's own writers are matched, at the DDS level, with every subscriber the graph shows.
+
+        The graph (node names, above) is learnt before the endpoints match: a telecommand published
+        in between is lost on a volatile topic — a CI run saw the start vanish that way. A writer's
+        matched count is the endpoints' own handshake.
+        """
+        for publisher in (self.telecommands, self.joy):
+            subscribers = self.node.get_subscriptions_info_by_topic(publisher.topic_name)
+            if publisher.get_subscription_count() < len(subscribers):
+                return False
+        return True
+
     def release_time(self) -> str:
         if self.agent is None:
             raise RuntimeError("no space agent: time cannot be released")
@@ -466,11 +479,13 @@ class Lab:
                 raise RuntimeError(self.failure or self.stop_requested)
             waiting = [name for name, line in ups.items() if line not in self._process(name).text()]
             pending = [e for e in pending if not operator.matched(e)]
-            if not waiting and not pending:
+            if not waiting and not pending and operator.writers_matched():
                 self.say(f"ready: {len(ups)} nodes up, {len(self.expectations())} publisher/subscriber pairs matched")
                 return
             time.sleep(0.1)
         missing = [f"{e.segment} {e.topic} {e.publisher}→{e.subscriber}" for e in pending]
+        if not operator.writers_matched():
+            missing.append("the lab's own telecommand/Joy writers not matched with every subscriber")
         raise RuntimeError(f"not ready after 90 s: nodes not up {waiting}, unmatched {missing}")
 
     def _process(self, name: str) -> LabProcess:
