@@ -24,6 +24,9 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     # Everything on the ground first, and the operator before the OBDH: the mission starts as soon as the OBDH
     # listens, near t = 0. (Started after ~3 s, the capture point tumbles out of joint 1's range before the
     # grasp: an open finding of issue 6.) The OBDH's transitions, seen on the space domain, are the truth.
+    # The start at t = 0.5 s, not at once: an operator started before the OBDH had its start executed in
+    # the OBDH's first period, and the ack, published before the relay had matched the OBDH's brand-new
+    # ack writer, never reached the ground (a CI run).
     relay = start_relay(processes)
     dashboard = processes.start("dashboard", [
         str(executable("racoon_mcc", "dashboard")), "--ros-args", "-p", "viewer:=none", "-p", f"rrd_path:={rrd}",
@@ -32,7 +35,7 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     dashboard.wait_for(lambda line: "dashboard up" in line, 30)
     operator = processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key),
-        "--script", '[{"on": "start", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
+        "--script", '[{"on": "time:0.5", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
         "--linger", "1.0",  # the downlink delivers the last transition to the ground 0.27 s later
     )  # fmt: skip
     start_space_segment(processes, key)
@@ -48,10 +51,11 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     visual, target_shapes = load_visuals(servicer)
     files = recording_files(rrd)
     assert len(files) >= 3, files
-    for file in files:  # each segment stands alone: the scene and frames of its own
-        alone = read_recording(file)
+    for number, file in enumerate(files):  # each segment stands alone: the scene and frames of its own
+        alone = read_recording(file, segments=False)
         assert all(any(r["sim"] is None for r in alone[f"/world/target/{shape.name}"]) for shape in target_shapes)
-        assert any(r["sim"] is not None for r in alone["/world/tool"])
+        if number < len(files) - 1:  # the last one may have been opened by the very last frame
+            assert any(r["sim"] is not None for r in alone["/world/tool"]), file
     for obj in visual.geometryObjects:
         rows = recording[f"/world/servicer/{obj.name}"]
         assert any(r["sim"] is None and ("Boxes3D:half_sizes" in r or "Cylinders3D:radii" in r) for r in rows)
@@ -105,7 +109,7 @@ def test_the_served_web_viewer_shows_the_scene_in_a_real_browser(processes: Proc
     dashboard.wait_for(lambda line: "dashboard up: web viewer on" in line, 30)
     processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key),
-        "--script", '[{"on": "start", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
+        "--script", '[{"on": "time:0.5", "command": "start"}]', "--until", "state:complete", "--timeout", "240",
     )  # fmt: skip
     start_space_segment(processes, key)
     wait_for_uplink(relay)

@@ -294,9 +294,9 @@ def recording_files(path: str | Path) -> list[Path]:
     return files
 
 
-def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
-    """Every row of an ``.rrd`` and of its segments, by entity path, through rerun's own reader
-    (``rerun.chunk.RrdReader``).
+def read_recording(path: str | Path, segments: bool = True) -> dict[str, list[dict[str, Any]]]:
+    """Every row of an ``.rrd`` and (``segments``) of the segments after it, by entity path, through
+    rerun's own reader (``rerun.chunk.RrdReader``).
 
     Each row maps component columns (``"Scalars:scalars"``, ``"TextLog:text"``, …) to values, and
     ``"sim"`` to the simulated time in seconds (None for static rows); rows are in time order.
@@ -305,7 +305,8 @@ def read_recording(path: str | Path) -> dict[str, list[dict[str, Any]]]:
 
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     # ``stream()`` reads the whole file; ``store()`` would need the footer a still-open or killed writer lacks.
-    chunks = (chunk for file in recording_files(path) for chunk in rerun.chunk.RrdReader(str(file)).stream())
+    files = recording_files(path) if segments else [Path(path)]
+    chunks = (chunk for file in files for chunk in rerun.chunk.RrdReader(str(file)).stream())
     for chunk in chunks:
         batch = chunk.to_record_batch()
         names = [name for name in batch.schema.names if name not in ("log_time", "rerun.controls.RowId", TIMELINE)]
