@@ -9,6 +9,8 @@ import pinocchio as pin
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Twist
 
+from racoon_common.rotations import quaternion_of
+
 
 def stamp_of(seconds: float) -> Time:
     return stamp_of_nanoseconds(round(seconds * 1e9))
@@ -30,7 +32,7 @@ def nanoseconds_of(stamp: Time) -> int:
 def pose_msg(placement: pin.SE3) -> Pose:
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = (float(x) for x in placement.translation)
-    x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
+    x, y, z, w = quaternion_of(placement.rotation).coeffs()
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
         float(x), float(y), float(z), float(w),
     )  # fmt: skip

@@ -15,6 +15,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 
 from racoon_common.domains import segment_domain
+from racoon_common.processes import fix_mmap_threshold
 
 EXIT_BAD_CONFIGURATION = 2
 
@@ -54,8 +55,10 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
 
     The space node is ``name`` (it holds the parameters), the ground one ``name_ground`` (two loggers
     of one name would collide). ``make_bridge(ground, space)`` builds the work; its ``stop()`` runs
-    before the nodes go. The ground executor spins in a thread, the space one here.
+    before the nodes go. The ground executor spins in a thread, the space one here. The heap's mmap
+    threshold is fixed first, as in ``run_node``.
     """
+    fix_mmap_threshold()
     contexts = {segment: Context() for segment in ("ground", "space")}
     for segment, context in contexts.items():
         rclpy.init(args=args, context=context, domain_id=segment_domain(segment))

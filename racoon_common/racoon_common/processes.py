@@ -1,8 +1,11 @@
-"""Child processes the lab's way: stopping one (SIGINT to its group, SIGKILL if it will not end) and
-what it uses (CPU time, resident memory, open file handles, from Linux's /proc)."""
+"""Child processes the lab's way: stopping one (SIGINT to its group, SIGKILL if it will not end),
+what it uses (CPU time, resident memory, open file handles, from Linux's /proc), and how a
+long-running node keeps its heap from creeping (``fix_mmap_threshold``)."""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import signal
 import subprocess
@@ -53,3 +56,27 @@ def open_files(pid: int) -> int | None:
         return sum(1 for _ in Path(f"/proc/{pid}/fd").iterdir())
     except OSError:
         return None
+
+
+M_MMAP_THRESHOLD = -3  # glibc's <malloc.h>
+MMAP_THRESHOLD_BYTES = 128 * 1024  # glibc's default starting value
+
+
+def fix_mmap_threshold(threshold_bytes: int = MMAP_THRESHOLD_BYTES) -> bool:
+    """Serve every allocation of ``threshold_bytes`` or more by its own mmap, for the life of the process.
+
+    Why: glibc raises its mmap threshold each time a mapped block is freed, up to 32 MiB, so that the
+    OBDH's large per-period temporaries (prediction matrices, QP rows: 0.1–0.5 MB) soon come from the
+    heap instead. A small block that outlives them pins the heap's top, which cannot then shrink: the
+    OBDH's resident memory stepped up by 37 MiB in the soak and stayed (bench/soak.py). With the
+    threshold fixed (mallopt(3): setting it turns the dynamic adjustment off) those blocks go back to
+    the system when freed; the step time was the same. Returns False where there is no glibc.
+    """
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        return bool(libc.mallopt(M_MMAP_THRESHOLD, threshold_bytes))
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return False

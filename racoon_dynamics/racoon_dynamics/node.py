@@ -28,7 +28,6 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 
-import pinocchio as pin
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -40,6 +39,7 @@ from racoon_common import qos
 from racoon_common.conversions import point_msg, pose_msg, seconds_of, stamp_of, twist_msg
 from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known
+from racoon_common.rotations import quaternion_of
 from racoon_dynamics.commands import CommandError, validate_command
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_msgs.msg import CollisionStatus, GripperState, JointCommand, ServicerState, TargetState
@@ -268,7 +268,7 @@ class DynamicsNode(Node):
         imu = Imu()
         imu.header.stamp = stamp
         imu.header.frame_id = "base"
-        x, y, z, w = pin.Quaternion(result.attitude.rotation).coeffs()
+        x, y, z, w = quaternion_of(result.attitude.rotation).coeffs()
         imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
             float(x), float(y), float(z), float(w),
         )  # fmt: skip

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from racoon_common.rotations import quaternion_of
 from racoon_dynamics.rigid_body import TorqueFreeBody
 
 DEFAULT_OMEGA = np.radians([0.5, 2.0, 1.0])
@@ -20,7 +21,7 @@ def test_momentum_energy_and_attitude_stay_exact_over_60_s(target) -> None:
         state = body.step(state, 0.01)
         assert np.linalg.norm(state.angular_momentum - momentum) <= 1e-10 * np.linalg.norm(momentum)
         assert abs(body.kinetic_energy(state) - energy) <= 1e-10 * energy
-        quaternion = pin.Quaternion(state.rotation)
+        quaternion = quaternion_of(state.rotation)
         assert abs(quaternion.norm() - 1.0) < 1e-12
     assert np.allclose(state.position, [0.6, 0.0, 0.0])
 

@@ -34,6 +34,7 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
+from racoon_common.rotations import quaternion_of
 from racoon_dynamics.collision import CollisionMonitor
 from racoon_dynamics.models import ServicerModel, TargetModel, load_visuals
 from racoon_mcc.prediction import DelayedState, PredictiveDisplay
@@ -54,7 +55,7 @@ def colour_of(name: str) -> tuple[int, int, int]:
 
 
 def quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
-    return pin.Quaternion(rotation).coeffs()  # Eigen's order is x, y, z, w: rerun's too
+    return quaternion_of(rotation).coeffs()  # Eigen's order is x, y, z, w: rerun's too
 
 
 def transform_of(placement: pin.SE3) -> rr.Transform3D:

@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 import rerun as rr
 
+from racoon_common.rotations import quaternion_of
 from racoon_dynamics.collision import CollisionMonitor
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_mcc.dashboard import Dashboard, TelemetryFrame, read_recording, shape_archetype
@@ -54,7 +55,7 @@ def test_shapes_are_placed_by_the_kinematics_of_the_frame(core: DynamicsCore, tm
     # The expected placement, from Pinocchio directly: link 4's cylinder on joint 4.
     sim = core.simulator
     data = core.servicer.model.createData()
-    q = np.concatenate([sim.base_pose().translation, pin.Quaternion(sim.base_pose().rotation).coeffs(),
+    q = np.concatenate([sim.base_pose().translation, quaternion_of(sim.base_pose().rotation).coeffs(),
                         sim.joint_position])  # fmt: skip
     pin.forwardKinematics(core.servicer.model, data, q)
     obj = next(o for o in dashboard.visual.geometryObjects if o.name == "link_4_0")
@@ -89,7 +90,7 @@ def test_near_collision_and_link_alarms_and_the_telecommand_log(core: DynamicsCo
     for offset in np.arange(1.2, 0.4, -0.002):
         near = pin.SE3(np.eye(3), tool.translation + tool.rotation[:, 2] * offset)
         data = core.servicer.model.createData()
-        q = np.concatenate([sim.base_pose().translation, pin.Quaternion(sim.base_pose().rotation).coeffs(),
+        q = np.concatenate([sim.base_pose().translation, quaternion_of(sim.base_pose().rotation).coeffs(),
                             sim.joint_position])  # fmt: skip
         closest = monitor.check(core.servicer.model, data, q, near).closest
         if 0.02 < closest.distance < 0.04:

@@ -47,6 +47,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.rotations import quaternion_of
 from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
@@ -288,7 +289,7 @@ class OnboardComputer:
         joints = self.observer.update(readings.joint_position, readings.joint_velocity, self.observer_input)
         model, data = self.servicer.model, self.data
         q = pin.neutral(model)
-        q[3:7] = pin.Quaternion(readings.base_rotation).coeffs()
+        q[3:7] = quaternion_of(readings.base_rotation).coeffs()
         q[7:] = joints[:7]
         com = pin.centerOfMass(model, data, q)  # base at the origin: the CoM's offset from the base
         q[:3] = -com

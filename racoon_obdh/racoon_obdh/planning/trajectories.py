@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from racoon_common.rotations import quaternion_of
+
 
 @dataclass(frozen=True)
 class Quintic:
@@ -92,8 +94,8 @@ def line(t: float, start: np.ndarray, end: np.ndarray, duration: float) -> tuple
 
 def quaternion_error(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """Eq. 5.57's orientation error η_e ε_c − η_c ε_e − S(ε_c) ε_e from rotation matrices (world axes)."""
-    q_e = pin.Quaternion(current)
-    q_c = pin.Quaternion(desired)
+    q_e = quaternion_of(current)
+    q_c = quaternion_of(desired)
     if q_e.dot(q_c) < 0.0:  # the shorter way round: q and −q are the same rotation
         q_c = pin.Quaternion(-q_c.coeffs())
     eta_e, eps_e = q_e.w, q_e.vec()

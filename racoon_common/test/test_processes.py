@@ -1,0 +1,42 @@
+"""fix_mmap_threshold: large temporaries go back to the system even when small blocks outlive them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+# A child process (a fresh heap): a mapped block freed (glibc then raises its threshold), then 30 MB of
+# 200-KB temporaries, each followed by a small block that outlives it, as the OBDH's period does.
+PATTERN = textwrap.dedent("""
+    import ctypes, ctypes.util, os, sys
+    import numpy as np
+    from racoon_common.processes import fix_mmap_threshold, resident_bytes
+    if sys.argv[1] == "fixed":
+        assert fix_mmap_threshold()
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    libc.malloc.restype = ctypes.c_void_p
+    first = np.ones(40_000)
+    del first
+    before = resident_bytes(os.getpid())
+    temporaries, kept = [], []
+    for _ in range(150):
+        temporaries.append(np.ones(25_000))
+        kept.append(libc.malloc(2000))
+    del temporaries
+    print(resident_bytes(os.getpid()) - before)
+""")
+
+
+def retained_bytes(mode: str) -> int:
+    done = subprocess.run([sys.executable, "-c", PATTERN, mode], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return int(done.stdout)
+
+
+def test_freed_temporaries_leave_the_process_with_the_threshold_fixed() -> None:
+    if retained_bytes("dynamic") < 10_000_000:
+        pytest.skip("this C library does not keep freed temporaries behind a live small block")
+    assert retained_bytes("fixed") < 2_000_000
