@@ -19,4 +19,5 @@ obdh:
     track_timeout_s: 2.0            # no relative-navigation fix this long while tracking: hold
     link_timeout_s: 5.0             # link down this long: hold
     max_grasp_retries: 2            # failed grasps before safe hold
+    planning_steps_per_period: 20   # a manoeuvre is planned this many steps (~0.1 ms each) a period, the arm held
     stabilised_rate_deg_s: 0.05     # detumbled below this compound rate: complete

@@ -26,8 +26,10 @@ What each AMM state does (racoon_obdh.amm):
   detumbled by the base's reaction wheels (free-flying); the thesis leaves this to future work;
 - aborting — open the gripper (unless the target is held), retreat along a quintic to the stowed
   pose with the anti-collision dampers active, then safe hold;
-- manoeuvre — a test manoeuvre (racoon_obdh.planning.manoeuvres: unfold, ring, line), planned when
-  the telecommand is accepted, tracked by the NMPC with the anti-collision dampers (the target and
+- manoeuvre — a test manoeuvre (racoon_obdh.planning.manoeuvres: unfold, ring, line), planned from
+  where the arm is when the telecommand is accepted, ``planning_steps_per_period`` steps a period
+  with the arm held (a ring: ~60 periods; planned at once it would take ~0.1 s, ten periods), then
+  tracked by the NMPC with the anti-collision dampers (the target and
   the manoeuvre's keep-out volumes) and the anti-singularity dampers (eq. 5.42–5.45); a pause or a
   hold freezes its clock, the resume continues it; back to station keeping at rest after its end.
 
@@ -144,6 +146,7 @@ class OnboardConfig:
     detumble_gain: float = 500.0  # [N·m·s/rad] base torque per rate of the compound (~1000 kg·m²)
     base_torque_limit: float = 2.0
     hold_bandwidth: float = 2.0  # [rad/s] joints held, critically damped, on the compound's inertia
+    planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -153,12 +156,15 @@ class OnboardConfig:
                     raise ValueError(f"parameter {name} must be 7 finite joint angles [rad], got {list(value)!r}")
             elif (
                 isinstance(value, (int, float))
-                and name != "max_grasp_retries"
+                and name not in ("max_grasp_retries", "planning_steps_per_period")
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
+        if not (isinstance(self.planning_steps_per_period, int) and self.planning_steps_per_period >= 1):
+            raise ValueError(f"parameter planning_steps_per_period must be an integer ≥ 1, got "
+                             f"{self.planning_steps_per_period!r}")  # fmt: skip
 
 
 @dataclass
@@ -212,6 +218,7 @@ class OnboardComputer:
         self.entered: str | None = None  # the state whose entry action ran
         self.trajectory: Quintic | None = None  # unfold or retreat
         self.manoeuvre: manoeuvres.Manoeuvre | None = None
+        self.planning: manoeuvres.Steps[manoeuvres.Manoeuvre] | None = None  # the manoeuvre being planned
         self.manoeuvre_start = 0.0  # when its clock started (moved on by a pause's length at the resume)
         self.manoeuvre_elapsed = 0.0
         self.trajectory_start = 0.0
@@ -256,7 +263,7 @@ class OnboardComputer:
         if path is not None and self.mission.allowed(name):
             if self.first_period:
                 return amm.Decision(False, "no sensor frame yet: the arm's pose is unknown", refusal="state")
-            self._plan_manoeuvre(path)
+            self._start_planning(path)
         decision = self.mission.command(name, arguments, now)
         if decision.accepted and teleop is not None:
             self.teleop, self.teleop_until = teleop, now + teleop.duration_s
@@ -266,13 +273,27 @@ class OnboardComputer:
             self.mission.max_grasp_retries = self.config.max_grasp_retries
         return decision
 
-    def _plan_manoeuvre(self, path: str) -> None:
-        """Plan from where the arm is (last period's estimate); its keep-out volumes replace any before."""
+    def _start_planning(self, path: str) -> None:
+        """Plan from where the arm is (last period's estimate), a few steps a period (``_plan_some``)."""
         c = self.config
-        self.manoeuvre = manoeuvres.plan(path, self.planner_kinematics, self.last_q, np.array(c.unfolded_pose),
-                                         c.unfold_duration, c.sample_time)  # fmt: skip
-        self.keep_out.set_obstacles(self.manoeuvre.keep_out)
+        self.planning = manoeuvres.planning(path, self.planner_kinematics, self.last_q, np.array(c.unfolded_pose),
+                                            c.unfold_duration, c.sample_time)  # fmt: skip
+        self.manoeuvre = None
+        self.keep_out.set_obstacles([])
         self.manoeuvre_elapsed = 0.0
+
+    def _plan_some(self, time: float) -> None:
+        """The period's share of the planning; once done, the manoeuvre flies from the next period on,
+        and its keep-out volumes replace any before."""
+        assert self.planning is not None
+        for _ in range(self.config.planning_steps_per_period):
+            try:
+                next(self.planning)
+            except StopIteration as done:
+                self.manoeuvre, self.planning = done.value, None
+                self.keep_out.set_obstacles(self.manoeuvre.keep_out)
+                self.manoeuvre_start = time + self.config.sample_time
+                return
 
     def start(self, time: float) -> None:
         decision = self.telecommand("start", {}, time)
@@ -326,6 +347,9 @@ class OnboardComputer:
             command = self._follow_trajectory(time, q, v, report, "unfolded")
         elif state == amm.ABORTING:
             command = self._abort(time, q, v, readings, report)
+        elif state == amm.MANOEUVRE and self.planning is not None:
+            command = self._hold(q, v, readings, report)  # at rest where the plan starts, until it is made
+            self._plan_some(time)
         elif state == amm.MANOEUVRE and self.manoeuvre is not None:
             command = self._fly_manoeuvre(time, q, v, report)
         elif state in TRACKING and self.estimator.initialised:

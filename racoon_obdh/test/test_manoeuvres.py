@@ -49,6 +49,9 @@ def fly(loop: Loop, path: str, limit_s: float = 25.0) -> dict[str, list[float]]:
     decision = loop.computer.telecommand("manoeuvre", {"path": path}, loop.sim.time)
     assert decision.accepted, decision.reason
     assert loop.computer.mission.state == amm.MANOEUVRE
+    while loop.computer.manoeuvre is None:  # planned a few steps a period, the arm held
+        loop.step()
+        assert loop.computer.mission.state == amm.MANOEUVRE
     seen: dict[str, list[float]] = {"distance": [], "sigma": [], "error": [], "true_distance": []}
     kinematics = ServicerKinematics(loop.core.servicer)
     truth = ServicerIK(kinematics, loop.computer.manoeuvre.keep_out)
@@ -144,6 +147,29 @@ def test_every_manoeuvre_starts_where_the_arm_is() -> None:
         planned = manoeuvres.plan(name, kinematics, start, THETA_1, 4.0, 0.01)
         assert np.allclose(planned.reference.q[0], start)
         assert planned.reference.window(len(planned.reference.t) - 1, 20)[:, 7:].max() == 0.0  # at rest at the end
+
+
+def test_the_plan_is_made_a_few_steps_a_period_with_the_arm_held() -> None:
+    """No period carries the whole plan: planned at once, a ring's ~0.1 s would be ten late periods."""
+    loop = loop_at(THETA_1)
+    start = loop.computer.last_q.copy()
+    steps = sum(1 for _ in manoeuvres.planning("ring", ServicerKinematics(), start, THETA_1, 4.0, 0.01))
+    per_period = loop.computer.config.planning_steps_per_period
+    periods = math.ceil((steps + 1) / per_period)  # the last step is the one that returns the manoeuvre
+    assert periods > 10
+    assert loop.computer.telecommand("manoeuvre", {"path": "ring"}, loop.sim.time).accepted
+    assert loop.computer.manoeuvre is None and loop.computer.planning is not None  # nothing planned yet
+    for _ in range(periods - 1):
+        loop.step()
+        assert loop.computer.mission.state == amm.MANOEUVRE and loop.computer.manoeuvre is None
+        assert np.abs(loop.sim.joint_velocity).max() < 0.01  # held where the plan starts
+    loop.step()
+    planned = loop.computer.manoeuvre
+    assert planned is not None and loop.computer.planning is None
+    assert np.allclose(planned.reference.q[0], start)
+    assert [o.name for o in loop.computer.keep_out.obstacles] == [o.name for o in planned.keep_out] != []
+    loop.step()
+    assert loop.computer.manoeuvre_elapsed == pytest.approx(0.0)  # flown from its start, the period after
 
 
 KNOWN_KEYS = ("path", "mode", "linear", "angular", "frame", "duration", "capture_position_m", "link_timeout_s",

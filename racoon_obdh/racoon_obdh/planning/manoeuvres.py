@@ -21,11 +21,16 @@ follow. The thesis gives the obstacles only in its figure: each is placed beside
 where that link's point has moved farthest from its start within a window of the run (the
 reference passes 5 mm into it, the sweep taken relative to the base as it was at the start), and
 kept only where the arm's start is at least 0.12 m from it.
+
+Planning is stepwise: ``planning`` is a generator that yields after each sample of the reference
+and each link point it looks at (~0.1 ms of work), and returns the ``Manoeuvre``. The OBDH runs a
+fixed number of those steps in each control period, holding the arm, so the ~0.1 s a ring takes
+never delays a period (OnboardConfig.planning_steps_per_period); ``plan`` runs it to the end at once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 
 import coal
@@ -46,6 +51,16 @@ LINE_REACH = 1.25  # [m] from the shoulder: beyond the stretched arm's 1.13 m
 START_CLEARANCE = 0.12  # [m] the arm starts this far from every keep-out volume (beyond d_if)
 
 PathFunction = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+type Steps[Result] = Generator[None, None, Result]  # a piece of planning, one yield per unit of work
+
+
+def run_to_end[Result](steps: Steps[Result]) -> Result:
+    """Every step of a stepwise plan at once; its result."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
 
 
 @dataclass
@@ -89,7 +104,7 @@ class Manoeuvre:
 
 
 def plan_reference(path: PathFunction, kinematics: ServicerKinematics, start: np.ndarray, duration: float,
-                   sample_time: float, gain: float = 5.0) -> Reference:  # fmt: skip
+                   sample_time: float, gain: float = 5.0) -> Steps[Reference]:  # fmt: skip
     """Closed-loop IK (eq. 4.26) on the GJM with DLS, the base moving as momentum conservation says (eq. 5.5).
 
     The tool holds its orientation at the start; ``path(t)`` gives its position and velocity.
@@ -110,11 +125,12 @@ def plan_reference(path: PathFunction, kinematics: ServicerKinematics, start: np
             record[key].append(value)
         velocity = np.concatenate([kinematics.base_velocity_map @ rate, rate])
         q = pin.integrate(kinematics.model, q, sample_time * velocity)
+        yield
     return Reference(*(np.array(record[key]) for key in ("t", "q", "rate", "tool")))
 
 
 def joint_reference(kinematics: ServicerKinematics, start: np.ndarray, goal: np.ndarray, duration: float,
-                    sample_time: float) -> Reference:  # fmt: skip
+                    sample_time: float) -> Steps[Reference]:  # fmt: skip
     """A quintic from the start's joints to ``goal`` (eq. 5.55), the base integrated alongside."""
     quintic = Quintic.between(np.asarray(start[7:], float), np.asarray(goal, float), duration)
     q = np.array(start, dtype=float)
@@ -128,6 +144,7 @@ def joint_reference(kinematics: ServicerKinematics, start: np.ndarray, goal: np.
             record[key].append(np.copy(value))
         base_only = np.concatenate([kinematics.base_velocity_map @ rate, np.zeros(7)])  # the joints follow the quintic
         q[:7] = pin.integrate(kinematics.model, q, sample_time * base_only)[:7]
+        yield
     return Reference(*(np.array(record[key]) for key in ("t", "q", "rate", "tool")))
 
 
@@ -165,7 +182,7 @@ def _link_point(reference: Reference, kinematics: ServicerKinematics, k: int, jo
     return frame.translation + along * frame.rotation[:, 2], frame.rotation
 
 
-def place_obstacles(reference: Reference, kinematics: ServicerKinematics) -> list[Obstacle]:
+def place_obstacles(reference: Reference, kinematics: ServicerKinematics) -> Steps[list[Obstacle]]:
     """Two spheres and a cylinder on three links' swept paths (the module docstring says how)."""
     picks = [("sphere_A", "joint_7", 0.05, 0.04, (0.10, 0.45)), ("sphere_B", "joint_6", 0.04, 0.04, (0.55, 0.95)),
              ("cylinder_C", "joint_5", 0.10, 0.03, (0.55, 0.95))]  # fmt: skip
@@ -175,10 +192,10 @@ def place_obstacles(reference: Reference, kinematics: ServicerKinematics) -> lis
     obstacles: list[Obstacle] = []
     for name, joint, along, radius, (first, last) in picks:
         start_point, _ = _link_point(reference, kinematics, 0, joint, along)
-        moved = {
-            k: float(np.linalg.norm(_link_point(reference, kinematics, k, joint, along)[0] - start_point))
-            for k in range(int(first * steps), int(last * steps), 5)
-        }
+        moved = {}
+        for k in range(int(first * steps), int(last * steps), 5):
+            moved[k] = float(np.linalg.norm(_link_point(reference, kinematics, k, joint, along)[0] - start_point))
+            yield
         for k in sorted(moved, key=moved.get, reverse=True):
             point, frame_rotation = _link_point(reference, kinematics, k, joint, along)
             outward = frame_rotation[:, 0]  # beside the link, across its axis
@@ -191,21 +208,32 @@ def place_obstacles(reference: Reference, kinematics: ServicerKinematics) -> lis
                 candidate = Obstacle(name, coal.Cylinder(radius, 0.12), coal.Transform3s(rotation, centre))
             kinematics.update(reference.q[0])
             start.set_obstacles([candidate])
+            yield
             if start.control_points()[0].distance >= START_CLEARANCE:
                 obstacles.append(candidate)
                 break
     return obstacles
 
 
+def planning(name: str, kinematics: ServicerKinematics, start: np.ndarray, unfolded_pose: np.ndarray,
+             unfold_duration: float, sample_time: float) -> Steps[Manoeuvre]:  # fmt: skip
+    """The manoeuvre ``name`` from the configuration ``start``, stepwise; ValueError for an unknown name.
+
+    ``kinematics`` is the planner's own: every step moves it.
+    """
+    if name not in MANOEUVRES:
+        raise ValueError(f"no manoeuvre {name!r}; known: {', '.join(MANOEUVRES)}")
+    start = np.array(start, dtype=float)  # the caller's configuration moves on while this plans
+    if name == "unfold":
+        return Manoeuvre(name, (yield from joint_reference(kinematics, start, unfolded_pose, unfold_duration,
+                                                           sample_time)))  # fmt: skip
+    path = ring_path(kinematics, start) if name == "ring" else line_path(kinematics, start)
+    reference = yield from plan_reference(path, kinematics, start, PATH_DURATION, sample_time)
+    keep_out = (yield from place_obstacles(reference, kinematics)) if name == "ring" else []
+    return Manoeuvre(name, reference, keep_out)
+
+
 def plan(name: str, kinematics: ServicerKinematics, start: np.ndarray, unfolded_pose: np.ndarray,
          unfold_duration: float, sample_time: float) -> Manoeuvre:  # fmt: skip
-    """The manoeuvre ``name`` from the configuration ``start``; ValueError for an unknown name."""
-    if name == "unfold":
-        return Manoeuvre(name, joint_reference(kinematics, start, unfolded_pose, unfold_duration, sample_time))
-    if name == "ring":
-        reference = plan_reference(ring_path(kinematics, start), kinematics, start, PATH_DURATION, sample_time)
-        return Manoeuvre(name, reference, place_obstacles(reference, kinematics))
-    if name == "line":
-        return Manoeuvre(name, plan_reference(line_path(kinematics, start), kinematics, start, PATH_DURATION,
-                                              sample_time))  # fmt: skip
-    raise ValueError(f"no manoeuvre {name!r}; known: {', '.join(MANOEUVRES)}")
+    """The manoeuvre ``name`` from the configuration ``start``, at once; ValueError for an unknown name."""
+    return run_to_end(planning(name, kinematics, start, unfolded_pose, unfold_duration, sample_time))
