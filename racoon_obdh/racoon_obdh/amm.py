@@ -27,6 +27,7 @@ matches every state below it.
 from __future__ import annotations
 
 import enum
+from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -153,6 +154,9 @@ class Guards:
         return None
 
 
+HISTORY_KEPT = 256  # transitions the AMM remembers (the node publishes each one as it happens)
+
+
 @dataclass
 class MissionManager:
     """The AMM. ``command`` takes telecommands, ``event`` internal events, ``watch`` the guards."""
@@ -164,7 +168,9 @@ class MissionManager:
     resume_state: str | None = None
     grasp_failures: int = 0
     holding_target: bool = False
-    history: list[Transition] = field(default_factory=list)
+    # The latest transitions (a lab left running for days must not grow); transition_count counts all.
+    history: deque[Transition] = field(default_factory=lambda: deque(maxlen=HISTORY_KEPT))
+    transition_count: int = 0
 
     @property
     def phase(self) -> str:
@@ -250,6 +256,7 @@ class MissionManager:
         self.state = target
         transition = Transition(now, source, target, event, reason)
         self.history.append(transition)
+        self.transition_count += 1
         return transition
 
 

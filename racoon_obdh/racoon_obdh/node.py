@@ -102,7 +102,7 @@ def mission_status_msg(mission: amm.MissionManager, stamp: float) -> MissionStat
     msg.previous = "" if last is None else last.source
     msg.reason = "OBDH started" if last is None else last.reason
     msg.mode = int(mission.mode)
-    msg.transition_count = len(mission.history)
+    msg.transition_count = mission.transition_count
     msg.paused = mission.state == amm.PAUSED
     return msg
 
@@ -384,8 +384,9 @@ class ObdhNode(Node):
         """One MissionStatus per AMM transition not yet published."""
         mission = self.computer.mission
         first = self.published_transitions
-        self.published_transitions = len(mission.history)
-        for number, transition in enumerate(mission.history[first:], start=first + 1):
+        self.published_transitions = mission.transition_count
+        new = list(mission.history)[max(0, len(mission.history) - (mission.transition_count - first)) :]
+        for number, transition in enumerate(new, start=mission.transition_count - len(new) + 1):
             self.get_logger().info(
                 f"AMM {transition.source} → {transition.target} ({transition.event}): {transition.reason}"
             )

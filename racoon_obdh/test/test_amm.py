@@ -40,6 +40,16 @@ def test_soft_stop_pauses_in_place_and_resume_returns_there() -> None:
     assert manager.command("resume", now=25.0).transition.target == amm.CLOSE_IN
 
 
+def test_a_long_run_keeps_only_the_latest_transitions_and_counts_them_all() -> None:
+    manager = through_to_close_in()
+    for k in range(1000):
+        manager.command("soft_stop", now=21.0 + k)
+        manager.command("resume", now=21.5 + k)
+    assert manager.transition_count == 3 + 2000
+    assert len(manager.history) == amm.HISTORY_KEPT
+    assert manager.history[-1].target == amm.CLOSE_IN and manager.history[-1].time == 1020.5
+
+
 def test_hard_stop_ends_in_safe_hold_and_needs_a_new_start() -> None:
     manager = through_to_close_in()
     assert manager.command("hard_stop").transition.target == amm.SAFE_HOLD

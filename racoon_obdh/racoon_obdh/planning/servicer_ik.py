@@ -134,6 +134,4 @@ class ServicerIK:
 
 
 def sphere(name: str, centre: Sequence[float], radius: float) -> Obstacle:
-    import coal  # noqa: PLC0415
-
     return Obstacle(name, coal.Sphere(radius), coal.Transform3s(np.eye(3), np.asarray(centre, dtype=float)))
