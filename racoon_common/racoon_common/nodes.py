@@ -24,8 +24,10 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
     """Build the node on the ``segment``'s DDS domain (DESIGN §2) and spin it until Ctrl-C or shutdown.
 
     A ValueError or TypeError while building it (a bad parameter, a missing key file) ends the
-    process with ``EXIT_BAD_CONFIGURATION`` and the reason on stderr, never a traceback.
+    process with ``EXIT_BAD_CONFIGURATION`` and the reason on stderr, never a traceback. The heap's
+    mmap threshold is fixed first, so a node that runs for hours does not creep (``fix_mmap_threshold``).
     """
+    fix_mmap_threshold()
     rclpy.init(args=args, domain_id=segment_domain(segment))
     try:
         node = make_node()
