@@ -94,8 +94,13 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     assert console(processes, key, "status", "--wait", "align", timeout=120)[0] == 0
     code, output = console(processes, key, "mode", "manual")  # while the arm still aligns, well off the target
     assert code == 0, output
-    back = joystick(processes, {"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "zero"})
-    cut = joystick(processes, {"at": 1.5, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "silence"})
+    # Both strokes from one joystick: a fresh Joy participant's first second or more can be lost before the
+    # mcc's reader has matched it (a CI run saw 1.7 mm of a 1-s stroke), even once its writer has matched.
+    strokes = joystick(processes, {"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "zero"},
+                       {"at": 5.5, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "silence"})  # fmt: skip
+    starts = [k for k, e in enumerate(strokes) if e["event"] == "stroke_start"]
+    assert len(starts) == 2, strokes
+    back, cut = strokes[: starts[1]], strokes[starts[1] :]
     time.sleep(3.0)
     observer.stop()
     samples = [e for e in observer.events() if e["event"] == "sample"]
@@ -125,7 +130,6 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     last = next(e["sim_time"] for e in cut if e["event"] == "stroke_end")
     stopped = last + 0.5 + 0.27 + 0.8  # dead man, uplink, and the arm's own settling
     travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
-    # It moved (0.03 m/s for 1 s would be 30 mm; a CI run saw 6 mm: part of a fresh Joy publisher's stream
-    # is lost before the mcc matches it — open, issue 8 note), then the dead man stopped it (below).
+    # It moved (0.03 m/s for 1 s would be 30 mm), then the dead man stopped it (below).
     assert travel > 0.003, mcc.output[-3000:]
     assert speed_around(stopped) < 0.003
