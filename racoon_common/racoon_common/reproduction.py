@@ -7,19 +7,28 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 
-def output_folder(description: str, argv: Sequence[str] | None) -> Path:
-    """Parse ``--out DIR`` and create the folder."""
+def reproduction_arguments(
+    description: str, argv: Sequence[str] | None, configure: Callable[[argparse.ArgumentParser], None] | None = None
+) -> argparse.Namespace:
+    """Parse ``--out DIR`` (created) and whatever ``configure`` adds to the parser."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--out", type=Path, required=True, help="output folder (metrics.json and PNG figures)")
-    out = parser.parse_args(argv).out
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    if configure is not None:
+        configure(parser)
+    arguments = parser.parse_args(argv)
+    arguments.out.mkdir(parents=True, exist_ok=True)
+    return arguments
+
+
+def output_folder(description: str, argv: Sequence[str] | None) -> Path:
+    """Parse ``--out DIR`` and create the folder."""
+    return reproduction_arguments(description, argv).out
 
 
 def write_metrics(out: Path, metrics: dict[str, Any]) -> Path:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import coal
 import numpy as np
@@ -46,6 +47,38 @@ def test_control_points_of_a_link_above_a_face() -> None:
     assert two.point[0] == pytest.approx((0.06 * -0.2 + 0.05 * 0.2) / 0.11, abs=1e-6)
 
 
+def test_the_mpd_point_is_the_end_farthest_from_the_obstacle() -> None:
+    # A link leaving the top face over its edge (x = 0.5) while sinking: the end beyond the edge is
+    # lower along the face's normal but farther from the box, so it is Table 4.1's maximum.
+    obstacle = box((0.0, 0.0, 0.0), (1.0, 1.0, 0.2))
+    link = ca.Capsule(np.array([0.3, 0.0, 0.15]), np.array([0.7, 0.0, 0.12]), 0.01)
+    two = ca.control_point([link], obstacle, True, 0.3)
+    edge = np.array([0.5, 0.0, 0.1])
+    axis = (link.end - link.start) / np.linalg.norm(link.end - link.start)
+    foot = link.start + ((edge - link.start) @ axis) * axis  # the axis point nearest the edge
+    assert two.distance == pytest.approx(np.linalg.norm(foot - edge) - 0.01, abs=1e-6)
+    assert np.allclose(two.nearest, foot, atol=1e-6)
+    assert np.allclose(two.mpd, link.end)
+    assert two.mpd_distance == pytest.approx(math.hypot(0.2, 0.02) - 0.01, abs=1e-6)
+
+
+def test_every_link_inside_the_influence_distance_has_its_own_control_point() -> None:
+    obstacle = box((0.0, 0.0, 0.0), (1.0, 1.0, 0.2))  # top face at z = 0.1
+    links = [
+        ca.Capsule(np.array([-0.3, 0.0, 0.20]), np.array([-0.1, 0.0, 0.16]), 0.01),  # 0.05 at its lower end
+        ca.Capsule(np.array([-0.1, 0.0, 0.16]), np.array([0.1, 0.0, 0.17]), 0.01),  # 0.05 at its start too
+        ca.Capsule(np.array([0.1, 0.0, 0.17]), np.array([0.3, 0.0, 0.40]), 0.01),  # 0.06
+        ca.Capsule(np.array([0.3, 0.0, 0.40]), np.array([0.4, 0.0, 0.50]), 0.01),  # 0.29: outside d_if
+    ]
+    inside = ca.control_points_inside(links, obstacle, True, 0.1)
+    assert [p.link for p in inside] == [0, 1, 2]
+    assert [p.distance for p in inside] == pytest.approx([0.05, 0.05, 0.06], abs=1e-6)
+    assert ca.control_point(links, obstacle, True, 0.1).link in (0, 1)
+    for point in inside:  # each blends its own link's nearest and farthest points
+        link = links[point.link]
+        assert any(np.allclose(point.mpd, end) for end in (link.start, link.end))
+
+
 def test_the_escape_acts_in_the_null_space_of_the_primary_task() -> None:
     rng = np.random.default_rng(2)
     jacobian = rng.normal(size=(2, 6))
@@ -66,11 +99,22 @@ def test_the_escape_acts_in_the_null_space_of_the_primary_task() -> None:
 def test_the_10r_corridor(tmp_path) -> None:
     from racoon_obdh.planning.repro_collision_10r import main
 
-    assert main(["--out", str(tmp_path)]) == 0
+    assert main(["--out", str(tmp_path), "--layouts", "1"]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["none"]["min_distance"] < 0.0  # without avoidance the arm hits obstacle A
     for mode in ("one_point", "two_points"):
         assert metrics[mode]["min_distance"] >= metrics["d_uf"]
         assert metrics[mode]["task_error_difference_from_none_m"] < 1e-4  # avoidance in the null space
+    assert "fig_layouts.png" in metrics["figures"]
     for name in metrics["figures"]:
         assert (tmp_path / name).stat().st_size > 20_000
+    # The survey's layout collides without avoidance; its ratios are those of its runs.
+    (layout,) = json.loads((tmp_path / "layouts.json").read_text())
+    for policy in ("every_link", "closest_link"):
+        runs = layout[policy]
+        assert runs["ratio"] == pytest.approx(
+            runs["two_points"]["max_joint_velocity_step"] / runs["one_point"]["max_joint_velocity_step"]
+        )
+        assert metrics["survey"][policy]["median_two_over_one_max_joint_velocity_step"] == pytest.approx(runs["ratio"])
+    with pytest.raises(SystemExit):
+        main(["--out", str(tmp_path), "--layouts", "-1"])

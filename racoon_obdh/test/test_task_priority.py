@@ -83,6 +83,9 @@ def test_the_second_task_lives_in_the_first_tasks_null_space() -> None:
     assert np.allclose(jacobian @ both.joint_rate, position.rate)  # priority 1 exact with the second task
     assert np.allclose(jacobian @ alone.joint_rate, position.rate)
     assert ARM.orientation_jacobian(theta) @ both.joint_rate == pytest.approx([0.7])  # feasible here: exact too
+    # What the levels leave free: the primary task's null space alone, nothing once the 3R arm has both.
+    assert np.allclose(alone.null_space, tp.null_space_projector(jacobian), atol=1e-12)
+    assert np.allclose(both.null_space, 0.0, atol=1e-12)
     with pytest.raises(ValueError, match="unknown inverse kinematics method"):
         tp.prioritized_velocities(theta, [position], "newton")
 

@@ -3,17 +3,22 @@
 Control points come from coal: each link is a capsule, each obstacle a coal primitive. For a
 link and an obstacle, coal gives the nearest pair (P1 on the link, P1' on the obstacle) at
 distance d1, with the escape normal n1 = (P1 − P1')/‖P1 − P1'‖. The **maximum-projection-distance
-point** P2 is the end of the link's axis segment that lies farthest from the obstacle along n1,
-max_X n1ᵀ(X − P1') — the "other end" of the link facing the obstacle — with its own distance d2
-to the obstacle (coal, a sphere of the link's radius at P2). This replaces the segment–segment and
-segment–triangle Voronoi clipping of Table 4.1 on coal's primitives: when a link turns past an
-obstacle's face, its nearest point jumps from one end to the other (the obstacle is not strictly
-convex); P1 and P2 then swap roles, and the blend of eq. 4.32, symmetric in the two, moves the
-control point P0 continuously.
+point** P2 is the link's point farthest from the obstacle, with its distance d2. Table 4.1 finds
+it by clipping the link into the Voronoi regions of the obstacle's features and taking the
+largest of the per-region distances (``min_max``); distance to a convex obstacle is convex along
+a segment, so that maximum is at one of the link's ends, and here P2 is the end of the link's axis
+with the larger coal distance (a sphere of the link's radius at each end). This replaces Table
+4.1's segment–segment and segment–triangle clipping on coal's primitives. When a link turns past
+an obstacle's face its nearest point jumps from one end to the other (the obstacle is not
+strictly convex); P1 and P2 then swap roles, and the blend of eq. 4.32, symmetric in the two,
+moves the control point P0 continuously.
 
 Velocities (eq. 4.33–4.37): the primary task by J_e⁺ (weighted by α_e, which cancels it inside the
-unsafe distance), plus for each obstacle within the influence distance a one-dimensional escape in
-the null space of J_e along n0 = n1, weighted by α_d and w_i, with the escape rate α_c v_o.
+unsafe distance), plus for each control point within the influence distance a one-dimensional
+escape in the null space of J_e along n0 = n1, weighted by α_d and w_i, with the escape rate
+α_c v_o. The control points are either the closest link's for each obstacle (``control_point``)
+or one for every link inside the influence distance (``control_points_inside``: eq. 4.36–4.37
+summed over link–obstacle pairs, as §5.3.2 does for the NMPC's dampers).
 """
 
 from __future__ import annotations
@@ -97,8 +102,12 @@ class Capsule:
     radius: float
 
 
+_IDENTITY = np.eye(3)
+_REQUEST = coal.DistanceRequest()  # read-only, so shared; a DistanceResult is made per call
+
+
 def _transform(position: np.ndarray, rotation: np.ndarray | None = None) -> coal.Transform3s:
-    return coal.Transform3s(np.eye(3) if rotation is None else rotation, position)
+    return coal.Transform3s(_IDENTITY if rotation is None else rotation, position)
 
 
 def capsule_placement(link: Capsule) -> tuple[coal.Capsule, coal.Transform3s]:
@@ -124,23 +133,41 @@ def distance_pair(
     shape_a: coal.CollisionGeometry, placement_a: coal.Transform3s, obstacle: Obstacle
 ) -> tuple[float, np.ndarray, np.ndarray]:
     result = coal.DistanceResult()
-    coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, coal.DistanceRequest(), result)
+    coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, _REQUEST, result)
     return float(result.min_distance), np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+
+def distance_to(shape_a: coal.CollisionGeometry, placement_a: coal.Transform3s, obstacle: Obstacle) -> float:
+    """Only the distance (the nearest points are not copied out)."""
+    result = coal.DistanceResult()
+    return float(coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, _REQUEST, result))
+
+
+def _nearest_pairs(links: Sequence[Capsule], obstacle: Obstacle) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    return [distance_pair(*capsule_placement(link), obstacle) for link in links]
 
 
 def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float) -> ControlPoint:
     """The control point of the link closest to ``obstacle`` (one- or two-point method)."""
-    best: tuple[float, int, np.ndarray, np.ndarray] | None = None
-    for index, link in enumerate(links):
-        shape, placement = capsule_placement(link)
-        distance, on_link, on_obstacle = distance_pair(shape, placement, obstacle)
-        if best is None or distance < best[0]:
-            best = (distance, index, on_link, on_obstacle)
-    assert best is not None
-    distance, index, on_link, on_obstacle = best
-    return control_point_from_nearest(
-        links[index], index, obstacle, distance, on_link, on_obstacle, two_points, influence
-    )
+    pairs = _nearest_pairs(links, obstacle)
+    index = min(range(len(links)), key=lambda k: pairs[k][0])
+    return control_point_from_nearest(links[index], index, obstacle, *pairs[index], two_points, influence)
+
+
+def control_points_inside(
+    links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float
+) -> list[ControlPoint]:
+    """A control point for every link within the influence distance of ``obstacle`` (eq. 4.36 over pairs).
+
+    Links that lie along a face at nearly equal distances each keep their own point, so the
+    escape does not jump from link to link as the closest one changes.
+    """
+    pairs = _nearest_pairs(links, obstacle)
+    return [
+        control_point_from_nearest(link, index, obstacle, *pair, two_points, influence)
+        for index, (link, pair) in enumerate(zip(links, pairs, strict=True))
+        if pair[0] < influence
+    ]
 
 
 def control_point_from_nearest(
@@ -167,8 +194,11 @@ def control_point_from_nearest(
     nearest = link.start + s * axis
     if not two_points:
         return ControlPoint(index, nearest, normal, distance, nearest, None, None)
-    mpd = link.start if normal @ (link.start - on_obstacle) >= normal @ (link.end - on_obstacle) else link.end
-    mpd_distance, _, _ = distance_pair(coal.Sphere(link.radius), _transform(mpd), obstacle)
+    # P2: Table 4.1's maximum over the Voronoi-clipped pieces, which is the farther end of the axis.
+    end_sphere = coal.Sphere(link.radius)
+    start_distance = distance_to(end_sphere, _transform(link.start), obstacle)
+    end_distance = distance_to(end_sphere, _transform(link.end), obstacle)
+    mpd, mpd_distance = (link.start, start_distance) if start_distance >= end_distance else (link.end, end_distance)
     blended = blend_control_points(nearest, distance, mpd, mpd_distance, influence)
     return ControlPoint(index, blended, normal, distance, nearest, mpd.copy(), mpd_distance)
 
@@ -180,22 +210,25 @@ def avoidance_velocities(
     points: Sequence[ControlPoint],
     p: AvoidanceParameters,
     primary_rate: np.ndarray | None = None,
+    null_space: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eq. 4.36–4.37: θ̇ = α_e J_e⁺ ẋ_e + Σ_i w_i α_di (J_di N_e)⁺ (α_ci v_o − J_di θ̇_e).
 
     ``point_jacobians[i]`` is the positional Jacobian of ``points[i].point`` on its link;
     J_di = n_iᵀ J_Pi, N_e = E − J_e⁺J_e. θ̇_e is the primary motion actually commanded
     (α_e J_e⁺ ẋ_e); the thesis writes J_di J_e⁺ ẋ_d, its feed-forward part. ``primary_rate``
-    replaces J_e⁺ ẋ_e by a joint rate already solved for the primary task (for example by STR).
+    replaces J_e⁺ ẋ_e by a joint rate already solved for the primary task (for example by STR), and
+    ``null_space`` N_e when that solver has it (both skip an SVD of J_e).
     """
-    inverse = pseudo_inverse(end_effector_jacobian)
-    n = end_effector_jacobian.shape[1]
-    null_space = np.eye(n) - inverse @ end_effector_jacobian
+    if primary_rate is None or null_space is None:
+        inverse = pseudo_inverse(end_effector_jacobian)
+        null_space = np.eye(end_effector_jacobian.shape[1]) - inverse @ end_effector_jacobian
+        if primary_rate is None:
+            primary_rate = inverse @ end_effector_rate
     active = [(point, jacobian) for point, jacobian in zip(points, point_jacobians, strict=True)
               if point.distance < p.influence]  # fmt: skip
     closest = min((point.distance for point, _ in active), default=math.inf)
-    solved = inverse @ end_effector_rate if primary_rate is None else primary_rate
-    primary = alpha_e(closest, p) * solved
+    primary = alpha_e(closest, p) * primary_rate
     rate = primary.copy()
     total = sum(p.influence - point.distance for point, _ in active)
     for point, jacobian in active:

@@ -127,7 +127,7 @@ class ServicerIK:
                 kinematics.point_jacobian(self.link_objects[p.link].parentJoint, p.point) for p in points
             ]
             joint_rate = avoidance_velocities(
-                jacobian, tool_rate, point_jacobians, points, self.avoidance, primary_rate=solution.joint_rate
+                jacobian, tool_rate, point_jacobians, points, self.avoidance, solution.joint_rate, solution.null_space
             )
         level = solution.levels[0]
         return IKResult(joint_rate, level.sigma_min, level.reconstructed, tuple(points))

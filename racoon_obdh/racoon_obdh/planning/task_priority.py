@@ -11,7 +11,8 @@ The orientation of u_m. SVD returns the minor left-singular vector up to its sig
 to know which way along u_m leads out of the singularity (eq. 4.12–4.14 push along +u_m and
 only reshape a task with ẋ·u_m ≤ 0). Here u_m is signed so that moving along it increases σ_m:
 the joint motion realising ẋ = u_m is θ̇ = v_m/σ_m, and dσ_m/dθ along v_m equals
-u_mᵀ (dJ/dθ · v_m) v_m, evaluated by a central difference of the task Jacobian along v_m.
+u_mᵀ (dJ/dθ · v_m) v_m, evaluated by a forward difference of the task Jacobian along v_m (only
+its sign is used, and one look-ahead Jacobian costs a whole kinematics update on the servicer).
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ def oriented_minor_direction(
 
     ``jacobian_along(h)`` is the (projected) task Jacobian at θ + h·v_m.
     """
-    derivative = (jacobian_along(step) - jacobian_along(-step)) / (2.0 * step)
+    derivative = (jacobian_along(step) - jacobian_along(0.0)) / step
     growth = float(u_min @ derivative @ v_min)
     return u_min if growth >= 0.0 else -u_min
 
@@ -128,6 +129,7 @@ class LevelReport:
 class Solution:
     joint_rate: np.ndarray
     levels: list[LevelReport] = field(default_factory=list)
+    null_space: np.ndarray | None = None  # J*_{n+1}: the projector onto what every level leaves free
 
 
 def projected_jacobian(theta: np.ndarray, tasks: Sequence[Task]) -> np.ndarray:
@@ -186,7 +188,6 @@ def prioritized_velocities(
                 reconstructed = True
         level_rate = inverse @ rate
         joint_rate = joint_rate + level_rate
-        if level + 1 < len(tasks):
-            projector = projector - plain_inverse @ projected
+        projector = projector - plain_inverse @ projected
         levels.append(LevelReport(sigma_min, reconstructed))
-    return Solution(joint_rate, levels)
+    return Solution(joint_rate, levels, projector)
