@@ -5,8 +5,11 @@
    QP, against the thesis's 10 ms control period (goal: median ≤ 0.5 ms, p99 ≤ 2 ms).
 2. The QPs of that run (every constraint set as hard, the feasible ones whose unconstrained optimum
    violates a constraint — the others need no solver) solved again by
-   ProxQP, Hildreth's procedure and OSQP, each at a tolerance giving a KKT residual ≤ 1e-6: time per
-   QP as ratios against ProxQP (goal: ProxQP ≥ 100x faster than Hildreth).
+   ProxQP as the NMPC runs it (inside ``WorkingSet``, the constraint screening), ProxQP on every
+   row, Hildreth's procedure as the thesis runs it (every row) and inside ``WorkingSet``, and OSQP;
+   each at a tolerance giving a KKT residual ≤ 1e-6 (their times hardly depend on it: ProxQP takes
+   the same from 1e-5 to 1e-9). Time per QP as ratios against the NMPC's ProxQP (goal: ≥ 100x
+   faster than Hildreth).
 
 Writes ``bench/results/nmpc.json``.
 """
@@ -27,7 +30,7 @@ from scipy import sparse
 
 from racoon_obdh.control import qp as qp_module
 from racoon_obdh.control import repro_tracking as ring
-from racoon_obdh.control.qp import HildrethSolver, ProxQPSolver, kkt_residual
+from racoon_obdh.control.qp import HildrethSolver, ProxQPSolver, WorkingSet, kkt_residual
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 
@@ -76,21 +79,27 @@ def osqp_solve(p, q, g, upper, eps: float) -> tuple[np.ndarray, np.ndarray]:  # 
     return np.array(result.x), np.maximum(np.array(result.y), 0.0)
 
 
+SOLVERS = {
+    "proxqp": lambda: WorkingSet(ProxQPSolver(eps_abs=1e-9)),  # as the NMPC runs it
+    "proxqp_every_row": lambda: ProxQPSolver(eps_abs=1e-9),
+    "hildreth": lambda: HildrethSolver(tolerance=1e-12, max_iter=200_000),  # the thesis's procedure
+    "hildreth_working_set": lambda: WorkingSet(HildrethSolver(tolerance=1e-12, max_iter=200_000)),
+}
+
+
 def time_solver(name: str, problems: list[tuple[np.ndarray, ...]]) -> dict[str, float]:
     samples, residuals, solutions = [], [], []
     for p, q, g, upper in problems:
         start = time.perf_counter()
-        if name == "proxqp":
-            outcome = ProxQPSolver(eps_abs=1e-9).solve(p, q, g, upper)
-            x, multipliers = outcome.solution, outcome.multipliers
-        elif name == "hildreth":
-            outcome = HildrethSolver(tolerance=1e-12, max_iter=200_000).solve(p, q, g, upper)
+        if name == "osqp":
+            x, multipliers = osqp_solve(p, q, g, upper, 1e-9)
+        else:
+            solver = SOLVERS[name]()
+            outcome = solver.solve(p, q, g, upper)
             x, multipliers = (
                 outcome.solution,
                 outcome.multipliers if outcome.multipliers is not None else np.zeros(len(upper)),
             )
-        else:
-            x, multipliers = osqp_solve(p, q, g, upper, 1e-9)
         samples.append((time.perf_counter() - start) * 1000)
         residuals.append(kkt_residual(p, q, g, upper, x, multipliers))
         solutions.append(x)
@@ -112,11 +121,12 @@ def main() -> int:
     rows = max(c[2].shape[0] for c in chosen)
     print(f"re-solving {len(chosen)} recorded QPs ({chosen[0][0].shape[0]} variables, up to {rows} constraints) "
           "with ProxQP, Hildreth and OSQP ...", flush=True)  # fmt: skip
-    solvers = {name: time_solver(name, chosen) for name in ("proxqp", "hildreth", "osqp")}
+    solvers = {name: time_solver(name, chosen) for name in (*SOLVERS, "osqp")}
     reference = solvers["proxqp"]["solutions"]
     agreement = {
         name: float(max(np.abs(a - b).max() for a, b in zip(reference, solvers[name]["solutions"], strict=True)))
-        for name in ("hildreth", "osqp")
+        for name in solvers
+        if name != "proxqp"
     }
     for value in solvers.values():
         value.pop("solutions")
@@ -138,6 +148,9 @@ def main() -> int:
         "qp_solvers": solvers,
         "hildreth_over_proxqp": solvers["hildreth"]["median_ms"] / solvers["proxqp"]["median_ms"],
         "osqp_over_proxqp": solvers["osqp"]["median_ms"] / solvers["proxqp"]["median_ms"],
+        "proxqp_every_row_over_proxqp": solvers["proxqp_every_row"]["median_ms"] / solvers["proxqp"]["median_ms"],
+        "hildreth_working_set_over_proxqp": solvers["hildreth_working_set"]["median_ms"]
+        / solvers["proxqp"]["median_ms"],
         "max_solution_difference_from_proxqp": agreement,
         "qps_compared": len(chosen),
         "qps_recorded": len(problems),
@@ -150,11 +163,13 @@ def main() -> int:
     for key, value in results["breakdown_median_ms"].items():
         print(f"  {key:12s} {value:6.3f} ms")
     for name, value in solvers.items():
-        print(f"  {name:9s} median {value['median_ms']:.3f} ms, p99 {value['p99_ms']:.3f} ms, max KKT residual "
+        print(f"  {name:20s} median {value['median_ms']:.3f} ms, p99 {value['p99_ms']:.3f} ms, max KKT residual "
               f"{value['max_kkt_residual']:.1e}")  # fmt: skip
     spread = max(agreement.values())
-    print(f"  Hildreth / ProxQP = {results['hildreth_over_proxqp']:.1f}x (goal ≥ 100x), OSQP / ProxQP = "
-          f"{results['osqp_over_proxqp']:.1f}x; solutions within {spread:.1e} of ProxQP's")  # fmt: skip
+    print(f"  Hildreth / ProxQP = {results['hildreth_over_proxqp']:.1f}x (goal ≥ 100x; both in WorkingSet: "
+          f"{results['hildreth_working_set_over_proxqp']:.1f}x), ProxQP on every row / in WorkingSet = "
+          f"{results['proxqp_every_row_over_proxqp']:.1f}x, OSQP / ProxQP = {results['osqp_over_proxqp']:.1f}x; "
+          f"solutions within {spread:.1e} of ProxQP's")  # fmt: skip
     print(f"wrote {RESULTS}")
     return 0
 

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, kkt_residual, solve_prioritized
+from racoon_obdh.control.qp import (
+    ConstraintSet,
+    HildrethSolver,
+    ProxQPSolver,
+    SolveOutcome,
+    WorkingSet,
+    kkt_residual,
+    solve_prioritized,
+)
 
 
 def random_problem(rng: np.random.Generator, n: int = 10, m: int = 15, feasible: bool = True):
@@ -28,6 +36,43 @@ def test_proxqp_and_hildreth_agree_and_proxqp_meets_kkt() -> None:
         assert kkt_residual(p, q, g, upper, a.solution, a.multipliers) <= 1e-6
 
 
+class RowCounting(ProxQPSolver):
+    """ProxQP that remembers how many rows each solve was given."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[int] = []
+
+    def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
+        self.rows.append(g.shape[0])
+        return super().solve(p, q, g, upper)
+
+
+def test_the_working_set_gives_the_whole_problems_solution_from_fewer_rows() -> None:
+    rng = np.random.default_rng(3)
+    never_all = 0
+    for _ in range(50):
+        p, q, g, upper = random_problem(rng, 10, 200)
+        inner = RowCounting()
+        screened = WorkingSet(inner).solve(p, q, g, upper)
+        whole = ProxQPSolver().solve(p, q, g, upper)
+        assert screened.feasible and whole.feasible
+        assert np.abs(screened.solution - whole.solution).max() <= 1e-6
+        assert kkt_residual(p, q, g, upper, screened.solution, screened.multipliers) <= 1e-6  # of all 200 rows
+        assert screened.multipliers.shape == (200,)
+        assert inner.rows[0] < 200  # it starts from the rows the unconstrained optimum violates
+        never_all += max(inner.rows) < 200  # (ProxQP's infeasibility test misfired on a subset once here)
+    assert never_all >= 45
+    infeasible = 0
+    for _ in range(50):
+        p, q, g, upper = random_problem(rng, 3, 40, feasible=False)
+        whole = ProxQPSolver().solve(p, q, g, upper)
+        screened = WorkingSet(ProxQPSolver()).solve(p, q, g, upper)
+        assert screened.feasible == whole.feasible
+        infeasible += not whole.feasible
+    assert infeasible > 10
+
+
 def test_the_unconstrained_optimum_is_kept_when_it_is_feasible() -> None:
     p, q = np.eye(2), np.array([1.0, -1.0])
     outcome = HildrethSolver().solve(p, q, np.array([[1.0, 0.0]]), np.array([10.0]))
@@ -39,7 +84,11 @@ def box(n: int, bound: float) -> ConstraintSet:
     return ConstraintSet("torque", rows, np.full(2 * n, bound), True, current_step=np.ones(2 * n, dtype=bool))
 
 
-@pytest.mark.parametrize("solver", [ProxQPSolver(), HildrethSolver()], ids=["proxqp", "hildreth"])
+@pytest.mark.parametrize(
+    "solver",
+    [ProxQPSolver(), HildrethSolver(), WorkingSet(ProxQPSolver()), WorkingSet(HildrethSolver())],
+    ids=["proxqp", "hildreth", "proxqp_working_set", "hildreth_working_set"],
+)
 def test_conflicting_soft_sets_relax_the_lower_priority(solver) -> None:
     p, q = np.eye(3), np.zeros(3)
     first = ConstraintSet("joint_limits", np.array([[1.0, 0.0, 0.0]]), np.array([-0.5]), False, priority=1)

@@ -18,7 +18,7 @@ import pinocchio as pin
 from racoon_obdh.control import constraints
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.prediction import Prediction
-from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, solve_prioritized
+from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, WorkingSet, solve_prioritized
 
 
 @dataclass
@@ -49,6 +49,7 @@ class NMPCConfig:
     input_weight: float = 0.05
     torque_form: str = "exact"  # "exact" (τ limits as rows in ΔU) or "box" (eq. 5.30–5.36)
     solver: str = "proxqp"  # "proxqp" or "hildreth"
+    working_set: bool = True  # screen the QP's rows (qp.WorkingSet): the same solution, faster
     joint_limits: bool = True
 
 
@@ -77,7 +78,8 @@ class NMPC:
         self.input_weight = c.input_weight * np.eye(self.n)
         self.torque_limit = torque_limit
         self.position_lower, self.position_upper, self.rate_limit = position_lower, position_upper, rate_limit
-        self.solver = ProxQPSolver() if c.solver == "proxqp" else HildrethSolver()
+        solver = ProxQPSolver() if c.solver == "proxqp" else HildrethSolver()
+        self.solver = WorkingSet(solver) if c.working_set else solver
         # Θ, Q and T do not change: the Hessian and the gradient map are computed once.
         self.hessian, self.gradient_map = self.prediction.cost_matrices(self.output_weight, self.input_weight)
         self.last_input = np.zeros(self.n)
