@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -29,6 +30,12 @@ def lab_run(processes: ProcessGroup, run: Path, *overrides: str) -> tuple[Manage
     return lab, json.loads((run / "pids.json").read_text())
 
 
+def simulated_time(line: str) -> float:
+    """The simulated time of a ``[lab] t=  4.03 s  …`` progress line, −1 for any other line."""
+    match = re.match(r"\[lab\] t=\s*([0-9.]+) s\s", line)
+    return float(match.group(1)) if match else -1.0
+
+
 def ticks(bag: Path, topic: str) -> list[int]:
     """The control periods (stamp / 10 ms) of a topic's messages in the bag, sorted, each once."""
     return sorted({round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100)
@@ -45,7 +52,9 @@ def assert_unbroken(periods: list[int], until: int) -> None:
 def test_a_dead_dynamics_stops_the_obdh_commanding_and_it_says_so(processes: ProcessGroup, tmp_path: Path) -> None:
     run = tmp_path / "run"
     lab, pids = lab_run(processes, run)
-    time.sleep(5.0)  # into the mission (it completes about 15 s after the release)
+    # Into the mission (it completes about 15 s after the release), by simulated time: a slow
+    # machine's lockstep may be far behind the wall clock.
+    lab.wait_for(lambda line: simulated_time(line) >= 3.5, 120)
     os.kill(pids["dynamics"], signal.SIGKILL)
     assert lab.wait(60) == 1, lab.output
     summary = json.loads((run / "summary.json").read_text())

@@ -4,17 +4,21 @@ long-running node keeps its heap from creeping (``fix_mmap_threshold``)."""
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 
 def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5.0) -> int | None:
     """SIGINT to the group led by ``popen`` (started with ``start_new_session``), SIGKILL after ``timeout_s``.
 
+    Whatever is left in the group once the leader has ended (helpers that outlive it, such as
+    Chromium's renderers) gets SIGKILL too, and is waited for up to ``kill_wait_s``.
     Returns the exit code (negative: the signal that ended it), None if it could not be reaped.
     """
     if popen.poll() is None:
@@ -28,7 +32,25 @@ def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5
                 break
             except subprocess.TimeoutExpired:
                 continue
+    deadline = time.monotonic() + kill_wait_s
+    while time.monotonic() < deadline and _group_alive(popen.pid):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(popen.pid, signal.SIGKILL)
+        time.sleep(0.02)
     return popen.returncode
+
+
+def _group_alive(group: int) -> bool:
+    """Whether a process of ``group`` still runs. Zombies do not count: where PID 1 does not reap
+    orphans (this machine's init does not), a dead helper stays a zombie that signals cannot end."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # gone meanwhile
+        if int(fields[2]) == group and fields[0] not in ("Z", "X"):
+            return True
+    return False
 
 
 def cpu_seconds(pid: int) -> float | None:

@@ -5,8 +5,11 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
+
+from racoon_common.processes import stop_group
 
 # A child process (a fresh heap): a mapped block freed (glibc then raises its threshold), then 30 MB of
 # 200-KB temporaries, each followed by a small block that outlives it, as the OBDH's period does.
@@ -40,3 +43,33 @@ def test_freed_temporaries_leave_the_process_with_the_threshold_fixed() -> None:
     if retained_bytes("dynamic") < 10_000_000:
         pytest.skip("this C library does not keep freed temporaries behind a live small block")
     assert retained_bytes("fixed") < 2_000_000
+
+
+# A leader that ends at SIGINT, and a helper it started that ignores SIGINT and outlives it (as
+# Chromium's renderers do): the helper prints its pid, the leader then waits.
+LEADER = textwrap.dedent("""
+    import subprocess, sys, time
+    helper = subprocess.Popen([sys.executable, "-c",
+        "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); print('up', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True)
+    helper.stdout.readline()
+    print(helper.pid, flush=True)
+    time.sleep(60)
+""")
+
+
+def test_stopping_a_group_ends_the_helpers_that_outlive_its_leader() -> None:
+    leader = subprocess.Popen([sys.executable, "-c", LEADER], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                              text=True, start_new_session=True)  # fmt: skip
+    helper = int(leader.stdout.readline())
+    assert stop_group(leader, 5.0) is not None
+    assert not running(helper)
+    assert stop_group(leader, 5.0) == leader.returncode  # stopping it again is harmless
+
+
+def running(pid: int) -> bool:
+    """Alive and not a zombie (nobody may reap an orphan here)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False

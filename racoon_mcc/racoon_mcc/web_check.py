@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from racoon_common.processes import stop_group
+
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 EXIT_NOT_SHOWN, EXIT_NO_BROWSER = 1, 2
 
@@ -61,11 +63,15 @@ def screenshot(browser: str, url: str, out: Path, wait_s: float, size: tuple[int
     from websockets.sync.client import connect  # noqa: PLC0415 (only this command needs it)
 
     port = free_port()
-    with tempfile.TemporaryDirectory(prefix="racoon-chromium-") as profile:
+    # Chromium's helpers (renderer, GPU, crash handler) can outlive its main process for a moment and
+    # still write the profile: it runs in a process group of its own, and the whole group is ended.
+    with tempfile.TemporaryDirectory(prefix="racoon-chromium-", ignore_cleanup_errors=True) as profile:
         command = [browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                    f"--window-size={size[0]},{size[1]}", f"--remote-debugging-port={port}",
                    f"--user-data-dir={profile}", url]  # fmt: skip
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = subprocess.Popen(
+            command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
         try:
             page = _page_socket(port, deadline=time.monotonic() + 30.0)
             time.sleep(wait_s)
@@ -78,8 +84,7 @@ def screenshot(browser: str, url: str, out: Path, wait_s: float, size: tuple[int
             out.parent.mkdir(parents=True, exist_ok=True)
             out.write_bytes(base64.b64decode(reply["result"]["data"]))
         finally:
-            process.terminate()
-            process.wait(timeout=10)
+            stop_group(process, 10.0)
 
 
 def _page_socket(port: int, deadline: float) -> str:
