@@ -53,6 +53,11 @@ def recorded_flight(processes: ProcessGroup, tmp_path: Path, until: str) -> tupl
     return bag, recorder
 
 
+def clock_stamps(bag: Path) -> list[float]:
+    """The space clock's stamps in the bag, as far as it is on disk."""
+    return [m.clock.sec + 1e-9 * m.clock.nanosec for _, _, m in read_messages(bag, ["/space/clock"])]
+
+
 def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes: ProcessGroup, tmp_path: Path) -> None:
     bag, recorder = recorded_flight(processes, tmp_path, "state:align")
     time.sleep(1.0)
@@ -79,10 +84,16 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
 
 def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(processes: ProcessGroup, tmp_path: Path) -> None:
     bag, recorder = recorded_flight(processes, tmp_path, "state:approach")
-    time.sleep(3.0)  # a few flushes (one per second)
+    # A few flushes (one a second) onto the disk; counted, not timed: a loaded machine's recorder lags
+    # (a CI run had flushed 0.47 simulated seconds 3 s after the approach).
+    flushed: list[float] = []
+    deadline = time.monotonic() + 60.0
+    while len(flushed) <= 100 and time.monotonic() < deadline:
+        time.sleep(1.0)
+        flushed = clock_stamps(bag)
     recorder.popen.send_signal(signal.SIGKILL)
     recorder.wait(10)
     assert not (bag / "metadata.yaml").exists()  # killed: rosbags never closed it
-    clock = [m.clock.sec + 1e-9 * m.clock.nanosec for _, _, m in read_messages(bag, ["/space/clock"])]
-    assert len(clock) > 100 and clock == sorted(clock)
+    clock = clock_stamps(bag)
+    assert len(clock) > 100 and clock[: len(flushed)] == flushed and clock == sorted(clock)
     assert any(m.phase == "robotic_operations" for _, _, m in read_messages(bag, ["/space/obdh/mission_status"]))
