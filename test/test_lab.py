@@ -47,6 +47,7 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
     assert summary["nmpc_solve_ms"]["median"] > 0 and summary["real_time_factor"] > 0.3
     assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
+    assert [(t["command"], t["status"]) for t in summary["telecommands"]] == [("start", 0)]  # ACCEPTED
     assert (run / "phases.png").stat().st_size > 10_000
     # The bag decodes with mcap_ros2, both domains in it; the .rrd holds the mission's events.
     states = [m.phase for _, _, m in read_messages(Path(summary["bag"]), ["/space/obdh/mission_status"])]
@@ -145,6 +146,21 @@ def test_sigint_stops_the_lab_and_leaves_no_process_behind(processes: ProcessGro
     summary = json.loads((run / "summary.json").read_text())
     assert summary["interrupted"] == "stopped by SIGINT" and not summary["success"]
     assert any(True for _ in read_messages(run / "bag", ["/space/clock"]))  # the recorder closed its bag
+
+
+def test_a_script_telecommand_the_link_never_delivers_ends_the_run_with_the_reason(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    lost = ("relay.uplink.loss.model=independent", "relay.uplink.loss.probability=1.0", "relay.uplink.max_attempts=1")
+    lab = processes.racoon("lab", "capture", "--out", str(run), *(a for s in lost for a in ("--set", s)))
+    assert lab.wait(120) == 1, lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    (start,) = summary["telecommands"]
+    assert start["command"] == "start" and start["status"] == 7 and start["transmissions"] == 3  # NACK_LINK
+    assert summary["failure"].startswith("a script telecommand failed: telecommand 1 'start': NACK_LINK (relay)")
+    assert summary["simulated_s"] < 10.0  # ended at the last nack, not at the scenario's 60 s
+    assert "sent again (3 of 3)" in lab.output
 
 
 def test_a_dead_obdh_ends_the_run_as_a_failure_and_the_dynamics_goes_safe(processes: ProcessGroup,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from racoon_common.telecommand_auth import write_key
+from racoon_relay.link import ChannelConfig, Link, LinkConfig, LossConfig
 from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
 
 pytestmark = pytest.mark.system
@@ -61,6 +62,39 @@ def test_console_usage_errors_are_clear(processes: ProcessGroup, tmp_path: Path)
     assert code == 2 and "exceeds the manual-mode limit" in output
     code, output = console(processes, key, "start", timeout=2)  # no relay, no clock
     assert code == 3 and "no /clock on the ground domain" in output
+
+
+def seed_losing_the_first_uplink_frame_only(probability: float) -> int:
+    """A relay seed whose loss model drops the first telecommand's one attempt and passes the second's,
+    found with the relay's own link model."""
+    for seed in range(1000):
+        link = Link(LinkConfig(seed=seed, uplink=ChannelConfig(loss=LossConfig("independent", probability),
+                                                               max_attempts=1)))  # fmt: skip
+        fates = []
+        for frame in ("first", "copy"):
+            link.uplink.offer(frame, 100, "telecommand", 0.0)
+            _, refused = link.uplink.advance(0.0)
+            fates.append(bool(refused))
+        if fates == [True, False]:
+            return seed
+    raise AssertionError("no seed in 0..999 loses only the first frame")
+
+
+def test_a_telecommand_lost_on_the_uplink_is_sent_again_and_executed_once(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    key = tmp_path / "telecommand.key"
+    write_key(key)
+    start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",))
+    seed = seed_losing_the_first_uplink_frame_only(0.5)
+    relay = start_relay(processes, "uplink.loss.model:=independent", "uplink.loss.probability:=0.5",
+                        "uplink.max_attempts:=1", f"seed:={seed}")  # fmt: skip
+    wait_for_uplink(relay)
+    code, output = console(processes, key, "start")
+    assert code == 0, output
+    assert "sent again (2 of 3)" in output and "'start': ACCEPTED (obdh)" in output, output
+    assert "phase: robotic_operations.approach" in output
+    relay.wait_for(lambda line: "telecommand 1 'start' not delivered: lost on the uplink 1 times" in line, 5)
 
 
 def joystick(processes: ProcessGroup, *strokes: dict) -> list[dict]:

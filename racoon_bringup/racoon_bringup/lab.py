@@ -56,9 +56,10 @@ from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
 from racoon_common.telecommand_auth import write_key
-from racoon_mcc.console import Console, describe_ack
+from racoon_mcc.console import Console
 from racoon_mcc.dashboard import recording_files
 from racoon_mcc.messages import telecommand_msg
+from racoon_mcc.verification import Outcome, Verification
 from racoon_mcc.web_check import find_browser, free_port, scene_pixels, screenshot, viewer_url
 from racoon_msgs.msg import MissionStatus, Telecommand, TelecommandAck
 
@@ -194,7 +195,8 @@ class Operator:
     agent: SpaceAgent | None = None  # started with the nodes
     state: str = ""
     clock: float | None = None
-    acks: list[dict[str, Any]] = field(default_factory=list)
+    verification: Verification = field(default_factory=Verification)
+    outcomes: list[Outcome] = field(default_factory=list)  # each telecommand's end: answered, or given up
     transitions: list[dict[str, Any]] = field(default_factory=list)
 
     def open(self, hosts: Hosts | None = None) -> None:
@@ -251,9 +253,10 @@ class Operator:
 
     def _on_ack(self, msg: TelecommandAck) -> None:
         with self.lock:
-            self.acks.append({"sequence": msg.sequence, "command": msg.command, "status": msg.status,
-                              "text": describe_ack(msg.sequence, msg.command, msg.status, msg.reason, msg.origin),
-                              "t": seconds_of(msg.header.stamp)})  # fmt: skip
+            outcome = self.verification.answer(msg.sequence, msg.command, msg.status, msg.reason, msg.origin,
+                                               self.clock or 0.0)  # fmt: skip
+            if outcome is not None:
+                self.outcomes.append(outcome)
 
     def matched(self, expectation: Expectation) -> bool:
         if expectation.segment == "space":
@@ -279,9 +282,33 @@ class Operator:
         return self.agent.release()
 
     def send(self, command: str, arguments: list[str]) -> int:
-        signed = self.console.telecommand(command, arguments, self.clock or 0.0)
+        now = self.clock or 0.0
+        signed = self.console.telecommand(command, arguments, now)
+        with self.lock:
+            self.verification.sent(signed, now)
         self.telecommands.publish(telecommand_msg(self.console, signed))
         return signed.sequence
+
+    def retransmit(self) -> list[str]:
+        """Send again what is unanswered (racoon_mcc.verification); a line for each, saying why."""
+        verification = self.verification
+        with self.lock:
+            again, given_up = verification.due(self.clock or 0.0)
+            self.outcomes.extend(given_up)
+            lines = [verification.resent(signed) for signed in again]
+        for signed in again:
+            self.telecommands.publish(telecommand_msg(self.console, signed))
+        return lines
+
+    def telecommand_log(self) -> list[dict[str, Any]]:
+        """Every telecommand the lab sent: how it ended, or that its answer was still awaited."""
+        with self.lock:
+            entries = [o.as_dict() for o in self.outcomes] + [p.as_dict() for p in self.verification.pending.values()]
+        return sorted(entries, key=lambda entry: entry["sequence"])
+
+    def outcome(self, sequence: int) -> Outcome | None:
+        with self.lock:
+            return next((o for o in self.outcomes if o.sequence == sequence), None)
 
     def stick(self, axes: Sequence[float]) -> None:
         self.joy.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
@@ -330,6 +357,7 @@ class Lab:
         self.events: list[str] = []
         self.cpu_percent: dict[str, float] = {}
         self.manual_sequence: int | None = None  # the set_mode telecommand the Joy strokes wait for
+        self.outcomes_seen = 0  # the operator's telecommand outcomes reported so far
 
     # --- processes -----------------------------------------------------------------------------------------
     def _plan(self, key: Path) -> list[LabProcess]:
@@ -505,6 +533,7 @@ class Lab:
             if self._finished(play, t, state, transitions, time.monotonic() - started):
                 return
             self._send_due_steps(operator, play, t, state, transitions)
+            self._verify(operator, t)
             waiting_for_manual = play.strokes and play.joy_origin is None and self.manual_sequence is not None
             if waiting_for_manual and not self._manual_mode_acknowledged(operator, play, t):
                 return
@@ -545,14 +574,25 @@ class Lab:
             if step["command"] == "set_mode" and play.strokes:
                 self.manual_sequence = sequence  # the strokes start once this is acknowledged
 
+    def _verify(self, operator: Operator, t: float) -> None:
+        """Send again what went unanswered; a script telecommand refused or never answered fails the run."""
+        for line in operator.retransmit():
+            self.say(f"t={t:.2f} s: {line}")
+        with operator.lock:
+            new = operator.outcomes[self.outcomes_seen :]
+            self.outcomes_seen = len(operator.outcomes)
+        for outcome in new:
+            self.say(f"t={t:.2f} s: {outcome.text}")
+            if not (outcome.accepted or outcome.replay_of_lost_answer) and self.failure is None:
+                self.failure = f"a script telecommand failed: {outcome.text}"
+
     def _manual_mode_acknowledged(self, operator: Operator, play: Playback, t: float) -> bool:
         """Start the Joy strokes' clock at the manual-mode ack; False (a failure) if it was refused."""
-        with operator.lock:
-            ack = next((a for a in operator.acks if a["sequence"] == self.manual_sequence), None)
-        if ack is None:
+        outcome = operator.outcome(self.manual_sequence) if self.manual_sequence is not None else None
+        if outcome is None:
             return True
-        if ack["status"] != TelecommandAck.ACCEPTED:
-            self.failure = f"manual mode refused: {ack['text']}"
+        if not (outcome.accepted or outcome.replay_of_lost_answer):
+            self.failure = f"manual mode refused: {outcome.text}"
             return False
         play.joy_origin = t
         return True
@@ -598,7 +638,7 @@ class Lab:
         summary.update({
             "success": self.failure is None and self.stop_requested is None and all(c["ok"] for c in checks),
             "checks": checks, "failure": self.failure, "interrupted": self.stop_requested,
-            "telecommands": operator.acks, "wall_s": wall_s, "cpu_percent": self.cpu_percent,
+            "telecommands": operator.telecommand_log(), "wall_s": wall_s, "cpu_percent": self.cpu_percent,
             "bag": str(bag) if bag.exists() else None,
             "rrd": str(self.run / "dashboard.rrd") if (self.run / "dashboard.rrd").exists() else None,
             "rrd_files": [str(f) for f in recording_files(self.run / "dashboard.rrd")]
@@ -669,6 +709,9 @@ def print_summary(summary: dict[str, Any]) -> None:
         outcome = "done" if manoeuvre["done"] else "NOT done"
         print(f"  manoeuvre {manoeuvre['path']:6s} from {manoeuvre['start']:.2f} s: {outcome} — "
               f"{manoeuvre['reason'].split(': ', 1)[-1][:50]}")  # fmt: skip
+    for telecommand in summary.get("telecommands") or []:
+        repeats = telecommand["transmissions"] - 1
+        print(f"  {telecommand['text'][:70]}" + (f" [sent {repeats} more time(s)]" if repeats else ""))
     quantities = (("min_distance_m", "mm", 1000), ("planner_min_distance_m", "mm", 1000), ("min_sigma", "", 1),
                   ("max_torque_ratio", "", 1))  # fmt: skip
     for name, unit, scale in quantities:

@@ -8,8 +8,10 @@
 
 A command is signed with the key (``--key``, or ``RACOON_TC_KEY``), tagged with the on-board time
 (the ``/clock`` the relay forwards), sent on ``/mcc/telecommand`` and answered by its ack or nack
-through the relay; the console prints the ack, the mission phase and the link. Exit codes: 0
-accepted, 1 refused (nack), 2 bad usage or configuration, 3 no answer in time.
+through the relay; the console prints the ack, the mission phase and the link. Unanswered (or lost
+on the link), the same frame is sent again (racoon_mcc.verification). Exit codes: 0 accepted, 1
+refused (nack), 2 bad usage or configuration, 3 no answer in time (or only a replay answer to a
+copy sent again: an earlier copy arrived, and what the AMM decided is in the phase printed).
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.nodes import subscribed_by
 from racoon_common.telecommand_auth import TelecommandKeyError
-from racoon_mcc.console import COMMANDS, Console, describe_ack
+from racoon_mcc.console import COMMANDS, Console
 from racoon_mcc.messages import telecommand_msg
+from racoon_mcc.verification import Outcome, Verification
 from racoon_msgs.msg import LinkStatus, MissionStatus, Telecommand, TelecommandAck
 from racoon_obdh.teleop import TeleopError, parse_teleop
 
@@ -110,6 +113,25 @@ class Session:
             self.executor.spin_once(timeout_sec=0.02)
         return bool(done())  # type: ignore[operator]
 
+    def await_outcome(self, console: Console, verification: Verification, deadline: float) -> Outcome | None:
+        """Spin until the telecommand sent is answered or given up, sending it again when due."""
+        read = 0
+        while time.monotonic() < deadline:
+            now = self.clock or 0.0
+            for ack in self.acks[read:]:
+                outcome = verification.answer(ack.sequence, ack.command, ack.status, ack.reason, ack.origin, now)
+                if outcome is not None:
+                    return outcome
+            read = len(self.acks)
+            again, given_up = verification.due(now)
+            if given_up:
+                return given_up[0]
+            for signed in again:
+                self.publisher.publish(telecommand_msg(console, signed))
+                print(verification.resent(signed))
+            self.executor.spin_once(timeout_sec=0.02)
+        return None
+
     def state(self) -> str:
         if self.status is None:
             return "unknown (no mission status received yet)"
@@ -163,21 +185,24 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
             "mcc: the relay does not subscribe /mcc/telecommand on the ground domain: is it running?", file=sys.stderr
         )
         return EXIT_NO_ANSWER
+    verification = Verification()
     signed = console.telecommand(COMMANDS[args.verb], arguments, session.clock or 0.0)
-    msg = telecommand_msg(console, signed)
-    session.publisher.publish(msg)
+    verification.sent(signed, session.clock or 0.0)
+    session.publisher.publish(telecommand_msg(console, signed))
     print(
         f"sent telecommand {signed.sequence} {signed.command!r} {' '.join(signed.arguments)} at t={session.clock:.2f} s"
     )
-    answered = session.spin_until(lambda: any(a.sequence == signed.sequence for a in session.acks), deadline)
-    if not answered:
+    outcome = session.await_outcome(console, verification, deadline)
+    if outcome is None:
         print(f"mcc: no answer to telecommand {signed.sequence} within {args.timeout:g} s", file=sys.stderr)
         return EXIT_NO_ANSWER
-    ack = next(a for a in session.acks if a.sequence == signed.sequence)
     session.spin_until(lambda: False, time.monotonic() + 0.3)  # the transition's status follows the ack
-    print(describe_ack(ack.sequence, ack.command, ack.status, ack.reason, ack.origin))
+    print(outcome.text)
     print(f"phase: {session.state()}\nlink:  {session.link_text()}")
-    return EXIT_ACCEPTED if ack.status == TelecommandAck.ACCEPTED else EXIT_REFUSED
+    if outcome.accepted:
+        return EXIT_ACCEPTED
+    # Unanswered, or only a replay answer to a copy: what the AMM decided is not known (the phase says).
+    return EXIT_NO_ANSWER if outcome.status is None or outcome.replay_of_lost_answer else EXIT_REFUSED
 
 
 if __name__ == "__main__":
