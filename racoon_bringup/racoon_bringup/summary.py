@@ -50,6 +50,8 @@ class Phase:
     start: float
     end: float | None
     reason: str
+    event: str = ""  # the AMM event that entered it (MissionStatus.event)
+    arguments: tuple[str, ...] = ()  # the telecommand's, when one did
 
 
 @dataclass
@@ -79,7 +81,8 @@ def read_run(bag: Path) -> BagRun:
             stamp = seconds(msg.header.stamp)
             if run.phases:
                 run.phases[-1].end = stamp
-            run.phases.append(Phase(name, stamp, None, msg.reason))
+            event, arguments = getattr(msg, "event", ""), tuple(getattr(msg, "arguments", ()))  # older bags: none
+            run.phases.append(Phase(name, stamp, None, msg.reason, event, arguments))
         elif topic == "/space/servicer/state":
             run.servicer[round(seconds(msg.header.stamp), 6)] = msg
         elif topic == "/space/target/state":
@@ -109,15 +112,15 @@ def capture_errors(servicer: Any, target: Any) -> dict[str, float]:
 
 def manoeuvres(phases: list[Phase]) -> list[dict[str, Any]]:
     """The arm's test manoeuvres the run flew: path, start, end, and whether it completed (the AMM's
-    ``manoeuvre_done`` back to station keeping, whose reason says how close to its end it came)."""
+    ``manoeuvre_done`` event, whose reason says how close to its end it came)."""
     flown = []
     for index, phase in enumerate(phases):
-        if phase.name != "robotic_operations.manoeuvre" or "path=" not in phase.reason:
+        if phase.event != "manoeuvre":
             continue  # a resume after a pause re-enters the state: the same manoeuvre, not a new one
         after = next((p for p in phases[index + 1 :] if p.name != "robotic_operations.manoeuvre" and p.name not in (
             "paused", "hold")), None)  # fmt: skip
-        done = after is not None and after.name == "station_keeping" and "done" in after.reason
-        path = phase.reason.split("path=", 1)[1].split()[0]
+        done = after is not None and after.event == "manoeuvre_done"
+        path = dict(argument.split("=", 1) for argument in phase.arguments).get("path", "")
         end, reason = (after.start, after.reason) if after is not None else (None, "")
         flown.append({"path": path, "start": phase.start, "end": end, "done": done, "reason": reason})
     return flown

@@ -6,12 +6,12 @@ from racoon_bringup.summary import Phase, evaluate, manoeuvres
 
 PHASES = [
     Phase("station_keeping", 0.0, 0.3, "OBDH started"),
-    Phase("robotic_operations.manoeuvre", 0.3, 4.3, "telecommand manoeuvre path=unfold"),
-    Phase("station_keeping", 4.3, 4.9, "manoeuvre unfold done: at rest 0.03 deg from its end pose"),
-    Phase("robotic_operations.manoeuvre", 4.9, 7.0, "telecommand manoeuvre path=ring"),
-    Phase("paused", 7.0, 9.0, "telecommand soft_stop"),
-    Phase("robotic_operations.manoeuvre", 9.0, 17.0, "telecommand resume"),
-    Phase("station_keeping", 17.0, None, "manoeuvre ring done: at rest 1.98 deg from its end pose"),
+    Phase("robotic_operations.manoeuvre", 0.3, 4.3, "telecommand manoeuvre path=unfold", "manoeuvre", ("path=unfold",)),
+    Phase("station_keeping", 4.3, 4.9, "manoeuvre unfold done: at rest 0.03 deg from its end pose", "manoeuvre_done"),
+    Phase("robotic_operations.manoeuvre", 4.9, 7.0, "telecommand manoeuvre path=ring", "manoeuvre", ("path=ring",)),
+    Phase("paused", 7.0, 9.0, "telecommand soft_stop", "soft_stop"),
+    Phase("robotic_operations.manoeuvre", 9.0, 17.0, "telecommand resume", "resume"),
+    Phase("station_keeping", 17.0, None, "manoeuvre ring done: at rest 1.98 deg from its end pose", "manoeuvre_done"),
 ]
 
 
@@ -22,7 +22,8 @@ def test_manoeuvres_are_read_from_the_phases_a_pause_inside_one_included() -> No
 
 
 def test_an_aborted_manoeuvre_is_not_done_and_fails_its_check() -> None:
-    aborted = [*PHASES[:4], Phase("aborting", 7.0, 11.0, "telecommand abort"), Phase("safe_hold", 11.0, None, "")]
+    aborted = [*PHASES[:4], Phase("aborting", 7.0, 11.0, "telecommand abort", "abort"),
+               Phase("safe_hold", 11.0, None, "", "retreated")]  # fmt: skip
     flown = manoeuvres(aborted)
     assert [m["done"] for m in flown] == [True, False] and flown[1]["end"] == 7.0
     summary = {"manoeuvres": flown}

@@ -10,5 +10,8 @@ string sub_state                 # innermost active state, e.g. "tracking.close_
 string previous                  # innermost state before the last transition
 uint8 mode                       # MODE_AUTONOMOUS or MODE_MANUAL
 string reason                    # why the last transition happened (guard, telecommand, event)
+string event                     # the AMM event that fired it: a telecommand's name ("start", "manoeuvre"),
+                                 # or an internal one ("manoeuvre_done", "guard_failed"); empty at OBDH start
+string[] arguments               # the firing telecommand's name=value arguments, e.g. ["path=ring"]
 uint32 transition_count          # number of transitions since the OBDH started
 bool paused                      # true while soft-stopped

@@ -125,6 +125,7 @@ class Transition:
     target: str
     event: str
     reason: str
+    arguments: tuple[str, ...] = ()  # the telecommand's, as name=value, sorted
 
 
 @dataclass(frozen=True)
@@ -205,8 +206,8 @@ class MissionManager:
             return Decision(True, "twist accepted")
         if name == "set_parameter":  # stays in place; the OBDH applies the values (checked before)
             return Decision(True, "parameters set: " + ", ".join(f"{k}={v}" for k, v in sorted(arguments.items())))
-        said = " ".join(f"{key}={value}" for key, value in sorted(arguments.items()))
-        transition = self._fire(name, now, f"telecommand {name} {said}".rstrip())
+        pairs = tuple(f"{key}={value}" for key, value in sorted(arguments.items()))
+        transition = self._fire(name, now, f"telecommand {name} {' '.join(pairs)}".rstrip(), pairs)
         return Decision(True, transition.reason, transition)
 
     def event(self, name: str, now: float = 0.0, reason: str = "") -> Transition | None:
@@ -229,7 +230,7 @@ class MissionManager:
         mode = self.mode.name.lower()
         return f"command {name!r} is not allowed in state {self.state!r} (mode {mode}; allowed: {allowed})"
 
-    def _fire(self, event: str, now: float, reason: str) -> Transition:
+    def _fire(self, event: str, now: float, reason: str, arguments: tuple[str, ...] = ()) -> Transition:
         rule = next(r for r in RULES if r.matches(self.state, event, self.mode))
         source = self.state
         target = rule.target
@@ -254,7 +255,7 @@ class MissionManager:
         if target == ABORTING:
             reason = f"{reason}; {'keep holding the target' if self.holding_target else 'open the gripper'}, retreat"
         self.state = target
-        transition = Transition(now, source, target, event, reason)
+        transition = Transition(now, source, target, event, reason, arguments)
         self.history.append(transition)
         self.transition_count += 1
         return transition

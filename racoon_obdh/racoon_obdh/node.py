@@ -101,6 +101,8 @@ def mission_status_msg(mission: amm.MissionManager, stamp: float) -> MissionStat
     last = mission.history[-1] if mission.history else None
     msg.previous = "" if last is None else last.source
     msg.reason = "OBDH started" if last is None else last.reason
+    if last is not None:
+        msg.event, msg.arguments = last.event, list(last.arguments)
     msg.mode = int(mission.mode)
     msg.transition_count = mission.transition_count
     msg.paused = mission.state == amm.PAUSED
@@ -114,6 +116,7 @@ def transition_msg(transition: amm.Transition, number: int, mode: amm.Mode) -> M
     msg.sub_state = transition.target.partition(".")[2]
     msg.previous = transition.source
     msg.reason = transition.reason
+    msg.event, msg.arguments = transition.event, list(transition.arguments)
     msg.mode = int(mode)
     msg.transition_count = number
     msg.paused = transition.target == amm.PAUSED

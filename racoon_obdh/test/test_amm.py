@@ -33,6 +33,15 @@ def test_the_nominal_mission_and_its_reasons() -> None:
     assert manager.event("unfolded") is None  # no rule: ignored, no transition
 
 
+def test_a_transition_names_its_event_and_the_telecommand_arguments_that_fired_it() -> None:
+    manager = MissionManager()
+    transition = manager.command("manoeuvre", {"path": "ring"}, 1.0).transition
+    assert (transition.event, transition.arguments) == ("manoeuvre", ("path=ring",))
+    assert transition.reason == "telecommand manoeuvre path=ring"
+    done = manager.event("manoeuvre_done", 9.0, "manoeuvre ring done")
+    assert done is not None and (done.event, done.arguments, done.target) == ("manoeuvre_done", (), amm.STATION_KEEPING)
+
+
 def test_soft_stop_pauses_in_place_and_resume_returns_there() -> None:
     manager = through_to_close_in()
     assert manager.command("soft_stop", now=21.0).transition.target == amm.PAUSED

@@ -173,9 +173,9 @@ class WorkingSet:
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         m = g.shape[0]
         free = -np.linalg.solve(p, q)
-        if m == 0 or np.all(g @ free <= upper):
-            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
         working = np.flatnonzero(g @ free > upper)
+        if working.size == 0:
+            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
         iterations = 0
         while True:
             outcome = self.inner.solve(p, q, g[working], upper[working])

@@ -143,26 +143,36 @@ def distance_to(shape_a: coal.CollisionGeometry, placement_a: coal.Transform3s, 
     return float(coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, _REQUEST, result))
 
 
-def _nearest_pairs(links: Sequence[Capsule], obstacle: Obstacle) -> list[tuple[float, np.ndarray, np.ndarray]]:
+NearestPair = tuple[float, np.ndarray, np.ndarray]  # coal's distance, the nearest point on the link, on the obstacle
+
+
+def nearest_pairs(links: Sequence[Capsule], obstacle: Obstacle) -> list[NearestPair]:
+    """Each link's coal distance and nearest points to ``obstacle``."""
     return [distance_pair(*capsule_placement(link), obstacle) for link in links]
 
 
-def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float) -> ControlPoint:
-    """The control point of the link closest to ``obstacle`` (one- or two-point method)."""
-    pairs = _nearest_pairs(links, obstacle)
+def control_point(links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float,
+                  pairs: Sequence[NearestPair] | None = None) -> ControlPoint:  # fmt: skip
+    """The control point of the link closest to ``obstacle`` (one- or two-point method); ``pairs``:
+    ``nearest_pairs(links, obstacle)`` when the caller has them already."""
+    pairs = pairs or nearest_pairs(links, obstacle)
     index = min(range(len(links)), key=lambda k: pairs[k][0])
     return control_point_from_nearest(links[index], index, obstacle, *pairs[index], two_points, influence)
 
 
 def control_points_inside(
-    links: Sequence[Capsule], obstacle: Obstacle, two_points: bool, influence: float
+    links: Sequence[Capsule],
+    obstacle: Obstacle,
+    two_points: bool,
+    influence: float,
+    pairs: Sequence[NearestPair] | None = None,
 ) -> list[ControlPoint]:
     """A control point for every link within the influence distance of ``obstacle`` (eq. 4.36 over pairs).
 
     Links that lie along a face at nearly equal distances each keep their own point, so the
     escape does not jump from link to link as the closest one changes.
     """
-    pairs = _nearest_pairs(links, obstacle)
+    pairs = pairs or nearest_pairs(links, obstacle)
     return [
         control_point_from_nearest(link, index, obstacle, *pair, two_points, influence)
         for index, (link, pair) in enumerate(zip(links, pairs, strict=True))

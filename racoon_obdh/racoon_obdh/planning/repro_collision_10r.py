@@ -40,6 +40,7 @@ from racoon_obdh.planning.collision_avoidance import (
     control_point,
     control_points_inside,
     distance_pair,
+    nearest_pairs,
 )
 from racoon_obdh.planning.planar import PlanarArm, solve_position
 from racoon_obdh.planning.task_priority import pseudo_inverse
@@ -84,19 +85,21 @@ def simulate(mode: str, obstacles: Sequence[Obstacle] = OBSTACLES, every_link: b
         rate = VELOCITY + GAIN * error  # eq. 4.26
         jacobian = ARM.position_jacobian(theta)
         active = 0
+        links = capsules(theta)
+        nearest = [nearest_pairs(links, o) for o in obstacles]  # once a step: the record and the escape
         if mode == "none":
             joint_rate = pseudo_inverse(jacobian) @ rate
         else:
-            links = capsules(theta)
             two_points = mode == "two_points"
             if every_link:
                 points = [
                     point
-                    for o in obstacles
-                    for point in control_points_inside(links, o, two_points, PARAMETERS.influence)
+                    for o, pairs in zip(obstacles, nearest, strict=True)
+                    for point in control_points_inside(links, o, two_points, PARAMETERS.influence, pairs)
                 ]
             else:
-                points = [control_point(links, o, two_points, PARAMETERS.influence) for o in obstacles]
+                points = [control_point(links, o, two_points, PARAMETERS.influence, pairs)
+                          for o, pairs in zip(obstacles, nearest, strict=True)]  # fmt: skip
             point_jacobians = [np.vstack([ARM.point_jacobian(theta, p.point[:2], p.link), np.zeros((1, ARM.n))])
                                for p in points]  # fmt: skip
             joint_rate = avoidance_velocities(jacobian, rate, point_jacobians, points, PARAMETERS)
@@ -104,7 +107,7 @@ def simulate(mode: str, obstacles: Sequence[Obstacle] = OBSTACLES, every_link: b
         record["t"].append(t)
         record["error"].append(error)
         record["joint_rate"].append(joint_rate)
-        record["min_distance"].append(min_distance(theta, obstacles))
+        record["min_distance"].append(min(pair[0] for pairs in nearest for pair in pairs))
         record["active"].append(active)
         theta = theta + DT * joint_rate
     return {key: np.array(values) for key, values in record.items()}
