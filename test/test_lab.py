@@ -13,7 +13,7 @@ import pytest
 
 from racoon_bringup.bag import read_messages
 from racoon_mcc.dashboard import read_recording
-from racoon_testing import ManagedProcess, ProcessGroup
+from racoon_testing import ManagedProcess, ProcessGroup, executable, ros_environment
 
 pytestmark = pytest.mark.system
 
@@ -161,6 +161,28 @@ def test_a_script_telecommand_the_link_never_delivers_ends_the_run_with_the_reas
     assert summary["failure"].startswith("a script telecommand failed: telecommand 1 'start': NACK_LINK (relay)")
     assert summary["simulated_s"] < 10.0  # ended at the last nack, not at the scenario's 60 s
     assert "sent again (3 of 3)" in lab.output
+
+
+LOST_ANSWER_RELEASE = "simulated time released at t=0 (the answer to an earlier call was lost)"
+
+
+def test_the_space_agent_calls_the_release_again_when_its_answer_is_lost(processes: ProcessGroup) -> None:
+    service = processes.program("forgetful_start_service", "--domain-id", str(processes.lease.space))
+    service.wait_for_event("up", 30)
+    agent = subprocess.Popen([str(executable("racoon_bringup", "space_agent")), "--expect", "[]"], text=True,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                             env=ros_environment(processes.lease))  # fmt: skip
+    try:
+        assert agent.stdin is not None and agent.stdout is not None
+        assert json.loads(agent.stdout.readline())["event"] == "up"
+        agent.stdin.write("release\n")
+        agent.stdin.flush()
+        replies = (json.loads(line) for line in agent.stdout if '"event": "matched"' not in line)
+        assert next(replies) == {"event": "released", "message": LOST_ANSWER_RELEASE}
+    finally:
+        agent.stdin.close()
+        agent.wait(10)
+    assert [e["number"] for e in service.events() if e["event"] == "call"] == [1, 2]
 
 
 def test_a_dead_obdh_ends_the_run_as_a_failure_and_the_dynamics_goes_safe(processes: ProcessGroup,

@@ -24,9 +24,12 @@ from collections.abc import Sequence
 
 import rclpy
 from rclpy.node import Node
+from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from racoon_common.nodes import run_node
+
+RELEASE_RETRY_S = 2.0  # wall seconds without an answer before /dynamics/start is called again
 
 
 def say(event: str, **fields: object) -> None:
@@ -53,6 +56,7 @@ class SpaceAgent(Node):
         self.client = self.create_client(Trigger, "/dynamics/start")
         self.commands: list[str] = []
         self.release_deadline: float | None = None
+        self.release_calls, self.next_call = 0, 0.0
         self.release_timeout_s = release_timeout_s
         self.last: list[int] | None = None
         self.create_timer(0.05, self.tick)
@@ -72,16 +76,30 @@ class SpaceAgent(Node):
         while self.commands:
             if self.commands.pop(0) == "release":
                 self.release_deadline = time.monotonic() + self.release_timeout_s
+                self.release_calls, self.next_call = 0, 0.0
         if self.release_deadline is None:
             return
-        if self.client.service_is_ready():
+        now = time.monotonic()
+        if now > self.release_deadline:
             self.release_deadline = None
-            self.client.call_async(Trigger.Request()).add_done_callback(
-                lambda future: say("released", message=str(future.result().message))
-            )
-        elif time.monotonic() > self.release_deadline:
-            self.release_deadline = None
-            say("error", message="the dynamics' /dynamics/start service did not appear")
+            what = "did not answer" if self.release_calls else "did not appear"
+            say("error", message=f"the dynamics' /dynamics/start service {what} in {self.release_timeout_s:g} s")
+        elif self.client.service_is_ready() and now >= self.next_call:
+            # Called again while unanswered: a request or its response sent just after the match can be
+            # lost (as telecommands can, racoon_mcc.verification); a second call answers "already running".
+            self.release_calls += 1
+            self.next_call = now + RELEASE_RETRY_S
+            self.client.call_async(Trigger.Request()).add_done_callback(self.on_released)
+
+    def on_released(self, future: Future) -> None:
+        if self.release_deadline is None:
+            return  # an earlier call's answer came first
+        self.release_deadline = None
+        response = future.result()
+        message = str(response.message)
+        if not response.success and self.release_calls > 1:
+            message = "simulated time released at t=0 (the answer to an earlier call was lost)"
+        say("released", message=message)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -35,10 +35,8 @@ class Pending:
     first_sent_s: float
     last_sent_s: float
     transmissions: int = 1
-    link_refusal: str = ""  # the relay's NACK_LINK reason, when that is why it is sent again
-
-    def why_again(self, timeout_s: float) -> str:
-        return f"the relay gave it up ({self.link_refusal})" if self.link_refusal else f"no answer in {timeout_s:g} s"
+    link_refusals: int = 0  # copies the relay gave up (the copies are identical: only their count tells)
+    why_again: str = ""  # why the next (or the last) copy is sent
 
     def as_dict(self) -> dict[str, object]:
         """Like ``Outcome.as_dict``, for one still waiting for its answer."""
@@ -94,15 +92,20 @@ class Verification:
     def answer(self, sequence: int, command: str, status: int, reason: str, origin: str,
                now_s: float) -> Outcome | None:  # fmt: skip
         """The outcome this answer settles; None for an answer to nothing pending (a later copy's, or
-        another console's) and for a NACK_LINK that leaves transmissions to try (``due`` sends it again)."""
+        another console's), and for a NACK_LINK while a copy is still on its way or transmissions are
+        left (``due`` then sends it again at once)."""
         pending = self.pending.get(sequence)
         if pending is None:
             return None
         text = describe_ack(sequence, command, status, reason, origin)
-        if status == NACK_LINK and pending.transmissions < self.max_transmissions:
-            pending.last_sent_s = -float("inf")  # due at once
-            pending.link_refusal = reason
-            return None
+        if status == NACK_LINK:
+            pending.link_refusals += 1
+            if pending.link_refusals < pending.transmissions:
+                return None  # another copy is still on its way
+            if pending.transmissions < self.max_transmissions:
+                pending.last_sent_s = -float("inf")  # every copy was given up: due at once
+                pending.why_again = f"the relay gave it up ({reason})"
+                return None
         del self.pending[sequence]
         if status == NACK_REPLAY and pending.transmissions > 1:
             text += " (received on board from an earlier copy, whose answer was lost)"
@@ -112,7 +115,7 @@ class Verification:
     def resent(self, signed: SignedCommand) -> str:
         """A line for the operator: a frame ``due`` returned, why it went again, and which transmission."""
         pending = self.pending[signed.sequence]
-        return (f"telecommand {signed.sequence} {signed.command!r}: {pending.why_again(self.timeout_s)}; "
+        return (f"telecommand {signed.sequence} {signed.command!r}: {pending.why_again}; "
                 f"sent again ({pending.transmissions} of {self.max_transmissions})")  # fmt: skip
 
     def due(self, now_s: float) -> tuple[list[SignedCommand], list[Outcome]]:
@@ -128,6 +131,8 @@ class Verification:
                 given_up.append(Outcome(sequence, pending.signed.command, None, text, pending.transmissions,
                                         pending.first_sent_s, None))  # fmt: skip
                 continue
+            if pending.last_sent_s > -float("inf"):
+                pending.why_again = f"no answer in {self.timeout_s:g} s"
             pending.transmissions += 1
             pending.last_sent_s = now_s
             again.append(pending.signed)  # ``resent`` says why

@@ -80,6 +80,17 @@ def test_a_link_nack_sends_the_frame_again_at_once_until_the_last_transmission(c
     assert outcome is not None and outcome.status == NACK_LINK and not outcome.received_on_board
 
 
+def test_a_link_nack_of_one_copy_while_another_is_under_way_waits_for_that_one(console: Console) -> None:
+    verification = Verification(timeout_s=2.0, max_transmissions=2)
+    signed = console.telecommand("start", [], 0.0)
+    verification.sent(signed, 0.0)
+    assert verification.due(2.0)[0] == [signed]  # the relay is still retrying the first copy on its link
+    assert verification.answer(1, "start", NACK_LINK, "lost 5 times", "relay", 5.0) is None  # the first copy's
+    assert verification.due(3.0) == ([], [])  # the second copy may still arrive
+    outcome = verification.answer(1, "start", ACCEPTED, "telecommand start", "obdh", 3.4)
+    assert outcome is not None and outcome.accepted
+
+
 def test_without_any_answer_the_telecommand_is_given_up_after_the_last_transmission(console: Console) -> None:
     verification = Verification(timeout_s=1.0, max_transmissions=3)
     signed = console.telecommand("start", [], 0.0)
