@@ -145,15 +145,22 @@ def executable(package: str, name: str) -> Path:
     return ROOT / "install" / package / "lib" / package / name
 
 
-def start_space_segment(processes: ProcessGroup, key: Path, obdh_parameters: Sequence[str] = (),
-                        pacing: str = "lockstep") -> ManagedProcess:  # fmt: skip
-    """The dynamics and the OBDH with the lab's configuration and the given key; returns the OBDH.
+def start_space_segment(
+    processes: ProcessGroup,
+    key: Path,
+    obdh_parameters: Sequence[str] = (),
+    pacing: str = "lockstep",
+    dynamics_parameters: Sequence[str] = (),
+) -> ManagedProcess:
+    """The dynamics and the OBDH with the lab's configuration (``name:=value`` overrides) and the given
+    key; returns the OBDH.
 
     In lockstep the dynamics never advances without the OBDH's command, so the run is deterministic.
     """
     processes.start("dynamics", [
         str(executable("racoon_dynamics", "dynamics")), "--ros-args", "--params-file", str(CONFIG / "dynamics.yaml"),
         "-p", f"pacing:={pacing}", "-p", "lockstep_timeout_s:=5.0",
+        *(p for name in dynamics_parameters for p in ("-p", name)),
     ])  # fmt: skip
     parameters = [p for name in obdh_parameters for p in ("-p", name)]
     obdh = processes.start("obdh", [

@@ -51,10 +51,11 @@ class Mission:
 
 
 def run_mission(processes: ProcessGroup, tmp_path: Path, script: list[dict], until: str, linger: float = 0.0,
-                timeout_s: float = 200.0, obdh_parameters: tuple[str, ...] = ()) -> Mission:  # fmt: skip
+                timeout_s: float = 200.0, obdh_parameters: tuple[str, ...] = (),
+                dynamics_parameters: tuple[str, ...] = ()) -> Mission:  # fmt: skip
     key = tmp_path / "telecommand.key"
     write_key(key)
-    obdh = start_space_segment(processes, key, obdh_parameters)
+    obdh = start_space_segment(processes, key, obdh_parameters, dynamics_parameters=dynamics_parameters)
     operator = processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", json.dumps(script),
         "--until", until, "--linger", str(linger), "--timeout", str(timeout_s),
@@ -98,6 +99,20 @@ def test_the_autonomous_mission_captures_and_stabilises_the_tumbling_target(proc
     assert estimation["samples"] > 50
     assert estimation["position_rms_m"] < 0.01  # the sensor's own noise is 5 mm, 0.5 deg per axis
     assert estimation["angle_rms_deg"] < 1.0
+
+
+def test_an_eclipse_while_tracking_holds_the_mission_and_sunlight_resumes_it(processes, tmp_path) -> None:
+    # The sun sensor and the camera over DDS: align starts at 4 s; the Earth's shadow from 4.5 to 6.5 s.
+    shadow = ("eclipses:=4.5:6.5",)
+    mission = run_mission(processes, tmp_path, [START], "state:close_in", obdh_parameters=("reach_periods:=1000000",),
+                          dynamics_parameters=shadow)  # fmt: skip
+    hold = mission.status_entering("hold")
+    assert hold["previous"] == "robotic_operations.tracking.align"
+    assert hold["reason"] == "target not lit: the servicer is in the Earth's shadow"
+    resumed = next(e for e in mission.of("status") if e["previous"] == "hold")
+    assert resumed["sub_state"] == "tracking.align" and resumed["reason"].startswith("guards clear")
+    assert 4.5 <= hold["sim_time"] < 4.6 and 6.5 <= resumed["sim_time"] < 6.7, (hold, resumed)
+    assert mission.states[-1] == "robotic_operations.tracking.close_in"  # the mission went on
 
 
 def test_soft_stop_pauses_in_place_and_resume_continues_the_mission(processes, tmp_path) -> None:

@@ -31,3 +31,7 @@ dynamics:
     navigation_attitude_noise_deg: 0.5
     navigation_loss_probability: 0.02
     navigation_recovery_probability: 0.5
+    # Lighting (racoon_dynamics.lighting): no relative-navigation fix while the target is not lit.
+    sun_direction: [0.0, -0.5, -1.0]  # world, towards the sun: behind the servicer
+    eclipses: ""                  # "start:end, ..." simulated seconds in the Earth's shadow
+    max_phase_angle_deg: 90.0     # sun–target–camera angle beyond which the camera sees no lit target

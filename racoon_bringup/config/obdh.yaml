@@ -17,6 +17,7 @@ obdh:
     capture_angle_deg: 1.0          # … 1° …
     capture_speed_mps: 0.005        # … and 5 mm/s of the capture point
     track_timeout_s: 2.0            # no relative-navigation fix this long while tracking: hold
+    max_phase_angle_deg: 90.0       # lighting guard while tracking: the sun at a larger phase angle holds
     link_timeout_s: 5.0             # link down this long: hold
     max_grasp_retries: 2            # failed grasps before safe hold
     planning_steps_per_period: 20   # a manoeuvre is planned this many steps (~0.1 ms each) a period, the arm held

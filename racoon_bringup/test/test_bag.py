@@ -20,7 +20,8 @@ def status_bytes(writer: BagWriter, count: int) -> bytes:
     header = store.types["std_msgs/msg/Header"](stamp=store.types["builtin_interfaces/msg/Time"](sec=count, nanosec=0),
                                                 frame_id="")  # fmt: skip
     message = store.types[STATUS](header=header, phase="robotic_operations", sub_state="approach", previous="",
-                                  mode=0, reason="telecommand start", transition_count=count, paused=False)  # fmt: skip
+                                  mode=0, reason="telecommand start", event="start", arguments=[],
+                                  transition_count=count, paused=False)  # fmt: skip
     return bytes(store.serialize_cdr(message, STATUS))
 
 

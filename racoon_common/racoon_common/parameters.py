@@ -88,3 +88,16 @@ def check_known(given: Iterable[str], declared: Iterable[str], node: str) -> Non
     unknown = sorted(set(given) - set(declared))
     if unknown:
         raise ValueError(f"unknown {node} parameters {unknown}")
+
+
+def parse_windows(text: str, name: str) -> tuple[tuple[float, float], ...]:
+    """Time windows as a string parameter: ``"10:20, 35.5:40"`` → ((10, 20), (35.5, 40)) simulated
+    seconds (a list of pairs has no ROS parameter type); ValueError names ``name`` and the bad part."""
+    windows = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        try:
+            start, end = (float(x) for x in part.split(":"))
+        except ValueError:
+            raise ValueError(f"{name}: {part!r} is not start:end in simulated seconds") from None
+        windows.append((start, end))
+    return tuple(windows)

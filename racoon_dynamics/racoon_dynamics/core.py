@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from racoon_common.parameters import from_parameters
+from racoon_common.parameters import from_parameters, parse_windows
 from racoon_dynamics.collision import CollisionMonitor, CollisionReport
 from racoon_dynamics.commands import GRIPPER_CLOSE, GRIPPER_OPEN, ValidCommand, safe_torque
+from racoon_dynamics.lighting import Lighting, LightingConfig
 from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
 from racoon_dynamics.sensors import (
     AttitudeMeasurement,
@@ -64,6 +65,14 @@ class DynamicsConfig:
     navigation_attitude_noise_deg: float = 0.5
     navigation_loss_probability: float = 0.02
     navigation_recovery_probability: float = 0.5
+    # Lighting (racoon_dynamics.lighting): the sun behind the servicer lights the target's near side.
+    sun_direction: tuple[float, float, float] = (0.0, -0.5, -1.0)
+    eclipses: str = ""  # "start:end, ..." simulated seconds in the Earth's shadow
+    max_phase_angle_deg: float = 90.0
+
+    def lighting(self) -> LightingConfig:
+        sun = tuple(float(x) for x in self.sun_direction)
+        return LightingConfig(sun, parse_windows(self.eclipses, "eclipses"), self.max_phase_angle_deg)  # type: ignore[arg-type]
 
     @property
     def control_period(self) -> float:
@@ -104,6 +113,7 @@ class DynamicsConfig:
         for name in ("navigation_loss_probability", "navigation_recovery_probability"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"parameter {name} must be within [0, 1]")
+        self.lighting()  # its own checks: a direction, eclipse windows, a phase angle
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> DynamicsConfig:
@@ -124,7 +134,8 @@ class PeriodResult:
     collisions: CollisionReport
     joints: JointMeasurement
     attitude: AttitudeMeasurement
-    navigation: NavigationMeasurement | None
+    navigation: NavigationMeasurement | None  # None: none due, lost, or the target not lit
+    sun_in_base: np.ndarray | None = None  # the sun sensor: unit direction in the base frame; zero in eclipse
 
 
 class DynamicsCore:
@@ -159,6 +170,7 @@ class DynamicsCore:
         omega_world = rotation @ np.radians(c.target_omega_deg_s)
         self.simulator.set_target(np.array(c.target_position), rotation, np.array(c.target_velocity), omega_world)
         self.collisions = CollisionMonitor(self.servicer, self.target, c.contact_margin)
+        self.lighting = Lighting(c.lighting())
         self.sensors = SensorSuite(
             SensorConfig(
                 seed=c.sensor_seed,
@@ -237,6 +249,10 @@ class DynamicsCore:
     def _observe(self, command_state: int, command_reason: str, grasp: GraspResult | None = None) -> PeriodResult:
         """The period's outcome at the simulator's current time: collisions and one sample of every sensor."""
         sim = self.simulator
+        base, target = sim.base_pose(), sim.target_pose()
+        fix = self.sensors.navigation(sim.time, base, target)  # drawn even in the dark: the noise keeps its sequence
+        if fix is not None and not self.lighting.target_lit(sim.time, base.translation, target.translation):
+            fix = None  # the camera sees the target in shadow, or against the sun
         return PeriodResult(
             time=sim.time,
             command_state=command_state,
@@ -244,8 +260,9 @@ class DynamicsCore:
             grasp=grasp,
             collisions=self.check_collisions(),
             joints=self.sensors.joints(sim.joint_position, sim.joint_velocity),
-            attitude=self.sensors.attitude(sim.base_pose().rotation, sim.v[3:6]),
-            navigation=self.sensors.navigation(sim.time, sim.base_pose(), sim.target_pose()),
+            attitude=self.sensors.attitude(base.rotation, sim.v[3:6]),
+            navigation=fix,
+            sun_in_base=self.lighting.sun_in_base(sim.time, base.rotation),
         )
 
     def check_collisions(self) -> CollisionReport:

@@ -15,7 +15,9 @@ Pacing (parameter ``pacing``):
 Runs on the space segment's domain (``RACOON_SPACE_DOMAIN``, default 22). Topics: ``/clock``,
 ``/servicer/state``, ``/servicer/joint_states``,
 ``/target/state``, ``/servicer/collisions``, ``/sensors/joint_encoders``, ``/sensors/base_imu``,
-``/sensors/target_relative_pose``, ``/sensors/gripper``; subscribes ``/servicer/joint_command``; services
+``/sensors/target_relative_pose`` (none while the target is not lit), ``/sensors/gripper``,
+``/sensors/sun`` (geometry_msgs/Vector3Stamped: the unit sun direction in the base frame, the zero
+vector in eclipse; racoon_dynamics.lighting); subscribes ``/servicer/joint_command``; services
 ``/dynamics/reset`` and ``/dynamics/start`` (std_srvs/Trigger).
 
 ``hold_at_start`` (false): time holds at zero, in either pacing, until ``/dynamics/start`` is
@@ -28,7 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -82,6 +84,7 @@ class DynamicsNode(Node):
         self.encoder_pub = self.create_publisher(JointState, "/sensors/joint_encoders", qos.state(period))
         self.imu_pub = self.create_publisher(Imu, "/sensors/base_imu", qos.state(period))
         self.gripper_pub = self.create_publisher(GripperState, "/sensors/gripper", qos.state(period))
+        self.sun_pub = self.create_publisher(Vector3Stamped, "/sensors/sun", qos.state(period))
         nav_period = 1.0 / self.config.navigation_rate_hz
         self.nav_pub = self.create_publisher(
             PoseWithCovarianceStamped, "/sensors/target_relative_pose", qos.state(nav_period)
@@ -281,6 +284,12 @@ class DynamicsNode(Node):
         gripper.fingers = int(sim.gripper)
         gripper.latched = bool(sim.attached)  # the latch switch closes on the fixture only
         self.gripper_pub.publish(gripper)
+        sun = Vector3Stamped()
+        sun.header.stamp = stamp
+        sun.header.frame_id = "base"
+        if result.sun_in_base is not None:  # the zero vector in the Earth's shadow
+            sun.vector.x, sun.vector.y, sun.vector.z = (float(v) for v in result.sun_in_base)
+        self.sun_pub.publish(sun)
         if result.navigation is not None:
             nav = PoseWithCovarianceStamped()
             nav.header.stamp = stamp

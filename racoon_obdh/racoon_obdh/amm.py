@@ -138,18 +138,21 @@ class Decision:
 
 @dataclass
 class Guards:
-    """What the AMM watches every tick (DESIGN: link, controller health, target track)."""
+    """What the AMM watches every tick (DESIGN: link, controller health, lighting, target track)."""
 
     link_up: bool = True
     link_down_for_s: float = 0.0
     controller_healthy: bool = True
     target_tracked: bool = True
+    lighting: str | None = None  # why the target is not lit for the camera, while that matters (§2.3.2)
 
     def failure(self, link_timeout_s: float) -> str | None:
         if not self.link_up and self.link_down_for_s > link_timeout_s:
             return f"link lost for {self.link_down_for_s:.1f} s (> {link_timeout_s:g} s)"
         if not self.controller_healthy:
             return "controller unhealthy"
+        if self.lighting is not None:  # before the track: it says why the track goes
+            return f"target not lit: {self.lighting}"
         if not self.target_tracked:
             return "target track lost"
         return None
@@ -222,7 +225,7 @@ class MissionManager:
         if failure is not None and self.state.startswith(OPERATIONS):
             return self._fire("guard_failed", now, failure)
         if failure is None and self.state == HOLD:
-            return self._fire("guards_clear", now, "guards clear: link, controller and target track nominal")
+            return self._fire("guards_clear", now, "guards clear: link, controller, lighting and target track nominal")
         return None
 
     def _refusal(self, name: str) -> str:

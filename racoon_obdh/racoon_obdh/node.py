@@ -18,7 +18,7 @@ Time. The OBDH's time is its sensors' time tag (simulated time); before the firs
 ``/clock`` (the node always runs with ``use_sim_time``). Telecommand time tags are checked against it.
 
 Subscribes: ``/sensors/joint_encoders``, ``/sensors/base_imu``, ``/sensors/target_relative_pose``,
-``/sensors/gripper``, ``/obdh/telecommand``, ``/link/status``. Publishes: ``/servicer/joint_command``,
+``/sensors/gripper``, ``/sensors/sun``, ``/obdh/telecommand``, ``/link/status``. Publishes: ``/servicer/joint_command``,
 ``/obdh/mission_status`` (transient local), ``/obdh/controller_status``, ``/obdh/telemetry`` (the
 downlink frame: servicer and target as estimated on board, mission, controller),
 ``/obdh/telecommand_ack``.
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as WallClock
 from rclpy.clock import ClockType
@@ -201,6 +201,7 @@ class ObdhNode(Node):
         sensor(Imu, "/sensors/base_imu", self.on_imu, period)
         sensor(GripperState, "/sensors/gripper", self.on_gripper, period)
         sensor(PoseWithCovarianceStamped, "/sensors/target_relative_pose", self.on_navigation, 0.05)
+        sensor(Vector3Stamped, "/sensors/sun", self.on_sun, period)
         self.create_subscription(Telecommand, "/obdh/telecommand", self.inbox.put, qos.telecommand())
         self.create_subscription(LinkStatus, "/link/status", self.on_link_status, qos.status())
         self.command_pub = self.create_publisher(JointCommand, "/servicer/joint_command", qos.joint_command(period))
@@ -212,6 +213,7 @@ class ObdhNode(Node):
         self.encoders: tuple[float, np.ndarray, np.ndarray] | None = None
         self.imu: tuple[float, np.ndarray, np.ndarray] | None = None
         self.navigation: tuple[float, pin.SE3] | None = None
+        self.sun: np.ndarray | None = None  # the latest sun-sensor reading (None: none yet, lighting not judged)
         self.latched = False
         self.stepped_until = -math.inf
         self.onboard_time: float | None = None
@@ -289,6 +291,15 @@ class ObdhNode(Node):
         except ValueError as error:
             self.get_logger().error(f"relative navigation rejected: {error}", throttle_duration_sec=5.0)
 
+    def on_sun(self, msg: Vector3Stamped) -> None:
+        vector = np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+        norm = float(np.linalg.norm(vector))
+        if not (np.all(np.isfinite(vector)) and (norm < 1e-6 or abs(norm - 1.0) < 1e-3)):
+            self.get_logger().error("sun sensor rejected: neither a unit vector nor zero (eclipse)",
+                                    throttle_duration_sec=5.0)  # fmt: skip
+            return
+        self.sun = vector
+
     def on_link_status(self, msg: LinkStatus) -> None:
         now = self.now_s()
         if self.link_up and not msg.up:
@@ -306,7 +317,7 @@ class ObdhNode(Node):
         self.navigation = None
         readings = Readings(
             self.encoders[1], self.encoders[2], self.imu[1], self.imu[2],
-            None if fix is None else fix[1], self.latched, None if fix is None else fix[0],
+            None if fix is None else fix[1], self.latched, None if fix is None else fix[0], self.sun,
         )  # fmt: skip
         period = Period(stamp, readings)
         try:

@@ -35,8 +35,11 @@ What each AMM state does (racoon_obdh.amm):
 
 The target's bus and panels, placed from the estimate, give the NMPC its anti-collision dampers in
 every phase. Guards for the AMM each period: the target track (no relative-navigation fix for
-``track_timeout_s`` while tracking), controller health (``unhealthy_periods`` QP fallbacks in a
-row) and the link (set by the node from LinkStatus).
+``track_timeout_s`` while tracking), the lighting while tracking (the sun sensor reads nothing: the
+Earth's shadow; or the sun, against the estimated target, at a phase angle over
+``max_phase_angle_deg``: the camera would see its dark side or look into the sun; thesis §2.3.2),
+controller health (``unhealthy_periods`` QP fallbacks in a row) and the link (set by the node from
+LinkStatus).
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_common.rotations import quaternion_of
+from racoon_dynamics.lighting import phase_angle_deg
 from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
@@ -78,6 +82,7 @@ IN_FLIGHT_PARAMETERS: dict[str, tuple[float, float]] = {
     "capture_angle_deg": (0.1, 5.0),
     "capture_speed_mps": (0.001, 0.02),
     "track_timeout_s": (0.5, 10.0),
+    "max_phase_angle_deg": (30.0, 180.0),
     "link_timeout_s": (1.0, 60.0),
     "max_grasp_retries": (0, 5),
     "stabilised_rate_deg_s": (0.01, 1.0),
@@ -139,6 +144,7 @@ class OnboardConfig:
     reach_periods: int = 50  # … for this many periods: abort and retreat (the AMM's out_of_reach)
     grasp_wait_s: float = 0.05  # the latch sensor answers within this after the gripper closed
     track_timeout_s: float = 2.0  # no navigation fix for this long while tracking: track lost
+    max_phase_angle_deg: float = 90.0  # sun–target–camera angle over this while tracking: not lit (hold)
     unhealthy_periods: int = 10  # QP fallbacks in a row: controller unhealthy
     link_timeout_s: float = 5.0  # link down for longer: hold (the AMM's guard)
     max_grasp_retries: int = 2
@@ -176,6 +182,7 @@ class Readings:
     target_in_base: pin.SE3 | None  # relative navigation, None on a dropout
     holding: bool = False  # gripper latch sensor: the fixture is held
     target_fix_time: float | None = None  # when the relative-navigation fix was taken (None: this period)
+    sun_in_base: np.ndarray | None = None  # sun sensor, base frame: a unit vector; zero in eclipse; None: no sensor
 
 
 @dataclass
@@ -333,7 +340,7 @@ class OnboardComputer:
         base = pin.XYZQUATToSE3(q[:7])
         fix_time = time if readings.target_fix_time is None else readings.target_fix_time
         self.estimator.step(fix_time, base, readings.target_in_base)
-        self._watch_guards(time)
+        self._watch_guards(time, base, readings.sun_in_base)
         if self.first_period:
             self.first_period = False
             if time > self.config.fresh_start_max_s:  # a restart: whatever the arm was doing, nobody commands it now
@@ -368,14 +375,30 @@ class OnboardComputer:
             self.observer_input = np.zeros(7)  # compound hold: no acceleration model, zero is the prior
         return command, report
 
-    def _watch_guards(self, time: float) -> None:
+    def _watch_guards(self, time: float, base: pin.SE3, sun_in_base: np.ndarray | None) -> None:
         state = self.mission.state
         waiting_on = self.mission.resume_state if state == amm.HOLD else state
         needs_track = waiting_on in TRACKING and not self.mission.holding_target
         fix_age = time - self.estimator.time if self.estimator.initialised else math.inf
         self.guards.target_tracked = not needs_track or fix_age <= self.config.track_timeout_s
+        self.guards.lighting = self.lighting_problem(time, base, sun_in_base) if needs_track else None
         self.guards.controller_healthy = self.qp_fallbacks < self.config.unhealthy_periods
         self.mission.watch(self.guards, time)
+
+    def lighting_problem(self, time: float, base: pin.SE3, sun_in_base: np.ndarray | None) -> str | None:
+        """Why the camera (at the base) would not see the target lit, or None; not judged without a sun
+        sensor, nor before a target estimate."""
+        if sun_in_base is None:
+            return None
+        if float(np.linalg.norm(sun_in_base)) < 0.5:
+            return "the servicer is in the Earth's shadow"
+        estimate = self.target_estimate(time)
+        if estimate is None:
+            return None
+        angle = phase_angle_deg(base.rotation @ sun_in_base, base.translation, estimate[0].translation)
+        if angle > self.config.max_phase_angle_deg:
+            return f"the sun at a phase angle of {angle:.0f} deg (> {self.config.max_phase_angle_deg:g})"
+        return None
 
     def _enter(self, state: str, time: float, q: np.ndarray) -> None:
         """Entry actions: where to hold, which path to follow."""

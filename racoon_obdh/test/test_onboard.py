@@ -7,6 +7,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from racoon_dynamics.commands import ValidCommand
@@ -42,7 +43,8 @@ class Loop:
     def readings(self, result: PeriodResult) -> Readings:
         navigation = None if result.navigation is None or self.navigation_blocked else result.navigation.pose_in_base
         return Readings(result.joints.position, result.joints.velocity, result.attitude.rotation,
-                        result.attitude.rate_body, navigation, self.sim.attached)  # fmt: skip
+                        result.attitude.rate_body, navigation, self.sim.attached,
+                        sun_in_base=result.sun_in_base)  # fmt: skip
 
     def step(self) -> None:
         self._start_when_due()
@@ -171,6 +173,29 @@ def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
     loop.navigation_blocked = False
     loop.run_until(lambda: loop.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 2.0)
     assert loop.computer.mission.history[-1].event == "guards_clear"
+
+
+def test_an_eclipse_while_tracking_holds_with_the_reason_and_sunlight_resumes() -> None:
+    # Align starts at 4 s (the unfolding's end); the Earth's shadow from 4.5 to 6.5 s.
+    loop = Loop(DynamicsConfig(flying_mode="free_flying", eclipses="4.5:6.5"))
+    loop.run_until(loop.in_state(amm.HOLD), 6.0)
+    hold = loop.computer.mission.history[-1]
+    assert hold.source == amm.ALIGN and hold.reason == "target not lit: the servicer is in the Earth's shadow"
+    assert 4.5 <= hold.time < 4.6  # the first dark period, not the track timeout 2 s later
+    loop.run_until(lambda: loop.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 3.0)
+    resumed = loop.computer.mission.history[-1]
+    assert resumed.event == "guards_clear" and 6.5 <= resumed.time < 6.7
+
+
+def test_the_sun_behind_the_target_is_a_lighting_problem_only_while_tracking(tracking: Loop) -> None:
+    loop, computer = tracking, tracking.computer
+    base = pin.XYZQUATToSE3(computer.last_q[:7])
+    target = computer.target_estimate(loop.sim.time)[0].translation
+    behind = base.rotation.T @ (target - base.translation) / np.linalg.norm(target - base.translation)
+    problem = computer.lighting_problem(loop.sim.time, base, behind)  # the camera would look into the sun
+    assert problem is not None and problem.startswith("the sun at a phase angle of 180 deg (> 90)")
+    assert computer.lighting_problem(loop.sim.time, base, -behind) is None  # the sun behind the camera
+    assert computer.lighting_problem(loop.sim.time, base, None) is None  # no sun sensor: not judged
 
 
 def test_a_link_lost_past_its_timeout_holds_until_it_is_back(tracking: Loop) -> None:

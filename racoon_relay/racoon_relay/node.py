@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from racoon_common import qos
 from racoon_common.conversions import seconds_of, stamp_of
 from racoon_common.nodes import run_bridge
-from racoon_common.parameters import check_known, from_parameters, scalar_fields
+from racoon_common.parameters import check_known, from_parameters, parse_windows, scalar_fields
 from racoon_msgs.msg import LinkStatus, TelecommandAck
 from racoon_relay.link import Link, LinkConfig
 from racoon_relay.topic_map import Route, TopicMap, load_topic_map
@@ -43,18 +43,6 @@ def message_type(type_name: str) -> type:
     package, _, name = type_name.split("/")
     module = __import__(f"{package}.msg", fromlist=[name])
     return getattr(module, name)
-
-
-def parse_outages(text: str) -> tuple[tuple[float, float], ...]:
-    """``"10:20, 35.5:40"`` → ((10, 20), (35.5, 40)); ValueError says what is wrong."""
-    windows = []
-    for part in filter(None, (p.strip() for p in text.split(","))):
-        try:
-            start, end = (float(x) for x in part.split(":"))
-        except ValueError:
-            raise ValueError(f"outages: {part!r} is not start:end in simulated seconds") from None
-        windows.append((start, end))
-    return tuple(windows)
 
 
 @dataclass
@@ -82,7 +70,7 @@ class Relay:
         space.declare_parameter("telemetry_deadline_s", 1.0)
         check_known(space._parameter_overrides, space._parameters, "relay")  # rclpy keeps both privately
         values = {name: space.get_parameter(name).value for name in defaults}
-        outages = parse_outages(str(space.get_parameter("outages").value))
+        outages = parse_windows(str(space.get_parameter("outages").value), "outages")
         self.config = from_parameters(LinkConfig(outages=outages), values, "relay")
         self.time_source = str(space.get_parameter("time_source").value)
         if self.time_source not in ("sim", "wall"):
