@@ -75,8 +75,10 @@ def test_telecommands_arrive_after_the_delay_in_order_unaltered_and_telemetry_co
     assert len(frames) >= 10  # of ~45 sent in the 4.5 s it listened, discovery permitting (a loaded CI run got 18)
     latency = [f["sim_time"] - f["stamp"] for f in frames]
     # The operator's /clock reader can match a moment after its telemetry reader (a CI run: 3 s); until
-    # then its clock stands still, and the first frames seem to arrive before they were sent.
-    settled = next((i for i, gap in enumerate(latency) if gap >= 0.0), len(latency))
+    # then its clock stands still, and the first frames seem to arrive before they were sent. Its first
+    # clock samples can also come late (a CI run: a frame 0.10 s after it was sent, the next ones at
+    # 0.28 s). So: from the first frame on time, at most 5 frames in, every one on time.
+    settled = next((i for i, gap in enumerate(latency) if gap >= 0.25 - TICK), len(latency))
     assert settled <= 5, latency
     latency = latency[settled:]
     assert min(latency) >= 0.25 - TICK and float(np.median(latency)) <= 0.25 + 0.02 + 3 * TICK, latency
