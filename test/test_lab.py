@@ -93,6 +93,23 @@ def test_a_tele_operation_session_from_a_joy_script(processes: ProcessGroup, tmp
     assert any(a["command"] == "set_mode" and a["status"] == 0 for a in summary["telecommands"])
 
 
+def test_the_eclipse_scenario_holds_in_the_shadow_and_still_captures(processes: ProcessGroup, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    lab = processes.racoon("lab", "eclipse", "--out", str(run), "--quiet")
+    assert lab.wait(300) == 0, lab.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"] and summary["final_state"] == "complete", summary["checks"]
+    names = [p["name"] for p in summary["phases"]]
+    hold = names.index("hold")
+    assert names[hold - 1 : hold + 2] == ["robotic_operations.tracking.align", "hold",
+                                          "robotic_operations.tracking.align"]  # fmt: skip
+    assert 4.6 <= summary["phases"][hold]["start"] < 4.7 and 5.6 <= summary["phases"][hold]["end"] < 5.8
+    # The camera saw nothing in the shadow: no relative-navigation fix was recorded inside it.
+    fixes = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+             for _, _, m in read_messages(run / "bag", ["/space/sensors/target_relative_pose"])]  # fmt: skip
+    assert fixes and not [t for t in fixes if 4.6 <= t < 5.6]
+
+
 @pytest.mark.parametrize(("scenario", "constraint"), [("unfold", None), ("ring", "collision"),
                                                      ("line", "singularity")])  # fmt: skip
 def test_the_thesis_manoeuvres_as_lab_scenarios(processes: ProcessGroup, tmp_path: Path, scenario: str,
@@ -126,7 +143,7 @@ def test_unknown_keys_and_scenarios_are_refused(processes: ProcessGroup, tmp_pat
         lab = processes.racoon("lab", "capture", *arguments, "--out", str(tmp_path / "never"))
         assert lab.wait(60) == 2 and message in lab.output, lab.output
     lab = processes.racoon("lab", "no_such_scenario")
-    assert lab.wait(60) == 2 and "available: capture, line, ring, teleop, unfold" in lab.output
+    assert lab.wait(60) == 2 and "available: capture, eclipse, line, ring, teleop, unfold" in lab.output
     assert not (tmp_path / "never").exists()
 
 

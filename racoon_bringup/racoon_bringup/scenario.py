@@ -21,6 +21,8 @@ from typing import Any
 
 import yaml
 
+from racoon_bringup.summary import CHECKS
+
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 NODE_SECTIONS = ("dynamics", "obdh", "relay", "dashboard")
 TARGET_KEYS = ("position", "orientation_rpy_deg", "velocity", "omega_deg_s")  # → dynamics target_<key>
@@ -28,10 +30,7 @@ TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "
              "target", "script", "joy", "until", "success", *NODE_SECTIONS}  # fmt: skip
 TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as true: steps use "when"
 UNTIL = ("state", "time", "joy_done")
-SUCCESS_CHECKS = ("final_state", "max_capture_position_error_m", "max_capture_orientation_error_deg",
-                  "max_capture_relative_speed_mps", "max_final_target_rate_deg_s", "min_distance_m",
-                  "max_torque_ratio", "min_manual_tool_travel_m", "max_final_tool_speed_mps", "manoeuvres_done",
-                  "min_planner_distance_m", "min_sigma", "max_final_joint_speed_rad_s")  # fmt: skip
+SUCCESS_CHECKS = tuple(CHECKS)
 # The dashboard's parameters (dashboard_node.py), for validating overrides: it has no config file.
 DASHBOARD_PARAMETERS = ("viewer", "rrd_path", "connect_url", "grpc_port", "web_port", "prediction",
                         "prediction_rate_hz", "batch_frames", "near_collision_m", "link_lost_after_s",

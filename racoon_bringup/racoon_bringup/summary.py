@@ -198,6 +198,9 @@ CHECKS = {  # success key → (summary value, comparison)
     "min_planner_distance_m": (lambda s: s["planner_min_distance_m"], lambda v, w: v >= w),
     "min_sigma": (lambda s: s["min_sigma"], lambda v, w: v >= w),
     "max_final_joint_speed_rad_s": (lambda s: s["final_joint_speed_rad_s"], lambda v, w: v <= w),
+    # The AMM held for each of these reasons (a fragment of a hold's reason) at least once, e.g. "target not lit".
+    "held_for": (lambda s: [p["reason"] for p in s["phases"] if p["name"] == "hold"],
+                 lambda v, w: all(any(fragment in reason for reason in v) for fragment in w)),
 }  # fmt: skip
 
 

@@ -14,7 +14,7 @@ from racoon_bringup.scenario import ScenarioError, apply_override, load
 
 
 def test_every_shipped_scenario_loads_and_its_parameters_exist() -> None:
-    assert scenario.available() == ["capture", "line", "ring", "teleop", "unfold"]
+    assert scenario.available() == ["capture", "eclipse", "line", "ring", "teleop", "unfold"]
     capture = load("capture")
     assert capture.until == "state:complete" and capture.pacing == "lockstep" and capture.record
     assert capture.parameters["dynamics"]["target_omega_deg_s"] == [0.5, 2.0, 1.0]
@@ -71,7 +71,7 @@ def test_a_scenario_file_of_ones_own(tmp_path: Path) -> None:
     path.write_text("name: [unclosed")
     with pytest.raises(ScenarioError, match="not valid YAML"):
         load(str(path))
-    with pytest.raises(ScenarioError, match="available: capture, line, ring, teleop, unfold"):
+    with pytest.raises(ScenarioError, match="available: capture, eclipse, line, ring, teleop, unfold"):
         load("no_such")
 
 

@@ -29,3 +29,12 @@ def test_an_aborted_manoeuvre_is_not_done_and_fails_its_check() -> None:
     summary = {"manoeuvres": flown}
     assert not evaluate(summary, {"manoeuvres_done": ["unfold", "ring"]})[0]["ok"]
     assert evaluate({"manoeuvres": manoeuvres(PHASES)}, {"manoeuvres_done": ["unfold", "ring"]})[0]["ok"]
+
+
+def test_held_for_wants_a_hold_with_each_reason() -> None:
+    phases = [{"name": "robotic_operations.tracking.align", "reason": "unfolded"},
+              {"name": "hold", "reason": "target not lit: the servicer is in the Earth's shadow"},
+              {"name": "robotic_operations.tracking.align", "reason": "guards clear"}]  # fmt: skip
+    assert evaluate({"phases": phases}, {"held_for": ["target not lit"]})[0]["ok"]
+    assert not evaluate({"phases": phases}, {"held_for": ["target not lit", "link lost"]})[0]["ok"]
+    assert not evaluate({"phases": phases[:1]}, {"held_for": ["target not lit"]})[0]["ok"]
