@@ -67,6 +67,8 @@ EXIT_SUCCESS, EXIT_FAILED, EXIT_BAD_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CRITICAL = ("dynamics", "obdh", "relay", "recorder")
 FAILURE_STATES = ("safe_hold",)
 STOP_ORDER_LAST = "recorder"  # stopped last: the bag holds everything up to the end
+# A critical node's death → the survivor whose safe reaction the lab waits for, and the log line that says it.
+SAFE_REACTIONS = {"obdh": ("dynamics", "safe command"), "dynamics": ("obdh", "no sensor data")}
 # Which segment's host each process runs on with --hosts netns. The recorder, like the relay, needs
 # both domains, and the relay's host is the one that has both links.
 HOSTS = {"recorder": "relay", "relay": "relay", "dashboard": "ground", "mcc": "ground", "dynamics": "space",
@@ -358,6 +360,7 @@ class Lab:
         self.cpu_percent: dict[str, float] = {}
         self.manual_sequence: int | None = None  # the set_mode telecommand the Joy strokes wait for
         self.outcomes_seen = 0  # the operator's telecommand outcomes reported so far
+        self.log_marks: dict[str, int] = {}  # each process's log length when a critical one died
 
     # --- processes -----------------------------------------------------------------------------------------
     def _plan(self, key: Path) -> list[LabProcess]:
@@ -426,6 +429,8 @@ class Lab:
                 self.say(f"{process.name} exited with code {code}; its log ends:\n{process.tail()}")
                 if process.critical and self.failure is None:
                     self.failure = f"{process.name} died (exit code {code})"
+                    # Where each survivor's log stood at the death: its safe reaction is what follows.
+                    self.log_marks = {p.name: len(p.text()) for p in self.processes}
 
     # --- the run -----------------------------------------------------------------------------------------
     def execute(self) -> dict[str, Any]:
@@ -474,14 +479,27 @@ class Lab:
             operator.close()
         return self._summarise(operator, wall)
 
-    def _await_safe_states(self, grace_s: float = 3.0) -> None:
-        """After a node died: give the others time to reach their safe states, and say which did."""
-        self.say(f"waiting {grace_s:.0f} s for the remaining nodes' safe states")
-        time.sleep(grace_s)
-        dynamics = next((p for p in self.processes if p.name == "dynamics" and p.alive()), None)
-        if dynamics is not None:
-            safe = [line for line in dynamics.text().splitlines() if "safe command" in line]
-            self.say(f"dynamics: {safe[-1].split(']: ', 1)[-1]}" if safe else "dynamics: no safe command yet")
+    def _await_safe_states(self, grace_s: float = 15.0, settle_s: float = 2.0) -> None:
+        """After a node died: wait (wall time, at most ``grace_s``) until the survivors log their safe
+        reactions (``SAFE_REACTIONS``), then ``settle_s`` for the recorder to write them; say which did.
+        A fixed wait was too short on a loaded machine: in lockstep each period without a command
+        costs the dynamics a lockstep timeout, and the recorder lags behind."""
+        dead = {p.name for p in self.processes if p.popen is not None and not p.alive()}
+        wanted = {survivor: line for name, (survivor, line) in SAFE_REACTIONS.items()
+                  if name in dead and survivor not in dead}  # fmt: skip
+        self.say(f"waiting for the remaining nodes' safe states (at most {grace_s:.0f} s)")
+        deadline = time.monotonic() + grace_s
+        found: dict[str, str] = {}
+        while time.monotonic() < deadline and len(found) < len(wanted):
+            for survivor, line in wanted.items():
+                after = self._process(survivor).text()[self.log_marks.get(survivor, 0) :]
+                lines = [text for text in after.splitlines() if line in text]
+                if lines:
+                    found[survivor] = lines[-1].split("]: ", 1)[-1]
+            time.sleep(0.1)
+        for survivor, line in wanted.items():
+            self.say(f"{survivor}: {found.get(survivor, f'no {line!r} within {grace_s:.0f} s')}")
+        time.sleep(settle_s)
 
     def _take_screenshot(self) -> None:
         """The served web viewer in headless Chromium, as a remote operator sees it (racoon_mcc.web_check)."""
