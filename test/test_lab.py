@@ -13,6 +13,7 @@ import pytest
 
 from racoon_bringup.bag import read_messages
 from racoon_mcc.dashboard import read_recording
+from racoon_mcc.verification import Verification
 from racoon_testing import ManagedProcess, ProcessGroup, executable, ros_environment
 
 pytestmark = pytest.mark.system
@@ -41,13 +42,16 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert summary["success"] and summary["final_state"] == "complete"
     assert [p["name"] for p in summary["phases"]][:3] == ["station_keeping", "robotic_operations.approach",
                                                           "robotic_operations.tracking.align"]  # fmt: skip
-    assert summary["phases"][1]["start"] < 1.0  # time was held until the lab was ready: the start is at t ≈ 0
+    # Time was held until the lab was ready: the start is at t ≈ 0, or, when DDS lost the first copy
+    # (racoon_mcc.verification; a CI run's), one timeout later per copy sent again.
+    (start,) = summary["telecommands"]
+    assert summary["phases"][1]["start"] < 1.0 + Verification().timeout_s * (start["transmissions"] - 1)
     assert summary["capture"]["position_error_m"] < 0.005 and summary["capture"]["orientation_error_deg"] < 2.0
     assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
     assert summary["nmpc_solve_ms"]["median"] > 0 and summary["real_time_factor"] > 0.3
     assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
-    assert [(t["command"], t["status"]) for t in summary["telecommands"]] == [("start", 0)]  # ACCEPTED
+    assert (start["command"], start["status"]) == ("start", 0)  # ACCEPTED
     assert (run / "phases.png").stat().st_size > 10_000
     # The bag decodes with mcap_ros2, both domains in it; the .rrd holds the mission's events.
     states = [m.phase for _, _, m in read_messages(Path(summary["bag"]), ["/space/obdh/mission_status"])]
@@ -174,10 +178,10 @@ def test_a_script_telecommand_the_link_never_delivers_ends_the_run_with_the_reas
     assert lab.wait(120) == 1, lab.output
     summary = json.loads((run / "summary.json").read_text())
     (start,) = summary["telecommands"]
-    assert start["command"] == "start" and start["status"] == 7 and start["transmissions"] == 3  # NACK_LINK
+    assert start["command"] == "start" and start["status"] == 7 and start["transmissions"] == 5  # NACK_LINK
     assert summary["failure"].startswith("a script telecommand failed: telecommand 1 'start': NACK_LINK (relay)")
     assert summary["simulated_s"] < 10.0  # ended at the last nack, not at the scenario's 60 s
-    assert "sent again (3 of 3)" in lab.output
+    assert "sent again (5 of 5)" in lab.output
 
 
 LOST_ANSWER_RELEASE = "simulated time released at t=0 (the answer to an earlier call was lost)"

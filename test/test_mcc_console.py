@@ -92,7 +92,7 @@ def test_a_telecommand_lost_on_the_uplink_is_sent_again_and_executed_once(
     wait_for_uplink(relay)
     code, output = console(processes, key, "start")
     assert code == 0, output
-    assert "sent again (2 of 3)" in output and "'start': ACCEPTED (obdh)" in output, output
+    assert "sent again (2 of 5)" in output and "'start': ACCEPTED (obdh)" in output, output
     assert "phase: robotic_operations.approach" in output
     relay.wait_for(lambda line: "telecommand 1 'start' not delivered: lost on the uplink 1 times" in line, 5)
 

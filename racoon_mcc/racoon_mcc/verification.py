@@ -4,13 +4,14 @@ The operator's side of the loop the thesis draws between the MCC and the OBDH (�
 telecommand counts as delivered only when an answer comes back (the OBDH's ack or nack, or the
 relay's NACK_LINK). Without an answer within ``timeout_s`` of simulated time, or with the relay's
 NACK_LINK (the link gave the frame up), the *same* signed frame is sent again, at most
-``max_transmissions`` times in all — the retransmission of a CCSDS COP-1 sender, one level above the
-relay's own (racoon_relay.link retransmits across the simulated link; this covers every hop,
-DDS included).
+``max_transmissions`` times in all (1 s and 5 by default) — the retransmission of a CCSDS COP-1
+sender, one level above the relay's own (racoon_relay.link retransmits across the simulated link;
+this covers every hop, DDS included).
 
 Why DDS needs it: a reliable volatile reader drops a sample written before it has matched the
 writer, even though the writer had matched the reader (eProsima/Fast-DDS#2641). A lab run lost
-its first telecommand that way, and its mission never started.
+its first telecommand that way, and its mission never started; with this, a later CI run's start
+went again after the timeout and the mission completed.
 
 Sending the identical frame again is safe. The OBDH executes a sequence once and answers every
 later copy with NACK_REPLAY. An answer like that, to a frame sent more than once, means that an earlier copy
@@ -79,7 +80,10 @@ class Outcome:
 class Verification:
     """The telecommands waiting for an answer; what to send again, and how each ended."""
 
-    def __init__(self, timeout_s: float = 2.0, max_transmissions: int = 3) -> None:
+    def __init__(self, timeout_s: float = 1.0, max_transmissions: int = 5) -> None:
+        """1 s: twice the GEO relay's one-way 0.27 s, plus the OBDH's period and margin; a lost start then
+        costs the capture 1 s of its ~3-s window in reach (a CI run that waited 2 s still captured).
+        5 copies span 5 s, what the relay's own retransmission takes at worst (5 attempts, 1 s apart)."""
         if not (timeout_s > 0 and max_transmissions >= 1):
             raise ValueError(f"timeout_s must be > 0 and max_transmissions ≥ 1, got {timeout_s}, {max_transmissions}")
         self.timeout_s = timeout_s

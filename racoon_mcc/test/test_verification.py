@@ -28,6 +28,7 @@ def test_an_unanswered_telecommand_is_sent_again_unchanged_and_the_onboard_answe
     console: Console, tmp_path: Path
 ) -> None:
     verification = Verification(timeout_s=2.0, max_transmissions=3)
+    assert (Verification().timeout_s, Verification().max_transmissions) == (1.0, 5)  # the defaults
     signed = console.telecommand("start", [], 0.0)
     verification.sent(signed, 0.0)
     assert verification.due(1.9) == ([], [])  # not yet: the round trip may still be under way
