@@ -101,25 +101,28 @@ def test_nothing_crosses_but_the_mapped_topics(processes: ProcessGroup, key: Pat
 def test_an_outage_queues_telecommands_and_the_ground_sees_link_lost_within_a_second(
     processes: ProcessGroup, key: Path
 ) -> None:
-    start_relay(processes, "fixed_delay_s:=0.25", "outages:=3.0:5.0")
-    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "8")
-    operator = ground_operator(processes, key, [{"on": "time:3.5", "command": "start"}], until="time:7.0")
+    # The outage starts at 6 s: the operator's telemetry reader must have matched before it (a loaded
+    # CI run's first frame came too late to see the deadline fire, with an outage at 3 s).
+    start_relay(processes, "fixed_delay_s:=0.25", "outages:=6.0:8.0")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "11")
+    operator = ground_operator(processes, key, [{"on": "time:6.5", "command": "start"}], until="time:10.0")
     assert operator.wait(90) == 0 and probe.wait(30) == 0
     (arrived,) = events(probe, "telecommand")  # queued through the outage, then delivered
-    assert 5.25 <= arrived["sim_time"] <= 5.25 + 0.03 + 2 * TICK
+    assert 8.25 <= arrived["sim_time"] <= 8.25 + 0.03 + 2 * TICK
     frames = events(operator, "telemetry")
     # DDS starts a deadline at the match, so a slow start may miss one before the first frame: count from there.
+    assert frames and frames[0]["stamp"] < 6.0, frames[:1]  # telemetry came down before the outage
     lost = [e for e in events(operator, "telemetry_deadline_missed") if e["sim_time"] > frames[0]["sim_time"]]
     assert lost, operator.output[-2000:]
-    # The outage reaches the ground with the last frame sent before it (t ≈ 3.0 + 0.25 s); the
+    # The outage reaches the ground with the last frame sent before it (t ≈ 6.0 + 0.25 s); the
     # telemetry deadline (1 s) then fires. The probe's clock runs at wall speed, so sim ≈ wall here.
-    assert 3.25 <= lost[0]["sim_time"] <= 3.25 + 1.0 + 0.3
-    assert not [f for f in frames if 3.0 < f["stamp"] < 5.0]  # telemetry of the outage is gone
-    assert any(f["stamp"] > 5.0 for f in frames)  # and the link recovered by itself
+    assert 6.25 <= lost[0]["sim_time"] <= 6.25 + 1.0 + 0.3
+    assert not [f for f in frames if 6.0 < f["stamp"] < 8.0]  # telemetry of the outage is gone
+    assert any(f["stamp"] > 8.0 for f in frames)  # and the link recovered by itself
     ups = [(e["up"], e["sim_time"]) for e in events(operator, "link")]
     down = next(t for up, t in ups if not up)
     back = next(t for up, t in ups if up and t > down)
-    assert down == pytest.approx(3.0, abs=0.05) and back == pytest.approx(5.0, abs=0.05)
+    assert down == pytest.approx(6.0, abs=0.05) and back == pytest.approx(8.0, abs=0.05)
 
 
 def test_bad_relay_configuration_stops_it_with_a_clear_error(processes: ProcessGroup) -> None:
