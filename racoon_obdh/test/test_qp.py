@@ -12,6 +12,7 @@ from racoon_obdh.control.qp import (
     SolveOutcome,
     WorkingSet,
     kkt_residual,
+    relaxed_by,
     solve_prioritized,
 )
 
@@ -133,3 +134,65 @@ def test_infeasible_hard_constraints_fall_back_to_the_current_step_or_the_clippe
                           current_step=np.array([True, True]))  # fmt: skip
     fallback = solve_prioritized(p, q, [clash], ProxQPSolver())
     assert fallback.status == "fallback" and np.allclose(fallback.solution, [3.0, 0.0])
+
+
+# The solvers the NMPC can use (controllers.NMPC refuses Hildreth's procedure, the thesis's baseline).
+SOLVERS = {"proxqp": ProxQPSolver, "proxqp_working_set": lambda: WorkingSet(ProxQPSolver())}
+
+
+@pytest.mark.parametrize("solver_name", [*SOLVERS, "hildreth"])
+def test_a_soft_set_never_relaxes_a_hard_set_of_the_same_class(solver_name: str) -> None:
+    """Hard z ≥ 1 beside soft z ≤ 0, both "collision": the slack is the soft set's alone (§5.3: the
+    security zone's constraints are hard)."""
+    hard = ConstraintSet("collision", np.array([[-1.0]]), np.array([-1.0]), True)
+    soft = ConstraintSet("collision", np.array([[1.0]]), np.array([0.0]), False, priority=1)
+    solver = HildrethSolver() if solver_name == "hildreth" else SOLVERS[solver_name]()
+    result = solve_prioritized(np.eye(1), np.zeros(1), [hard, soft], solver)
+    assert result.status == "relaxed" and result.relaxed == ["collision"]
+    assert result.solution[0] >= 1.0 - 1e-6
+    with pytest.raises(ValueError, match="hard set"):
+        relaxed_by(hard, np.ones(1))
+
+
+def hard_and_conflicting_soft_sets(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, list[ConstraintSet]]:
+    """A strictly feasible hard set and soft sets of the same classes that conflict with it."""
+    n = int(rng.integers(1, 7))
+    a = rng.normal(size=(n, n))
+    p = a @ a.T + np.eye(n)
+    q = rng.normal(size=n) * 3.0
+    inside = rng.normal(size=n)  # a point strictly inside every hard set
+    sets: list[ConstraintSet] = []
+    for name in rng.choice(["collision", "singularity"], size=int(rng.integers(1, 4))):
+        rows = int(rng.integers(1, 5))
+        g = rng.normal(size=(rows, n))
+        sets.append(ConstraintSet(str(name), g, g @ inside + rng.uniform(0.01, 0.5, rows), True))
+    for priority, name in enumerate(rng.choice(["collision", "singularity"], size=int(rng.integers(1, 4)))):
+        hard_set = sets[int(rng.integers(len(sets)))]
+        rows = int(rng.integers(1, 6))  # a row count of its own: the old code raised on a mismatch
+        g = np.vstack([-hard_set.matrix, rng.normal(size=(rows, n))])[:rows]
+        away = g @ inside - rng.uniform(0.5, 3.0, rows) if priority % 2 == 0 else rng.normal(size=rows)
+        sets.append(ConstraintSet(str(name), g, away, False, priority))
+    return p, q, sets
+
+
+@pytest.mark.parametrize("solver_name", list(SOLVERS))
+def test_two_thousand_random_problems_keep_every_hard_row(solver_name: str) -> None:
+    """Property: when the hard sets are feasible, the returned control meets every hard row to 1e-6
+    (a numerical tolerance: the solvers' own feasibility test) and no exception escapes."""
+    rng = np.random.default_rng(2026)
+    relaxed = 0
+    for _ in range(2000):
+        p, q, sets = hard_and_conflicting_soft_sets(rng)
+        result = solve_prioritized(p, q, sets, SOLVERS[solver_name]())
+        for s in sets:
+            if s.hard:
+                assert np.all(s.matrix @ result.solution <= s.upper + 1e-6), (result.status, s.name)
+        relaxed += result.status == "relaxed"
+    assert relaxed > 1000  # most of them had to relax a soft set
+
+
+def test_the_nmpc_refuses_a_solver_that_cannot_keep_its_hard_rows() -> None:
+    from racoon_obdh.control.controllers import NMPC, NMPCConfig
+
+    with pytest.raises(ValueError, match="'proxqp', got 'hildreth'"):
+        NMPC(None, np.ones(7), -np.ones(7), np.ones(7), np.ones(7), NMPCConfig(solver="hildreth"))  # type: ignore[arg-type]

@@ -18,7 +18,7 @@ import pinocchio as pin
 from racoon_obdh.control import constraints
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.prediction import Prediction
-from racoon_obdh.control.qp import ConstraintSet, HildrethSolver, ProxQPSolver, WorkingSet, solve_prioritized
+from racoon_obdh.control.qp import ConstraintSet, ProxQPSolver, WorkingSet, solve_prioritized
 
 
 @dataclass
@@ -48,7 +48,7 @@ class NMPCConfig:
     rate_weight: float = 1.0
     input_weight: float = 0.05
     torque_form: str = "exact"  # "exact" (τ limits as rows in ΔU) or "box" (eq. 5.30–5.36)
-    solver: str = "proxqp"  # "proxqp" or "hildreth"
+    solver: str = "proxqp"  # the only one: see NMPC.__init__
     working_set: bool = True  # screen the QP's rows (qp.WorkingSet): the same solution, faster
     joint_limits: bool = True
 
@@ -65,9 +65,15 @@ class NMPC:
         rate_limit: np.ndarray,
         config: NMPCConfig | None = None,
     ) -> None:
+        self.config = config or NMPCConfig()
+        if self.config.solver != "proxqp":
+            # Hildreth's procedure (qp.HildrethSolver) stays the thesis's baseline in bench/nmpc, not a
+            # controller's solver: it needs up to 50 000 sweeps in Python on a tight problem (seconds,
+            # against a 10-ms period), and a sweep limit reached on a feasible hard set reads as
+            # infeasible, which would drop the hard rows (test_qp's property test holds for ProxQP).
+            raise ValueError(f"the NMPC solves its QP with 'proxqp', got {self.config.solver!r}")
         self.model = model
         self.data = model.createData()
-        self.config = config or NMPCConfig()
         if self.config.torque_form not in ("exact", "box"):
             raise ValueError(f"torque_form must be 'exact' or 'box', got {self.config.torque_form!r}")
         self.n = model.nv - 6
@@ -78,7 +84,7 @@ class NMPC:
         self.input_weight = c.input_weight * np.eye(self.n)
         self.torque_limit = torque_limit
         self.position_lower, self.position_upper, self.rate_limit = position_lower, position_upper, rate_limit
-        solver = ProxQPSolver() if c.solver == "proxqp" else HildrethSolver()
+        solver = ProxQPSolver()
         self.solver = WorkingSet(solver) if c.working_set else solver
         # Θ, Q and T do not change: the Hessian and the gradient map are computed once.
         self.hessian, self.gradient_map = self.prediction.cost_matrices(self.output_weight, self.input_weight)

@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from proxsuite import proxqp
+from scipy.optimize import linprog
 
 INFINITY = 1e20
 FEASIBILITY_TOLERANCE = 1e-7
@@ -67,13 +68,24 @@ class QPResult:
     active: dict[str, int] = field(default_factory=dict)  # binding rows per class
 
 
-def _stack(
-    sets: Sequence[ConstraintSet], size: int, relax: dict[str, np.ndarray] | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def _stack(sets: Sequence[ConstraintSet], size: int) -> tuple[np.ndarray, np.ndarray]:
     if not sets:
         return np.zeros((0, size)), np.zeros(0)
-    upper = [s.upper + (relax[s.name] if relax and s.name in relax else 0.0) for s in sets]
-    return np.vstack([s.matrix for s in sets]), np.concatenate(upper)
+    return np.vstack([s.matrix for s in sets]), np.concatenate([s.upper for s in sets])
+
+
+def relaxed_by(constraint_set: ConstraintSet, slack: np.ndarray) -> ConstraintSet:
+    """The soft set ``G z ≤ g + s`` of step 6. The slack belongs to this one set, never to its class:
+    a hard set of the same class (the security zone's dampers, §5.3) keeps its bound."""
+    if constraint_set.hard:
+        raise ValueError(f"the hard set {constraint_set.name!r} cannot be relaxed")
+    return replace(constraint_set, upper=constraint_set.upper + slack)
+
+
+def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether some z meets every row of G z ≤ g: an exact LP feasibility test (HiGHS's dual simplex)."""
+    outcome = linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs")
+    return bool(outcome.status == 0)
 
 
 class ProxQPSolver:
@@ -92,6 +104,39 @@ class ProxQPSolver:
         free = -np.linalg.solve(p, q)
         if m == 0 or np.all(g @ free <= upper):
             return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
+        key = (n, m)
+        problem = self._run(p, q, g, upper, self._previous.get(key))
+        status = problem.results.info.status
+        iterations = int(problem.results.info.iter)
+        if status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE and rows_feasible(g, upper):
+            # ProxQP's infeasibility test misfires: in test_qp's property test it called ~2 % of strictly
+            # feasible problems infeasible, and the prioritised QP then dropped every hard row. When an
+            # exact LP (HiGHS) finds a point meeting every row, the problem is solved for its closest
+            # feasible problem, which for a feasible one is the problem itself.
+            problem = self._run(p, q, g, upper, None, closest_feasible=True)
+            status = problem.results.info.status
+            iterations += int(problem.results.info.iter)
+        x = np.array(problem.results.x)
+        solved = status in (
+            proxqp.QPSolverOutput.PROXQP_SOLVED,
+            proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE,
+        )
+        feasible = solved and bool(np.all(g @ x <= upper + 1e-6))
+        if feasible:
+            self._previous[key] = x.copy()
+        multipliers = np.maximum(np.array(problem.results.z), 0.0)
+        return SolveOutcome(x, feasible, iterations, str(status).rsplit(".", 1)[-1], multipliers)
+
+    def _run(
+        self,
+        p: np.ndarray,
+        q: np.ndarray,
+        g: np.ndarray,
+        upper: np.ndarray,
+        warm_start: np.ndarray | None,
+        closest_feasible: bool = False,
+    ) -> proxqp.dense.QP:
+        n, m = p.shape[0], g.shape[0]
         problem = proxqp.dense.QP(
             n, 0, m, False, proxqp.dense.HessianType.Dense, proxqp.dense.DenseBackend.PrimalDualLDLT
         )
@@ -104,24 +149,15 @@ class ProxQPSolver:
         problem.settings.check_duality_gap = True
         problem.settings.eps_duality_gap_abs = self.eps_abs
         problem.settings.eps_duality_gap_rel = 0.0
-        key = (n, m)
-        if key in self._previous:
+        problem.settings.primal_infeasibility_solving = closest_feasible
+        if warm_start is not None:
             problem.settings.initial_guess = proxqp.InitialGuess.WARM_START
-        lower = np.full(m, -INFINITY)
-        problem.init(p, q, None, None, g if m else None, lower if m else None, upper if m else None)
-        if key in self._previous:
-            problem.solve(self._previous[key], None, None)
+        problem.init(p, q, None, None, g, np.full(m, -INFINITY), upper)
+        if warm_start is not None:
+            problem.solve(warm_start, None, None)
         else:
             problem.solve()
-        status = problem.results.info.status
-        x = np.array(problem.results.x)
-        feasible = status == proxqp.QPSolverOutput.PROXQP_SOLVED and (m == 0 or np.all(g @ x <= upper + 1e-6))
-        if feasible:
-            self._previous[key] = x.copy()
-        multipliers = np.maximum(np.array(problem.results.z), 0.0) if m else np.zeros(0)
-        return SolveOutcome(
-            x, bool(feasible), int(problem.results.info.iter), str(status).rsplit(".", 1)[-1], multipliers
-        )
+        return problem
 
 
 class HildrethSolver:
@@ -137,6 +173,10 @@ class HildrethSolver:
         x = -np.linalg.solve(p, q)
         if g.shape[0] == 0 or np.all(g @ x <= upper + FEASIBILITY_TOLERANCE):
             return SolveOutcome(x, True, 0, "unconstrained_optimum")
+        if not rows_feasible(g, upper):
+            # The procedure cannot tell infeasibility itself (its multipliers grow without bound until
+            # max_iter): the exact LP says so at once.
+            return SolveOutcome(x, False, 0, "infeasible", np.zeros(g.shape[0]))
         p_inv_gt = np.linalg.solve(p, g.T)
         h = g @ p_inv_gt
         k = upper + g @ np.linalg.solve(p, q)
@@ -206,9 +246,9 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
     soft = sorted((s for s in sets if not s.hard), key=lambda s: s.priority)
     solves = iterations = 0
 
-    def attempt(constraint_sets: Sequence[ConstraintSet], relax: dict[str, np.ndarray] | None = None) -> SolveOutcome:
+    def attempt(constraint_sets: Sequence[ConstraintSet]) -> SolveOutcome:
         nonlocal solves, iterations
-        g, upper = _stack(constraint_sets, size, relax)
+        g, upper = _stack(constraint_sets, size)
         outcome = solver.solve(p, q, g, upper)
         solves += 1
         iterations += outcome.iterations
@@ -280,15 +320,15 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
     if not slack_problem.feasible:
         return result(best.solution, "relaxed", [s.name for s in violated], {})
     slack = np.maximum(slack_problem.solution[size:], 0.0) + 1e-9
-    relax, offset = {}, 0
-    for s, count in zip(violated, slack_sizes, strict=True):
-        relax[s.name] = slack[offset : offset + count]
-        offset += count
+    relaxed_sets = list(map(relaxed_by, violated, np.split(slack, np.cumsum(slack_sizes)[:-1])))
     # Step 6: the original cost with the relaxed sets.
-    final = attempt(hard + kept + violated, relax)
+    final = attempt(hard + kept + relaxed_sets)
     solution = final.solution if final.feasible else best.solution
-    relaxed = [s.name for s in violated if np.max(relax[s.name]) > 1e-6]
-    return result(solution, "relaxed", relaxed, {name: float(np.max(v)) for name, v in relax.items()})
+    largest: dict[str, float] = {}
+    for s, relaxed_set in zip(violated, relaxed_sets, strict=True):
+        largest[s.name] = max(largest.get(s.name, 0.0), float(np.max(relaxed_set.upper - s.upper)))
+    relaxed = [name for name, value in largest.items() if value > 1e-6]
+    return result(solution, "relaxed", relaxed, largest)
 
 
 def kkt_residual(
