@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import pytest
 
 from racoon_common.telecommand_auth import write_key
 from racoon_relay.link import ChannelConfig, Link, LinkConfig, LossConfig
-from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
+from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink, wait_until
 
 pytestmark = pytest.mark.system
 
@@ -135,7 +134,11 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     starts = [k for k, e in enumerate(strokes) if e["event"] == "stroke_start"]
     assert len(starts) == 2, strokes
     back, cut = strokes[: starts[1]], strokes[starts[1] :]
-    time.sleep(3.0)
+    # Until the observer has sampled the tool past the last instant judged below (the second stroke's stop
+    # and the settling after it), by simulated time.
+    settled = next(e["sim_time"] for e in cut if e["event"] == "stroke_end") + 0.5 + 0.27 + 0.8 + 0.5
+    wait_until(lambda: any(e["event"] == "sample" and e["sim_time"] >= settled for e in observer.events()), 120,
+               f"a tool sample at simulated time ≥ {settled:.2f} s")  # fmt: skip
     observer.stop()
     samples = [e for e in observer.events() if e["event"] == "sample"]
 
@@ -146,7 +149,10 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
         a, b = tool_at(t - 0.25), tool_at(t + 0.25)
         return float(np.linalg.norm(np.subtract(b["tool_position"], a["tool_position"]))) / 0.5
 
-    # Stroke 1: full deflection back along the tool's z: 0.03 m/s for as long as the stick was held.
+    # Stroke 1: full deflection back along the tool's z. The mcc sends 0.03 m/s while the stick is held and a zero
+    # twist at its release, both through the same link delay: the commanded travel is 0.03 m/s × the simulated
+    # time the stick was held (the mcc's 0.2-s period is wall time, each twist's 0.4-s hold on-board time: this
+    # holds while lockstep runs below 2× real time, ~0.7× here, else the holds would leave gaps).
     start, release, end = (next(e["sim_time"] for e in back if e["event"] == kind)
                            for kind in ("stroke_start", "stroke_release", "stroke_end"))  # fmt: skip
     before, after = tool_at(start), tool_at(end + 1.0)
@@ -154,10 +160,12 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     axis = np.array(before["tool_z"])
     along = float(moved @ axis)
     expected = -0.03 * (release - start)
-    assert 1.35 * expected <= along <= 0.65 * expected, (moved, axis, expected)
-    # In that direction within 35°: the tool drifts sideways by up to half its travel here (seen 11 mm
-    # of 22 mm in one CI run) while the free-floating base reacts; to be investigated (issue 8).
-    assert float(np.linalg.norm(moved - along * axis)) < 0.7 * abs(along)
+    sideways = float(np.linalg.norm(moved - along * axis))
+    context = {"moved": moved, "axis": axis, "expected": expected, "joints": before["joint_position"]}
+    # What the operator expects: the commanded travel within ±15 %, at most 10 % of it sideways. (A joint running
+    # into its limit during the stroke bent it by up to 0.6 of its travel, issue 17: test_onboard.py.)
+    assert 1.15 * expected <= along <= 0.85 * expected, context
+    assert sideways <= 0.1 * abs(along), context
     assert speed_around(end + 1.5) < 0.003  # the stick sprang back: the arm stopped
     # Stroke 2: the Joy stream stops mid-stroke; the dead man (0.5 s) and the link (0.27 s) later it stands still.
     first = next(e["sim_time"] for e in cut if e["event"] == "stroke_start")

@@ -19,7 +19,8 @@ What each AMM state does (racoon_obdh.amm):
 - tracking — the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
   estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
   collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
-  the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays;
+  the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays, and the
+  planner keeps the joint limits so that a joint at its limit does not bend the stroke;
 - capture — the gripper closes; the latch sensor says whether the fixture is held (else open,
   retry through close-in, up to the AMM's limit);
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
@@ -68,7 +69,7 @@ from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_poi
 from racoon_obdh.target_estimation import TargetEstimator
 from racoon_obdh.teleop import TeleopTwist, parse_teleop
 
-THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), DESIGN §6
+THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), docs/architecture.md §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
@@ -217,6 +218,9 @@ class OnboardComputer:
         c = self.config
         self.nmpc = NMPC(servicer.model, servicer.torque_limit, servicer.position_lower, servicer.position_upper,
                          servicer.velocity_limit, NMPCConfig(sample_time=c.sample_time))  # fmt: skip
+        # A straight tool motion commanded by rate (the operator's twist, the abort's back-off) is planned within
+        # the joint limits over the NMPC's horizon: its hard limits would cut a joint and bend the path for good.
+        self.limit_horizon_s = self.nmpc.config.horizon * c.sample_time
         self.observer = JointKalmanFilter(DoubleIntegrator(7, c.sample_time), 1e-5, 1e-4, 0.5)
         self.observer_input = np.zeros(7)  # the joint acceleration last commanded (eq. 5.16's u(k−1))
         self.estimator = TargetEstimator(target.capture_point, target.inertia)
@@ -511,7 +515,8 @@ class OnboardComputer:
         if time < self.backoff_until:  # straight back from the fixture first: a joint-space path could sweep past it
             approach = self.kinematics.tool_pose().rotation[:, self.config.capture_gains.approach_axis]
             back = np.concatenate([-self.config.backoff_speed_mps * approach, np.zeros(3)])
-            command = Command(self._rate_command(time, q, v, self.ik.step(q, back).joint_rate, report), GRIPPER_OPEN)
+            rate = self.ik.step(q, back, self.limit_horizon_s).joint_rate
+            command = Command(self._rate_command(time, q, v, rate, report), GRIPPER_OPEN)
             if time + self.config.sample_time >= self.backoff_until:
                 self._plan(time + self.config.sample_time, q, np.array(self.config.stowed_pose),
                            self.config.retreat_duration)  # fmt: skip
@@ -535,14 +540,18 @@ class OnboardComputer:
         tool_twist = self.kinematics.tool_jacobian() @ v[6:]
         _, _, capture, capture_twist = self.estimator.predict(time)
         state = self.mission.state
-        if self.mission.mode == amm.Mode.MANUAL:
+        manual = self.mission.mode == amm.Mode.MANUAL
+        if manual:
             operator = self.teleop if self.teleop is not None and time < self.teleop_until else None
             twist = np.zeros(6) if operator is None else operator.in_world(tool.rotation)
         elif state == amm.ALIGN:
             twist = capture_point_twist(tool, capture, capture_twist, "align", c.capture_gains)
         else:
             twist = capture_point_twist(tool, capture, capture_twist, "close_in", c.capture_gains)
-        result = self.ik.step(q, twist)
+        # The operator's twist moves the tool open loop (nothing feeds its path back): within the joint limits,
+        # else a joint at its limit bends the stroke. The subtasks feed the pose error back, and the out_of_reach
+        # guard watches their joints; their first, fast periods are left to the NMPC's limits as in the thesis.
+        result = self.ik.step(q, twist, self.limit_horizon_s if manual else None)
         report.min_singular_value = result.sigma_min
         torque = self._rate_command(time, q, v, result.joint_rate, report)
         # Capture errors in the capture frame.

@@ -20,11 +20,12 @@ from racoon_obdh.teleop import TeleopTwist
 class Loop:
     """The simulator and the OBDH, one control period at a time (what the two nodes do over DDS)."""
 
-    def __init__(self, dynamics: DynamicsConfig | None = None, start_at: float | None = 0.0) -> None:
+    def __init__(self, dynamics: DynamicsConfig | None = None, start_at: float | None = 0.0,
+                 config: OnboardConfig | None = None) -> None:  # fmt: skip
         """``start_at``: when the operator's start telecommand comes (None: never)."""
         self.core = DynamicsCore(dynamics or DynamicsConfig(flying_mode="free_flying"))
         self.sim = self.core.simulator
-        self.computer = OnboardComputer(self.core.servicer, self.core.target)
+        self.computer = OnboardComputer(self.core.servicer, self.core.target, config)
         self.result = self.core.advance_period()
         self.report: PeriodReport | None = None
         self.navigation_blocked = False
@@ -140,6 +141,29 @@ def test_manual_mode_moves_the_tool_by_the_operators_twist_then_stops(tracking: 
     assert np.linalg.norm(moved - (moved @ axis) * axis) < 0.01  # and little else
     assert np.linalg.norm(loop.sim.tool_twist_world()[:3]) < 0.002  # the dead man: no twist, no motion
     assert computer.mission.state == amm.ALIGN  # autonomous progress no longer moves the sub-states
+
+
+def test_a_manual_stroke_with_a_joint_at_its_limit_goes_where_the_operator_pushed() -> None:
+    """Issue 17: backing the tool along its z from where that drives joint 6 into its limit (+120°) after
+    0.3 s. The NMPC's joint limits hold joint 6 and the other joints kept their shares of the twist: the
+    stroke went sideways by a third of its travel (0.34 measured; 0.5–0.6 in the console test's close-in
+    pose). The planner now leaves joint 6's share to the other joints: ≤ 10 % sideways, ±15 % travel."""
+    pose = tuple(np.radians([-20.0, 50.0, 20.0, 80.0, -15.0, 119.0, 0.0]))
+    loop = Loop(config=OnboardConfig(unfolded_pose=pose))
+    loop.run_until(loop.in_state(amm.ALIGN), 10.0)
+    computer = loop.computer
+    assert computer.telecommand("set_mode", {"mode": "manual"}, loop.sim.time).accepted
+    start = loop.sim.tool_pose().copy()
+    back = TeleopTwist(np.array([0.0, 0.0, -0.03]), np.zeros(3), "tool", 1.0)
+    assert computer.telecommand("teleop", dict(a.split("=") for a in back.arguments()), loop.sim.time).accepted
+    loop.run_until(lambda: loop.sim.time > computer.teleop_until + 1.0, 5.0)
+    upper = loop.core.servicer.position_upper[5]
+    assert math.degrees(upper - loop.sim.joint_position[5]) < 0.1  # the premise: joint 6 ran into its limit
+    moved = loop.sim.tool_pose().translation - start.translation
+    along = float(moved @ start.rotation[:, 2])
+    assert -0.03 * 1.15 <= along <= -0.03 * 0.85  # the commanded travel: 0.03 m/s for the twist's 1 s
+    assert np.linalg.norm(moved - along * start.rotation[:, 2]) <= 0.1 * abs(along)
+    assert np.linalg.norm(loop.sim.tool_twist_world()[:3]) < 0.002
 
 
 def test_manual_mode_keeps_the_anti_collision_constraints(tracking: Loop) -> None:

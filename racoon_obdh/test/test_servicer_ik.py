@@ -47,3 +47,20 @@ def test_an_obstacle_near_the_elbow_is_escaped_in_the_null_space(kinematics) -> 
     assert np.allclose(kinematics.tool_jacobian() @ result.joint_rate, twist, atol=1e-9)  # tool task kept
     escape = point.normal @ kinematics.point_jacobian(ik.link_objects[point.link].parentJoint, point.point)
     assert escape @ result.joint_rate > 0.0  # the control point moves away from the ball
+
+
+def test_within_the_joint_limits_a_joint_at_its_limit_leaves_the_twist_to_the_others(kinematics) -> None:
+    """Joint 6 at 119.9° (limit 120°): backing the tool along its z drives it outwards. Within the limits
+    over 0.2 s, joint 6 may only close the gap and the other joints take its share: the same twist."""
+    q = configuration(kinematics.model, np.radians([-20.0, 50.0, 20.0, 80.0, -15.0, 119.9, 0.0]))
+    kinematics.update(q)
+    twist = np.concatenate([kinematics.tool_pose().rotation @ np.array([0.0, 0.0, -0.03]), np.zeros(3)])
+    ik = ServicerIK(kinematics)
+    free = ik.step(q, twist)
+    upper = kinematics.servicer.position_upper[5]
+    assert q[7 + 5] + 0.2 * free.joint_rate[5] > upper  # the premise: the plain step crosses the limit
+    limited = ik.step(q, twist, limit_horizon_s=0.2)
+    assert limited.limited == (5,) and limited.task_scale == pytest.approx(1.0)
+    assert q[7 + 5] + 0.2 * limited.joint_rate[5] == pytest.approx(upper)
+    assert np.allclose(kinematics.tool_jacobian() @ limited.joint_rate, twist, atol=1e-10)
+    assert np.array_equal(ik.step(q, -twist, limit_horizon_s=0.2).joint_rate, ik.step(q, -twist).joint_rate)

@@ -110,3 +110,38 @@ def test_str_dls_single_reproduces_the_thesis(tmp_path) -> None:
     assert metrics["dls_over_str_peak_joint_speed_near_singularity"] >= 2.0  # thesis: about 4
     assert metrics["str"]["final_task_error"] < 1e-4 and metrics["dls"]["final_task_error"] < 1e-4
     assert (tmp_path / metrics["figure"]).stat().st_size > 20_000
+
+
+def test_sns_keeps_a_rate_within_its_bounds_unchanged() -> None:
+    jacobian, rate = RNG.normal(size=(6, 7)), RNG.normal(size=7) * 0.1
+    result = tp.saturate_in_null_space(jacobian, rate, -np.ones(7), np.ones(7))
+    assert np.array_equal(result.joint_rate, rate)
+    assert result.scale == 1.0 and result.saturated == ()
+
+
+def test_sns_holds_a_joint_at_its_bound_and_gives_its_share_to_the_others() -> None:
+    """One joint over its bound, the others free: the same task rate, where clipping that joint bends it."""
+    for _ in range(20):
+        jacobian, rate = RNG.normal(size=(6, 7)), RNG.normal(size=7)
+        joint = int(np.argmax(np.abs(rate)))
+        lower, upper = -np.full(7, 1e3), np.full(7, 1e3)
+        (upper if rate[joint] > 0 else lower)[joint] = 0.3 * rate[joint]
+        result = tp.saturate_in_null_space(jacobian, rate, lower, upper)
+        assert result.saturated == (joint,) and result.scale == pytest.approx(1.0)
+        assert result.joint_rate[joint] == pytest.approx(0.3 * rate[joint])
+        task = jacobian @ rate
+        assert np.allclose(jacobian @ result.joint_rate, task, atol=1e-10)
+        bent = jacobian @ np.clip(rate, lower, upper)  # what a controller's joint limits make of it
+        assert math.acos(bent @ task / np.linalg.norm(bent) / np.linalg.norm(task)) > 0.01
+
+
+def test_sns_scales_a_task_that_does_not_fit_and_keeps_its_direction() -> None:
+    for _ in range(50):
+        jacobian, rate = RNG.normal(size=(6, 7)), RNG.normal(size=7)
+        lower, upper = -np.abs(RNG.normal(size=7)) * 0.3, np.abs(RNG.normal(size=7)) * 0.3
+        result = tp.saturate_in_null_space(jacobian, rate, lower, upper)
+        assert np.all(result.joint_rate >= lower - 1e-9) and np.all(result.joint_rate <= upper + 1e-9)
+        assert 0.0 <= result.scale <= 1.0
+        assert np.allclose(jacobian @ result.joint_rate, result.scale * (jacobian @ rate), atol=1e-9)
+    with pytest.raises(ValueError, match="lower ≤ 0 ≤ upper"):
+        tp.saturate_in_null_space(np.eye(2), np.ones(2), np.array([0.1, -1.0]), np.ones(2))

@@ -5,6 +5,16 @@ STR (eq. 4.14) reshapes it near singularities; the two-control-point avoidance (
 against coal obstacles acts in the tool task's null space. The arm's links are the coal capsules of
 racoon_dynamics' model. This is what the planner runs each control period (and what
 ``bench/planning`` times).
+
+Joint limits (``step``'s ``limit_horizon_s``). The thesis's planner leaves them to the NMPC's
+output constraints (eq. 5.37), which hold a joint at its limit and let the others follow their
+references: near a limit the tool then moves off the commanded direction, for good when nothing
+feeds the tool's pose back (a tele-operated stroke went sideways by half its travel with joint 6 at
+its limit). Given a horizon, the step keeps each joint's rate within its rate limit and within what
+reaches its position limit no sooner than that (the NMPC's whole prediction horizon, so the joint
+reference the NMPC gets never crosses a limit), and a joint held there leaves its share
+of the tool twist to the others (``saturate_in_null_space``, SNS): the tool keeps its direction, and
+slows only where the free joints cannot take it all.
 """
 
 from __future__ import annotations
@@ -26,7 +36,7 @@ from racoon_obdh.planning.collision_avoidance import (
     control_point_from_nearest,
 )
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities
+from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities, saturate_in_null_space
 
 
 @dataclass(frozen=True)
@@ -35,6 +45,8 @@ class IKResult:
     sigma_min: float
     reconstructed: bool
     control_points: tuple[ControlPoint, ...]
+    task_scale: float = 1.0  # the share of the tool twist realised within the joint limits (1: all of it)
+    limited: tuple[int, ...] = ()  # joints (0-based) held at their limit's rate bound
 
 
 class ServicerIK:
@@ -106,8 +118,11 @@ class ServicerIK:
             ))  # fmt: skip
         return points
 
-    def step(self, q: np.ndarray, tool_rate: np.ndarray) -> IKResult:
-        """Joint rates for a commanded tool twist ``tool_rate`` [v, ω] (world axes) at configuration q."""
+    def step(self, q: np.ndarray, tool_rate: np.ndarray, limit_horizon_s: float | None = None) -> IKResult:
+        """Joint rates for a commanded tool twist ``tool_rate`` [v, ω] (world axes) at configuration q;
+        with ``limit_horizon_s``, rates that reach no joint limit within it (the module docstring)."""
+        if limit_horizon_s is not None and not limit_horizon_s > 0:
+            raise ValueError(f"limit_horizon_s must be > 0, got {limit_horizon_s!r}")
         kinematics = self.kinematics
         kinematics.update(q)
         jacobian = kinematics.tool_jacobian()
@@ -130,7 +145,21 @@ class ServicerIK:
                 jacobian, tool_rate, point_jacobians, points, self.avoidance, solution.joint_rate, solution.null_space
             )
         level = solution.levels[0]
-        return IKResult(joint_rate, level.sigma_min, level.reconstructed, tuple(points))
+        scale, limited = 1.0, ()
+        if limit_horizon_s is not None:
+            lower, upper = self.rate_bounds(q[7:], limit_horizon_s)
+            saturated = saturate_in_null_space(jacobian, joint_rate, lower, upper)
+            joint_rate, scale, limited = saturated.joint_rate, saturated.scale, saturated.saturated
+        return IKResult(joint_rate, level.sigma_min, level.reconstructed, tuple(points), scale, limited)
+
+    def rate_bounds(self, joints: np.ndarray, horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-rate bounds that reach no position limit within ``horizon_s`` and keep the rate limits; a joint
+        at or past a position limit may stand still or move back, never further out."""
+        servicer = self.kinematics.servicer
+        limit = servicer.velocity_limit
+        lower = np.clip((servicer.position_lower - joints) / horizon_s, -limit, 0.0)
+        upper = np.clip((servicer.position_upper - joints) / horizon_s, 0.0, limit)
+        return lower, upper
 
 
 def sphere(name: str, centre: Sequence[float], radius: float) -> Obstacle:

@@ -5,7 +5,11 @@
 - ``singular_task_reconstruction``: STR, eq. 4.9–4.14 (and 4.18, 4.20, 4.23 at each level);
 - ``dls_inverse``: damped least squares with numerical filtering, eq. 4.24–4.25;
 - ``prioritized_velocities``: the recursive solution of eq. 4.21 over any number of tasks,
-  each inverted plainly, with STR, or with DLS.
+  each inverted plainly, with STR, or with DLS;
+- ``saturate_in_null_space``: joint-rate bounds (the joint limits ahead) kept without bending the
+  task: saturated joints leave the task to the others, and only if they cannot take it all is the
+  task scaled down, whole (Flacco, De Luca and Khatib's SNS, 2012; the thesis leaves joint limits to
+  the NMPC's output constraints, eq. 5.37, which would cut a joint and bend the task instead).
 
 The orientation of u_m. SVD returns the minor left-singular vector up to its sign, but STR needs
 to know which way along u_m leads out of the singularity (eq. 4.12–4.14 push along +u_m and
@@ -191,3 +195,81 @@ def prioritized_velocities(
         projector = projector - plain_inverse @ projected
         levels.append(LevelReport(sigma_min, reconstructed))
     return Solution(joint_rate, levels, projector)
+
+
+@dataclass(frozen=True)
+class Saturated:
+    joint_rate: np.ndarray
+    scale: float  # the share of the task rate realised: 1 unless the free joints could not take it all
+    saturated: tuple[int, ...]  # the joints held at a bound
+
+
+def saturate_in_null_space(
+    jacobian: np.ndarray, joint_rate: np.ndarray, lower: np.ndarray, upper: np.ndarray, tolerance: float = 1e-9
+) -> Saturated:
+    """The joint rate within [lower, upper] that realises the task rate J θ̇ of ``joint_rate``, or the
+    largest share s ≤ 1 of it it can find: SNS (Flacco, De Luca and Khatib, ICRA 2012) for one task.
+
+    The joint that binds first as the task is scaled up is held at the bound it would cross, and the
+    task is solved again by the joints left free, as near ``joint_rate`` as they can (its null-space
+    motion kept where it fits); then the next, until the whole task fits or the free joints no longer
+    span it. Clipping the joint alone, as a controller's joint limits do, would leave the other joints'
+    share as it was: the task would be bent, not slowed. A rate within the bounds comes back unchanged.
+    When the task must be scaled, the search is run again from the minimum-norm rate (no null-space
+    motion), which often fits more of it, and the larger share wins. The bounds must hold zero.
+    """
+    rate = np.asarray(joint_rate, dtype=float)
+    if np.any(lower > 0.0) or np.any(upper < 0.0):
+        raise ValueError("saturate_in_null_space needs lower ≤ 0 ≤ upper")
+    if np.all(rate >= lower - tolerance) and np.all(rate <= upper + tolerance):
+        return Saturated(rate, 1.0, ())
+    task = jacobian @ rate
+    best = _saturate(jacobian, task, rate, lower, upper, tolerance)
+    if best.scale < 1.0 - tolerance:
+        minimum_norm = pseudo_inverse(jacobian) @ task
+        if not np.allclose(minimum_norm, rate, rtol=0.0, atol=tolerance):
+            other = _saturate(jacobian, task, minimum_norm, lower, upper, tolerance)
+            best = other if other.scale > best.scale else best
+    return best
+
+
+def _saturate(jacobian: np.ndarray, task: np.ndarray, preferred: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              tolerance: float) -> Saturated:  # fmt: skip
+    n, m = preferred.shape[0], jacobian.shape[0]
+    free = np.ones(n, dtype=bool)
+    held = np.zeros(n)  # the saturated joints' rates
+    best = Saturated(np.zeros(n), 0.0, tuple(range(n)))  # standing still always fits
+    while free.any():
+        columns = jacobian[:, free]
+        u, s, vt = np.linalg.svd(columns, full_matrices=False)
+        if s.shape[0] < m or s[-1] <= 1e-9 * s[0]:
+            break  # the free joints no longer span the task
+        inverse = pseudo_inverse_from_svd(u, s, vt)
+        near = preferred[free]
+        # θ̇_free(σ) = base + σ·step realises σ·task with the held joints at their bounds.
+        base = near - inverse @ (columns @ near + jacobian[:, ~free] @ held[~free])
+        step = inverse @ task
+        low, high = lower[free], upper[free]
+        # Each free joint fits its bounds for σ in [first, last].
+        moving = np.abs(step) > tolerance
+        safe = np.where(moving, step, 1.0)
+        to_low, to_high = (low - base) / safe, (high - base) / safe
+        inside = (base >= low - tolerance) & (base <= high + tolerance)
+        first = np.where(moving, np.minimum(to_low, to_high), np.where(inside, -np.inf, np.inf))
+        last = np.where(moving, np.maximum(to_low, to_high), np.where(inside, np.inf, -np.inf))
+        scale = min(1.0, float(last.min()))
+        if scale >= max(0.0, float(first.max())) - tolerance and scale > best.scale:
+            candidate = held.copy()
+            candidate[free] = np.clip(base + scale * step, low, high)
+            best = Saturated(candidate, scale, tuple(int(i) for i in np.flatnonzero(~free)))
+        if best.scale >= 1.0 - tolerance:
+            break
+        whole = base + step  # where the free joints go with the whole task
+        over = (whole < low - tolerance) | (whole > high + tolerance)
+        if not over.any():
+            break
+        critical = int(np.argmin(np.where(over, last, np.inf)))  # of those out of bounds, the first to bind
+        joint = int(np.flatnonzero(free)[critical])
+        held[joint] = upper[joint] if whole[critical] > high[critical] else lower[joint]
+        free[joint] = False
+    return best
