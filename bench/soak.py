@@ -55,7 +55,7 @@ def scenario(minutes: float) -> dict:
         "pacing": "lockstep", "timeout_s": minutes * 60 * 3 + 300, "max_sim_s": minutes * 60 + 30,
         "record": True, "dashboard": True, "target": {"position": [-0.2, 8.0, 1.8]}, "script": steps,
         "until": f"time:{minutes * 60:g}",
-        "success": {"max_torque_ratio": 1.0, "min_planner_distance_m": 0.019, "min_sigma": 0.019},
+        "success": {"max_torque_ratio": 1.0, "min_planner_distance_m": 0.02, "min_sigma": 0.02},
     }  # fmt: skip
 
 

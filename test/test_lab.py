@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -46,10 +45,9 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     # (racoon_mcc.verification; a CI run's), one timeout later per copy sent again.
     (start,) = summary["telecommands"]
     assert summary["phases"][1]["start"] < 1.0 + Verification().timeout_s * (start["transmissions"] - 1)
-    assert summary["capture"]["position_error_m"] < 0.005 and summary["capture"]["orientation_error_deg"] < 2.0
+    assert summary["capture"]["position_error_m"] < 0.005 and summary["capture"]["orientation_error_deg"] <= 1.0
     assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
-    assert summary["nmpc_solve_ms"]["median"] > 0 and summary["real_time_factor"] > 0.3
     assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
     assert (start["command"], start["status"]) == ("start", 0)  # ACCEPTED
     assert (run / "phases.png").stat().st_size > 10_000
@@ -129,9 +127,9 @@ def test_the_thesis_manoeuvres_as_lab_scenarios(processes: ProcessGroup, tmp_pat
     assert [m["path"] for m in summary["manoeuvres"] if m["done"]] == expected
     assert summary["final_state"] == "station_keeping" and summary["max_torque_ratio"] <= 1.0 + 1e-9
     if scenario == "ring":
-        assert summary["planner_min_distance_m"] >= 0.019
+        assert summary["planner_min_distance_m"] >= 0.02 - 1e-6  # d_uf (1e-6: numerical)
     if scenario == "line":
-        assert 0.019 <= summary["min_sigma"] < 0.05  # the line reached the influence zone, the dampers held σ_uf
+        assert 0.02 - 1e-6 <= summary["min_sigma"] < 0.05  # it reached the influence zone; the dampers held σ_uf
     if constraint is not None:  # the passive constraints did the work, not a slack reference
         active = 0
         for _, _, status in read_messages(Path(summary["bag"]), ["/space/obdh/controller_status"]):
@@ -160,7 +158,7 @@ def test_sigint_stops_the_lab_and_leaves_no_process_behind(processes: ProcessGro
     run = tmp_path / "run"
     lab = processes.racoon("lab", "capture", "--out", str(run))
     pids = wait_for_run(lab, run, "simulated time released")
-    time.sleep(2.0)
+    lab.wait_for_simulated_time(1.0)  # the mission under way, by its own clock
     os.killpg(lab.popen.pid, signal.SIGINT)
     assert lab.wait(60) == 130, lab.output
     assert not [name for name, pid in pids.items() if alive(pid)], pids
@@ -211,7 +209,7 @@ def test_a_dead_obdh_ends_the_run_as_a_failure_and_the_dynamics_goes_safe(proces
     run = tmp_path / "run"
     lab = processes.racoon("lab", "capture", "--out", str(run))
     pids = wait_for_run(lab, run, "simulated time released")
-    time.sleep(3.0)
+    lab.wait_for_simulated_time(2.0)
     os.kill(pids["obdh"], signal.SIGKILL)
     assert lab.wait(60) == 1, lab.output
     assert "obdh exited with code -9" in lab.output

@@ -1,4 +1,4 @@
-# The full capture mission (thesis ch. 5.5, scenario 4; DESIGN §6): from the folded arm, unfold,
+# The full capture mission (thesis ch. 5.5, scenario 4; docs/architecture.md §6): from the folded arm, unfold,
 # align with the tumbling target's grapple fixture, close in, grasp, stabilise. The operator only
 # starts it; the AMM does the rest.
 name: capture
@@ -9,7 +9,7 @@ timeout_s: 300            # wall seconds
 max_sim_s: 60             # simulated seconds: the mission completes in about 18
 record: true
 dashboard: true
-target:                   # DESIGN §6 default tumble; --set target.omega_deg_s=[1.5,-1.0,2.5]
+target:                   # docs/architecture.md §6 default tumble; --set target.omega_deg_s=[1.5,-1.0,2.5]
   omega_deg_s: [0.5, 2.0, 1.0]
 script:
   - {when: start, command: start}   # as soon as the lab is ready: the fixture is in reach for ~3 s
@@ -17,7 +17,7 @@ until: state:complete
 success:
   final_state: complete
   max_capture_position_error_m: 0.005
-  max_capture_orientation_error_deg: 2.0
+  max_capture_orientation_error_deg: 1.0   # issue 6's requirement
   max_capture_relative_speed_mps: 0.005
   max_final_target_rate_deg_s: 0.05
   min_distance_m: 0.02          # the planner's inner distance d_uf: nothing closer before the grasp

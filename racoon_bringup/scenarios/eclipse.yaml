@@ -20,7 +20,7 @@ success:
   final_state: complete
   held_for: ["target not lit: the servicer is in the Earth's shadow"]
   max_capture_position_error_m: 0.005
-  max_capture_orientation_error_deg: 2.0
+  max_capture_orientation_error_deg: 1.0   # issue 6's requirement
   max_capture_relative_speed_mps: 0.005
   max_final_target_rate_deg_s: 0.05
   min_distance_m: 0.02

@@ -18,5 +18,5 @@ until: state:station_keeping
 success:
   final_state: station_keeping
   manoeuvres_done: [unfold, line]
-  min_sigma: 0.019                  # σ_uf less 0.001
+  min_sigma: 0.02                   # σ_uf (thesis §5.5.3)
   max_torque_ratio: 1.0

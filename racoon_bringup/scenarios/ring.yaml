@@ -18,5 +18,5 @@ until: state:station_keeping
 success:
   final_state: station_keeping
   manoeuvres_done: [unfold, ring]
-  min_planner_distance_m: 0.019     # d_uf less 1 mm: the dampers hold it there
+  min_planner_distance_m: 0.02      # d_uf (thesis §5.5.3): the dampers hold the arm beyond it
   max_torque_ratio: 1.0

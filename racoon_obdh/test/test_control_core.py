@@ -147,7 +147,8 @@ def test_velocity_dampers_bound_the_next_joint_rates() -> None:
     assert collision_damper(np.array([1.0, 0.0, 0.0]), jacobian, 0.2, p) is None  # outside d_if: λ = 0
     damper = collision_damper(np.array([1.0, 0.0, 0.0]), jacobian, 0.04, p)
     assert damper.hard  # inside d_sr
-    assert damper.lower == pytest.approx(-p.collision_gain * (0.04 - 0.02) / (0.10 - 0.02))
+    aim = 0.02 + p.distance_margin  # d_uf plus the design margin
+    assert damper.lower == pytest.approx(-p.collision_gain * (0.04 - aim) / (0.10 - aim))
     soft = singularity_dampers(np.ones((1, 7)), np.array([0.04]), p)[0]
     assert not soft.hard and soft.lower < 0
     prediction = Prediction.build(DoubleIntegrator(7, 0.01), 20, 5)
@@ -168,11 +169,11 @@ def test_tracking_reproductions(tmp_path, name) -> None:
     assert (ring_main if name == "ring" else line_main)(["--out", str(tmp_path)]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     if name == "ring":
-        assert metrics["min_distance"] >= metrics["d_uf"] - 1e-3
+        assert metrics["min_distance"] >= metrics["d_uf"] - 1e-6  # the requirement (1e-6: numerical)
         assert metrics["unconstrained_min_distance"] < metrics["d_uf"]
         assert metrics["anti_collision_activations"] > 0 and len(metrics["obstacles"]) == 3
     else:
-        assert metrics["min_sigma"] >= metrics["sigma_uf"] - 1e-3
+        assert metrics["min_sigma"] >= metrics["sigma_uf"] - 1e-6  # the requirement (1e-6: numerical)
         assert metrics["unconstrained_min_sigma"] < metrics["sigma_uf"]
         assert metrics["anti_singularity_activations"] > 0
     assert metrics["max_torque_ratio"] <= 1.0 + 1e-9

@@ -83,8 +83,9 @@ def test_the_ring_keeps_the_arm_off_its_keep_out_volumes() -> None:
     loop = loop_at(THETA_1)
     seen = fly(loop, "ring")
     assert [o.name for o in loop.computer.manoeuvre.keep_out] == ["sphere_A", "sphere_B", "cylinder_C"]
-    assert min(seen["distance"]) >= DAMPERS.distance_unsafe - 1e-3  # the reference itself passes 5 mm into them
-    assert min(seen["true_distance"]) >= DAMPERS.distance_unsafe - 2e-3  # the OBDH's estimate is not flattering
+    # d_uf is the requirement (1e-6: numerical); the reference itself passes 5 mm into the volumes.
+    assert min(seen["distance"]) >= DAMPERS.distance_unsafe - 1e-6
+    assert min(seen["true_distance"]) >= DAMPERS.distance_unsafe - 1e-6  # the simulator's truth too
     assert loop.computer.mission.state == amm.STATION_KEEPING
     assert np.median(seen["error"]) < 0.1  # it followed the figure eight, not just stood still
     assert max(seen["error"][: len(seen["error"]) // 2]) > 0.005  # … and the dampers pushed it off the path
@@ -94,7 +95,7 @@ def test_the_line_into_the_singularity_keeps_the_smallest_singular_value_at_its_
     loop = loop_at(THETA_1)
     seen = fly(loop, "line")
     sigmas = [s for s in seen["sigma"] if math.isfinite(s)]
-    assert min(sigmas) >= DAMPERS.sigma_unsafe - 1e-3
+    assert min(sigmas) >= DAMPERS.sigma_unsafe - 1e-6  # σ_uf, the requirement (1e-6: numerical)
     assert min(sigmas) < DAMPERS.sigma_influence  # the line did reach the influence zone
     assert loop.computer.mission.state == amm.STATION_KEEPING
 

@@ -90,12 +90,26 @@ class DamperParameters:
 
     distance_influence: float = 0.10  # d_if [m]
     distance_security: float = 0.05  # d_sr [m]
-    distance_unsafe: float = 0.02  # d_uf [m]
+    distance_unsafe: float = 0.02  # d_uf [m]: the requirement, never to be crossed
     collision_gain: float = 0.5  # η_ac [m/s]
     sigma_influence: float = 0.05
     sigma_security: float = 0.03
-    sigma_unsafe: float = 0.02
+    sigma_unsafe: float = 0.02  # σ_uf: the requirement
     singularity_gain: float = 0.5  # η_as [1/s]
+    # The dampers drive d and σ towards d_uf and σ_uf from above, but their rate bound is linearised and
+    # acts on θ̇(k+1) only: the nonlinear σ_min came to 0.0199988 on the line scenario, 1.2e-6 below σ_uf.
+    # So they aim a small design margin beyond the requirement; the requirement itself is unchanged
+    # and checked as it stands (scenarios, repro metrics).
+    distance_margin: float = 0.0005  # [m]
+    sigma_margin: float = 0.0002
+
+    @property
+    def distance_aim(self) -> float:
+        return self.distance_unsafe + self.distance_margin
+
+    @property
+    def sigma_aim(self) -> float:
+        return self.sigma_unsafe + self.sigma_margin
 
 
 @dataclass(frozen=True)
@@ -112,16 +126,18 @@ def collision_damper(
     normal: np.ndarray, point_jacobian: np.ndarray, distance: float, p: DamperParameters,
     obstacle_velocity: np.ndarray | None = None,
 ) -> VelocityDamper | None:  # fmt: skip
-    """Eq. 5.41 for one control point inside the influence zone (None outside: λ_ac = 0, eq. 5.39)."""
+    """Eq. 5.41 for one control point inside the influence zone (None outside: λ_ac = 0, eq. 5.39), its
+    unsafe distance d_uf plus the design margin (``DamperParameters.distance_aim``)."""
     if distance >= p.distance_influence:
         return None
     approach = 0.0 if obstacle_velocity is None else float(obstacle_velocity @ normal)
-    bound = approach - p.collision_gain * (distance - p.distance_unsafe) / (p.distance_influence - p.distance_unsafe)
+    bound = approach - p.collision_gain * (distance - p.distance_aim) / (p.distance_influence - p.distance_aim)
     return VelocityDamper("collision", point_jacobian.T @ normal, bound, distance < p.distance_security)
 
 
 def singularity_dampers(gradients: np.ndarray, sigmas: np.ndarray, p: DamperParameters) -> list[VelocityDamper]:
-    """Eq. 5.43 for each singular value inside the influence zone: σ̇_i ≥ −η (σ_i − σ_uf)/(σ_if − σ_uf).
+    """Eq. 5.43 for each singular value inside the influence zone: σ̇_i ≥ −η (σ_i − σ_uf)/(σ_if − σ_uf),
+    σ_uf plus the design margin (``DamperParameters.sigma_aim``).
 
     σ̇_i = (∇_θ σ_i)ᵀ θ̇ with ``gradients[i]`` = ∇_θ σ_i. The thesis writes σ̇_i = ⟨Jθ̇, u_i⟩
     (eq. 5.42), which is σ_i ⟨θ̇, v_i⟩: not the rate of σ_i, and a row that vanishes at the
@@ -131,7 +147,7 @@ def singularity_dampers(gradients: np.ndarray, sigmas: np.ndarray, p: DamperPara
     for sigma, gradient in zip(sigmas, gradients, strict=True):
         if sigma >= p.sigma_influence:
             continue
-        bound = -p.singularity_gain * (sigma - p.sigma_unsafe) / (p.sigma_influence - p.sigma_unsafe)
+        bound = -p.singularity_gain * (sigma - p.sigma_aim) / (p.sigma_influence - p.sigma_aim)
         dampers.append(VelocityDamper("singularity", gradient, bound, sigma < p.sigma_security))
     return dampers
 
