@@ -50,9 +50,8 @@ def check_algorithms(rng: np.random.Generator) -> dict[str, object]:
     ltl_error = 0.0
     ltdl_error = 0.0
     patterns_match = True
-    systems = [(f"humanoid k={k}", g.humanoid_parents(k)) for k in K_RANGE]
-    systems += [(f"chain n={4 * k}", g.chain_parents(4 * k)) for k in K_RANGE]
-    for index, (_name, parents) in enumerate(systems):
+    systems = [g.humanoid_parents(k) for k in K_RANGE] + [g.chain_parents(4 * k) for k in K_RANGE]
+    for index, parents in enumerate(systems):
         model = g.build_tree_model(parents, seed=index)
         data = model.createData()
         imm = g.augmented_inertia_mapping_matrix(g.path_matrix(parents))
@@ -75,7 +74,11 @@ def check_algorithms(rng: np.random.Generator) -> dict[str, object]:
         "sparsity_pattern_matches_imm": patterns_match,
         "ltl_max_abs_error": ltl_error,
         "ltdl_max_abs_error": ltdl_error,
-        "systems_checked": [name for name, _ in systems] + ["servicer"],
+        "systems_checked": {
+            "humanoid_joints_per_limb": list(K_RANGE),  # 1 torso + 4 limbs of k joints
+            "chain_joints": [4 * k for k in K_RANGE],  # the un-branched equivalents
+            "servicer": True,
+        },
         "configurations_per_system": CONFIGURATIONS,
     }
 
@@ -101,34 +104,47 @@ def cost_series() -> dict[str, list[float]]:
 
 
 def claims(series: dict[str, list[float]]) -> dict[str, object]:
+    """The two claims of §3.5, with the operation counts they rest on (numbers only; how they are
+    counted is in graph_tools' docstrings and the comments here)."""
+
     def ratio(a: str, b: str, ad_weight: float, i: int) -> float:
         return (series[f"{a}_mp"][i] + ad_weight * series[f"{a}_ad"][i]) / (
             series[f"{b}_mp"][i] + ad_weight * series[f"{b}_ad"][i]
         )
 
-    twice = [
-        series["n_dof"][i] for i in range(len(series["k"])) if ratio("crba_unbranched", "crba_branched", 0.0, i) > 2.0
-    ]
-    last = len(series["k"]) - 1  # n = 30
-    # The same claim with the floating base counted as one node of the JSIM tree (not six joints).
-    k = series["k"][last]
-    parents = g.humanoid_parents(int(k))
+    count = len(series["k"])
+    twice = [series["n_dof"][i] for i in range(count) if ratio("crba_unbranched", "crba_branched", 0.0, i) > 2.0]
+    last = count - 1  # n = 30
+    # The FD/ABA claim: FD = RNEA(n) + CRBA (eq. 3.24) + LTDL and back-substitution (3D1 + D2 + N mp,
+    # 2D1 + D2 ad), ABA = (224n − 30) mp + (205n − 37) ad + (66 mp + 57 ad) per non-DH node; n mobile
+    # joints; D1, D2 and N on the scalar JSIM tree, whose floating base is six chained virtual joints.
+    # Counted again with the floating base as one node of the JSIM tree (not six joints): D2 is smaller.
+    k = int(series["k"][last])
+    parents = g.humanoid_parents(k)
     quantities = g.crba_quantities(parents)
-    n = 4 * int(k)
-    inverse_one_node = g.Operations(
-        3 * quantities.d1 + _d2_one_node(parents) + n, 2 * quantities.d1 + _d2_one_node(parents)
-    )
+    n = 4 * k
+    depth = g.ancestor_counts(g.path_matrix(g.scalar_parents(parents)))  # as graph_tools.ltdl_cost counts
+    d2_one_node = _d2_one_node(parents)
+    inverse_one_node = g.Operations(3 * quantities.d1 + d2_one_node + n, 2 * quantities.d1 + d2_one_node)
     fd_one_node = g.rnea_cost(n) + g.crba_cost(quantities) + inverse_one_node
+    fd = g.forward_dynamics_cost(parents)
     aba = g.aba_cost(n, g.non_dh_nodes(parents))
+
+    def operations(cost: g.Operations) -> dict[str, int]:
+        return {"mp": cost.mp, "ad": cost.ad}
+
     return {
         "crba_twice_as_fast_on_branched_from_n": {
             "thesis": 22,
             "ours": min(twice) if twice else None,
+            "n_dof": series["n_dof"],
             "ratio_unbranched_over_branched_at_each_n": [
-                round(ratio("crba_unbranched", "crba_branched", 0.0, i), 4) for i in range(len(series["k"]))
+                round(ratio("crba_unbranched", "crba_branched", 0.0, i), 4) for i in range(count)
             ],
-            "arithmetic": "ratio (160k²+120k−18)/(40k²+168k+27) (mp only, eq. 3.24 with 3.29/3.30) is exactly 2 at k=3 "
-            "(n=18) and 2.26 at k=4 (n=22): more than twice from n = 22, as the thesis says",
+            # mp only, eq. 3.24 with the closed forms 3.29/3.30: (160k² + 120k − 18)/(40k² + 168k + 27).
+            "closed_form_ratio_at_each_n": [
+                round((160 * j**2 + 120 * j - 18) / (40 * j**2 + 168 * j + 27), 4) for j in map(int, series["k"])
+            ],
         },
         "fd_crba_vs_aba_branched_at_n30": {
             "thesis": {"ad_eq_mp": 1.14, "ad_zero": 1.17},
@@ -140,10 +156,18 @@ def claims(series: dict[str, list[float]]) -> dict[str, object]:
                 "ad_eq_mp": round(fd_one_node.total(1.0) / aba.total(1.0), 4),
                 "ad_zero": round(fd_one_node.total(0.0) / aba.total(0.0), 4),
             },
-            "arithmetic": "FD = RNEA(n) + CRBA (eq. 3.24) + LTDL and back-substitution (3D1+D2+N mp, 2D1+D2 ad), "
-            "ABA = (224n−30)mp + (205n−37)ad + 3·(66mp+57ad) for the 3 non-DH nodes; n = 24 mobile joints; "
-            "D1, D2 and N = 30 on the scalar JSIM tree whose floating base is six chained virtual joints. "
-            "Counting the base as one node instead makes D2 smaller and CRBA-based FD cheaper than ABA.",
+            "mobile_joints": n,
+            "non_dh_nodes": g.non_dh_nodes(parents),
+            "ltdl_nodes": len(depth),
+            "ltdl_d1": int(sum(depth - 1)),
+            "ltdl_d2": int(sum(depth * (depth - 1) // 2)),
+            "ltdl_d1_base_as_one_node": quantities.d1,
+            "ltdl_d2_base_as_one_node": d2_one_node,
+            "operations": {
+                "fd_crba": operations(fd),
+                "fd_crba_base_as_one_node": operations(fd_one_node),
+                "aba": operations(aba),
+            },
         },
     }
 

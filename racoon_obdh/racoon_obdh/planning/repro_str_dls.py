@@ -8,7 +8,7 @@ part of which lies outside its reach (0.96 m), with the closed-loop rate of eq. 
   K1 = diag(1.5, 1.5), K2 = 0.5;
 - ``./racoon repro str-dls-high-gain --out DIR``: the same with K1 = diag(4, 4).
 
-STR: α0 = 20, σ_if = 0.05, σ_uf = 0.02; DLS: ε = 0.05, λ_max = 0.1 (DESIGN §6).
+STR: α0 = 20, σ_if = 0.05, σ_uf = 0.02; DLS: ε = 0.05, λ_max = 0.1 (docs/architecture.md §6).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ ORIENTATION = math.pi / 2
 START_PHASE = math.pi
 SEED = np.array([1.2, -1.9, 2.27])
 RE_ENTRY_WINDOW = 1.0  # [s] after the reference is reachable again, where an overshoot shows
+SETTLED_ERROR = 0.001  # [m] the task error that counts as converged once the reference is reachable again
 
 
 @dataclass(frozen=True)
@@ -97,23 +98,34 @@ def metrics_of(run: dict[str, np.ndarray], two_tasks: bool, sigma_influence: flo
     singular = run["sigma_1"] <= sigma_influence
     if two_tasks:
         singular |= run["sigma_2"] <= sigma_influence
+    rate_steps = np.abs(np.diff(run["joint_rate"], axis=0))
     result = {
         "min_sigma": float(run["sigma_1"].min()),
         "peak_joint_speed": float(speed.max()),
         "peak_joint_speed_near_singularity": float(speed[singular].max()) if singular.any() else 0.0,
         "max_task_error": float(error_norm.max()),
+        "rms_task_error_m": float(np.sqrt(np.mean(error_norm**2))),
         "final_task_error": float(error_norm[-1]),
         # Total variation of the joint rates over the singular stretch (rad/s summed over samples).
-        "joint_speed_oscillation": float(np.abs(np.diff(run["joint_rate"], axis=0))[singular[1:]].sum()),
+        "joint_speed_oscillation": float(rate_steps[singular[1:]].sum()),
     }
     if left.size:
         back = left[-1] + 1
         window = slice(back, back + int(RE_ENTRY_WINDOW / DT))
         # Error once the reference is reachable again, against the error the arm had when it became so.
         result["overshoot"] = float(error_norm[window].max() - error_norm[back]) if back < len(error_norm) else 0.0
+        # From then until the error stays below SETTLED_ERROR (to the end of the run if it never does).
+        unsettled = np.flatnonzero(error_norm[back:] > SETTLED_ERROR)
+        result["settling_time_s"] = float((unsettled[-1] + 1) * DT) if unsettled.size else 0.0
     if two_tasks:
         result["min_sigma_task2"] = float(np.nanmin(run["sigma_2"]))
         result["max_task2_error_deg"] = float(np.degrees(np.abs(run["orientation_error"]).max()))
+        # Where the kinematic (J1) and the algorithmic (J̄2) singularity coincide, both inside σ_if:
+        # how long, and how much the joint rates and σ_min(J̄2) vary there (total variation).
+        coincident = (run["sigma_1"] <= sigma_influence) & (run["sigma_2"] <= sigma_influence)
+        result["coincident_singular_time_s"] = float(np.count_nonzero(coincident) * DT)
+        result["joint_rate_variation_coincident_rad_s"] = float(rate_steps[coincident[1:]].sum())
+        result["sigma_task2_variation_coincident"] = float(np.abs(np.diff(run["sigma_2"]))[coincident[1:]].sum())
     return result
 
 
