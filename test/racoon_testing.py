@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -29,6 +30,22 @@ def ros_environment(lease: DomainLease, **extra: str) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
     return env
+
+
+def simulated_time(line: str) -> float:
+    """The simulated time of a ``[lab] t=  4.03 s  …`` progress line, −1 for any other line."""
+    match = re.match(r"\[lab\] t=\s*([0-9.]+) s\s", line)
+    return float(match.group(1)) if match else -1.0
+
+
+def wait_until(condition: Callable[[], bool], timeout_s: float, what: str, poll_s: float = 0.2) -> None:
+    """Until ``condition()`` holds (a file holds N records, a sample with a stamp ≥ t arrived …);
+    fails the test saying ``what`` was awaited. The timeout only bounds a hung run."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"not within {timeout_s} s: {what}")
+        time.sleep(poll_s)
 
 
 class ManagedProcess:
@@ -97,6 +114,11 @@ class ManagedProcess:
     def wait_for_event(self, event: str, timeout_s: float) -> dict[str, Any]:
         line = self.wait_for(lambda text: text.startswith("{") and f'"event": "{event}"' in text, timeout_s)
         return json.loads(line)
+
+    def wait_for_simulated_time(self, t: float, timeout_s: float = 120.0) -> str:
+        """The lab's first progress line at simulated time ≥ ``t``: an event of the mission, not a wall
+        duration (a loaded machine's lockstep may run far behind the wall clock)."""
+        return self.wait_for(lambda line: simulated_time(line) >= t, timeout_s)
 
     def wait(self, timeout_s: float) -> int:
         try:

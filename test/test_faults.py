@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
-import time
 from pathlib import Path
 
 import pytest
@@ -28,12 +26,6 @@ def lab_run(processes: ProcessGroup, run: Path, *overrides: str) -> tuple[Manage
     lab = processes.racoon("lab", "capture", "--out", str(run), *overrides)
     lab.wait_for(lambda line: "simulated time released" in line, 120)
     return lab, json.loads((run / "pids.json").read_text())
-
-
-def simulated_time(line: str) -> float:
-    """The simulated time of a ``[lab] t=  4.03 s  …`` progress line, −1 for any other line."""
-    match = re.match(r"\[lab\] t=\s*([0-9.]+) s\s", line)
-    return float(match.group(1)) if match else -1.0
 
 
 def ticks(bag: Path, topic: str) -> list[int]:
@@ -54,7 +46,7 @@ def test_a_dead_dynamics_stops_the_obdh_commanding_and_it_says_so(processes: Pro
     lab, pids = lab_run(processes, run)
     # Into the mission (it completes about 15 s after the release), by simulated time: a slow
     # machine's lockstep may be far behind the wall clock.
-    lab.wait_for(lambda line: simulated_time(line) >= 3.5, 120)
+    lab.wait_for_simulated_time(3.5)
     os.kill(pids["dynamics"], signal.SIGKILL)
     assert lab.wait(60) == 1, lab.output
     summary = json.loads((run / "summary.json").read_text())
@@ -96,7 +88,7 @@ def test_the_dashboard_killed_and_restarted_goes_unnoticed_by_the_mission(proces
                                                                          tmp_path: Path) -> None:  # fmt: skip
     run = tmp_path / "run"
     lab, pids = lab_run(processes, run)
-    time.sleep(2.0)
+    lab.wait_for_simulated_time(1.0)  # mid-mission, by its own clock
     os.kill(pids["dashboard"], signal.SIGKILL)
     rrd = tmp_path / "restarted.rrd"
     again = processes.start("dashboard", [str(executable("racoon_mcc", "dashboard")), "--ros-args",

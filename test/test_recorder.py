@@ -20,6 +20,7 @@ from racoon_testing import (
     start_relay,
     start_space_segment,
     wait_for_uplink,
+    wait_until,
 )
 
 pytestmark = pytest.mark.system
@@ -60,7 +61,9 @@ def clock_stamps(bag: Path) -> list[float]:
 
 def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes: ProcessGroup, tmp_path: Path) -> None:
     bag, recorder = recorded_flight(processes, tmp_path, "state:align")
-    time.sleep(1.0)
+    # Until the bag on disk (flushed chunk by chunk) holds more telemetry frames than asserted below.
+    wait_until(lambda: sum(1 for _ in read_messages(bag, ["/ground/mcc/telemetry"])) > 20, 60,
+               "21 ground telemetry frames in the bag")  # fmt: skip
     assert recorder.stop(15) == 0, recorder.output
     assert "recorder closed:" in recorder.output
     metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
@@ -76,7 +79,7 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
     assert phases[:3] == ["station_keeping", "approach", "tracking.align"], phases
     telemetry = [m.frame_counter for _, _, m in read_messages(bag, ["/ground/mcc/telemetry"])]
     assert len(telemetry) > 20 and telemetry == sorted(set(telemetry))  # in order, none twice
-    # And rerun converts it (DESIGN §8: rerun's own MCAP importer).
+    # And rerun converts it (docs/architecture.md §8: rerun's own MCAP importer).
     rerun = [str(ROOT / ".venv" / "bin" / "rerun"), "mcap", "convert", str(next(bag.glob("*.mcap")))]
     converted = subprocess.run([*rerun, "-o", str(tmp_path / "bag.rrd")], capture_output=True, text=True, timeout=120)
     assert converted.returncode == 0 and (tmp_path / "bag.rrd").stat().st_size > 10_000, converted.stderr
