@@ -3,7 +3,7 @@
 <package format="3">
   <name>racoon_common</name>
   <version>0.1.0</version>
-  <description>Shared by every RACOON node: the per-topic QoS profiles of the lab and its DDS domain ids.</description>
+  <description>Shared by every RACOON node: the per-topic QoS profiles, the DDS domain ids, how a node runs, parameter checking, message conversions, rotations and telecommand signing.</description>
   <maintainer email="racoon-dev@example.org">RACOON developers</maintainer>
   <license>Apache-2.0</license>
 

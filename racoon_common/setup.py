@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="RACOON developers",
     maintainer_email="racoon-dev@example.org",
-    description="Shared QoS profiles and DDS domain ids of the RACOON lab.",
+    description="Shared by every RACOON node: QoS profiles, DDS domain ids, node runners, conversions, TC signing.",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

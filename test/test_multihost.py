@@ -1,5 +1,5 @@
 """Ground, relay and space as three hosts (racoon_bringup.hosts: network namespaces joined by veth,
-DESIGN §8): a telecommand and telemetry cross them through the relay, the only path between them.
+docs/architecture.md §8): a telecommand and telemetry cross them through the relay, the only path between them.
 Skipped, with the reason, where the machine cannot create namespaces. The whole lab on three hosts
 is in test_lab.py.
 """

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import subprocess
 import sys
@@ -75,3 +76,24 @@ def test_run_flies_only_the_capture_scenario_and_says_where_the_others_are() -> 
     result = racoon("run", "teleop")  # the mission itself runs in test_lab.py
     assert result.returncode == 2
     assert "./racoon run flies the capture scenario; for another one use ./racoon lab SCENARIO" in result.stderr
+
+
+def test_bench_help_lists_every_benchmark_with_its_description() -> None:
+    benchmarks = sorted((ROOT / "bench").glob("*.py"))
+    assert benchmarks
+    for flag in ("--help", "-h"):
+        result = racoon("bench", flag)
+        assert result.returncode == 0, result.stderr
+        lines = result.stdout.splitlines()
+        assert lines[0].startswith("usage: ./racoon bench [NAME...]"), result.stdout
+        for script in benchmarks:
+            docstring = ast.get_docstring(ast.parse(script.read_text()))
+            assert docstring, f"{script.name} has no docstring"
+            summary = docstring.splitlines()[0].strip()
+            assert any(line.split() == [script.stem, *summary.split()] for line in lines), (script.stem, result.stdout)
+
+
+def test_bench_of_an_unknown_name_is_refused_and_points_to_the_list() -> None:
+    result = racoon("bench", "nonexistent")
+    assert result.returncode == 2
+    assert "no benchmark bench/nonexistent.py (./racoon bench --help lists them)" in result.stderr

@@ -7,7 +7,7 @@ the venv exists. Every step is idempotent and skipped when its inputs have not c
    file, written last, records the interpreter version and the requirements' digest, so a half-made
    venv (no stamp) or a broken one (its python does not run, or the stack does not import) is
    removed and made again.
-2. The CMake-export fix (DESIGN §8): the message wheels' exported CMake targets name the build
+2. The CMake-export fix (docs/architecture.md §8): the message wheels' exported CMake targets name the build
    machine's Python and numpy include directories; they are rewritten to this venv's.
 3. ``colcon build --symlink-install`` of every ``racoon_*`` package into ``build/`` and
    ``install/``, skipped when no build input (package.xml, CMakeLists.txt, setup.py/cfg, .msg,
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV_STAMP = ".racoon-venv.json"
 BUILD_STAMP = ".racoon-build.json"
 REQUIRED_PYTHON = (3, 12)
-# Build-machine paths baked into the PyPI message wheels' CMake exports (DESIGN §8).
+# Build-machine paths baked into the PyPI message wheels' CMake exports (docs/architecture.md §8).
 WHEEL_PYTHON_INCLUDE = "/opt/python/cp312-cp312/include/python3.12"
 WHEEL_NUMPY_INCLUDE = "/opt/python/cp312-cp312/lib/python3.12/site-packages/numpy/_core/include"
 # What the venv must be able to import for the lab to work at all.

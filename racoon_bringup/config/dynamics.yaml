@@ -2,7 +2,7 @@
 # racoon_dynamics.core.DynamicsConfig (its docstrings give units); unknown names are an error.
 dynamics:
   ros__parameters:
-    pacing: realtime              # realtime | lockstep (DESIGN §5)
+    pacing: realtime              # realtime | lockstep (docs/architecture.md §5)
     real_time_factor: 1.0         # realtime pacing: simulated seconds per wall second
     lockstep_timeout_s: 0.5       # lockstep: wall time to wait for the period's command
     hold_at_start: false          # hold time at zero until /dynamics/start (the lab's bringup releases it)
@@ -16,7 +16,7 @@ dynamics:
     target_position: [-0.2, 0.95, 1.8]            # [m] beside the unfolding plane; capture point in reach
     target_orientation_rpy_deg: [180.0, 0.0, 90.0]
     target_velocity: [0.0, 0.0, 0.0]              # [m/s]
-    target_omega_deg_s: [0.5, 2.0, 1.0]           # [deg/s] body frame, DESIGN §6
+    target_omega_deg_s: [0.5, 2.0, 1.0]           # [deg/s] body frame, docs/architecture.md §6
     deadline_periods: 2.0         # no command for this many periods → safe command
     safe_damping: 2.0             # [N·m·s/rad] safe command τ = −K_d θ̇
     reject_ratio: 10.0            # |τ| > ratio · limit is rejected; above the limit it saturates

@@ -1,4 +1,4 @@
-"""Ground, relay and space as three hosts on one machine: network namespaces joined by veth (DESIGN §8).
+"""Ground, relay and space as three hosts on one machine: network namespaces joined by veth (docs/architecture.md §8).
 
     ground 10.23.1.1 ── veth ── 10.23.1.2 relay 10.23.2.1 ── veth ── 10.23.2.2 space
 

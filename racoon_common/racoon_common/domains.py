@@ -1,4 +1,4 @@
-"""DDS domain ids of the lab's segments (DESIGN §2), and leases of free ids for tests.
+"""DDS domain ids of the lab's segments (docs/architecture.md §2), and leases of free ids for tests.
 
 The thesis isolates applications by DDS domain (§2.2.3). The ground segment (MCC, dashboard)
 and the space segment (dynamics, OBDH, recorder) live on different domain ids; only the relay

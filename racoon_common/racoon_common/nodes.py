@@ -21,7 +21,7 @@ EXIT_BAD_CONFIGURATION = 2
 
 
 def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Sequence[str] | None = None) -> int:
-    """Build the node on the ``segment``'s DDS domain (DESIGN §2) and spin it until Ctrl-C or shutdown.
+    """Build the node on the ``segment``'s DDS domain (docs/architecture.md §2) and spin it until Ctrl-C or shutdown.
 
     A ValueError or TypeError while building it (a bad parameter, a missing key file) ends the
     process with ``EXIT_BAD_CONFIGURATION`` and the reason on stderr, never a traceback. The heap's
@@ -53,7 +53,7 @@ class Bridge(Protocol):
 
 
 def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Sequence[str] | None = None) -> int:
-    """A process in both segments (the relay, the recorder): one rclpy Context and node per domain (DESIGN §2).
+    """A process in both segments (relay, recorder, replay): one Context and node per domain (docs/architecture.md §2).
 
     The space node is ``name`` (it holds the parameters), the ground one ``name_ground`` (two loggers
     of one name would collide). ``make_bridge(ground, space)`` builds the work; its ``stop()`` runs

@@ -1,4 +1,4 @@
-"""The lab's QoS profiles, one per kind of data (DESIGN §4). Every node takes its QoS from here.
+"""The lab's QoS profiles, one per kind of data (docs/architecture.md §4). Every node takes its QoS from here.
 
 | data                          | reliability | history     | durability      | deadline          |
 |-------------------------------|-------------|-------------|-----------------|-------------------|

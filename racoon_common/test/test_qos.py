@@ -1,4 +1,4 @@
-"""The QoS profiles are the DESIGN §4 table, and refuse to be built wrong."""
+"""The QoS profiles are the docs/architecture.md §4 table, and refuse to be built wrong."""
 
 from __future__ import annotations
 

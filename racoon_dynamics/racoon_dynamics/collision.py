@@ -1,4 +1,4 @@
-"""Collision monitoring with coal: distances, nearest points and contacts (DESIGN §7).
+"""Collision monitoring with coal: distances, nearest points and contacts (docs/architecture.md §7).
 
 Shapes: the servicer bus (box), a capsule per arm link, the gripper palm (box); the target's bus
 and its two solar panels (boxes). Pairs monitored:

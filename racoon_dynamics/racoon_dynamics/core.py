@@ -50,7 +50,7 @@ class DynamicsConfig:
     target_position: tuple[float, float, float] = (-0.2, 0.95, 1.8)
     target_orientation_rpy_deg: tuple[float, float, float] = (180.0, 0.0, 90.0)
     target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    target_omega_deg_s: tuple[float, float, float] = (0.5, 2.0, 1.0)  # body frame, DESIGN §6
+    target_omega_deg_s: tuple[float, float, float] = (0.5, 2.0, 1.0)  # body frame, docs/architecture.md §6
     deadline_periods: float = 2.0
     safe_damping: float = 2.0  # [N·m·s/rad]
     reject_ratio: float = 10.0

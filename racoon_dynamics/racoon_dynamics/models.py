@@ -1,4 +1,4 @@
-"""The lab's default models: the servicer (bus + 7-DOF arm + gripper) and the target (DESIGN §6).
+"""The lab's default models: the servicer (bus + 7-DOF arm + gripper) and the target (docs/architecture.md §6).
 
 Both are URDF files shipped in ``racoon_dynamics/urdf``. Pinocchio builds the servicer with a
 ``JointModelFreeFlyer`` root (nq = 14, nv = 13) and zero gravity (orbit). The URDF parser drops

@@ -1,4 +1,4 @@
-"""The ``dynamics`` node: owns simulated time and publishes the simulated world (DESIGN §5).
+"""The ``dynamics`` node: owns simulated time and publishes the simulated world (docs/architecture.md §5).
 
 Thin by design: parameters → ``DynamicsConfig``, ``JointCommand`` → ``validate_command`` →
 ``DynamicsCore``, ``PeriodResult`` → messages. Physics runs at 1 kHz inside the core; everything is
@@ -301,4 +301,4 @@ class DynamicsNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node(DynamicsNode, "dynamics", "space", args)  # a space-segment node: RACOON_SPACE_DOMAIN, DESIGN §2
+    return run_node(DynamicsNode, "dynamics", "space", args)  # on RACOON_SPACE_DOMAIN: docs/architecture.md §2

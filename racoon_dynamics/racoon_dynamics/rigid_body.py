@@ -1,4 +1,4 @@
-"""Torque-free rigid body: the tumbling target (DESIGN §6, thesis §5.5.4).
+"""Torque-free rigid body: the tumbling target (docs/architecture.md §6, thesis §5.5.4).
 
 The state carries the inertial angular momentum ``L`` instead of the body rate: with no external
 torque ``L`` is constant, so it is conserved to round-off by construction, and the body rate is

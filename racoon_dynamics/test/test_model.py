@@ -1,4 +1,4 @@
-"""The default models are what DESIGN §6 and racoon_dynamics/README.md say they are."""
+"""The default models are what docs/architecture.md §6 and racoon_dynamics/README.md say they are."""
 
 from __future__ import annotations
 

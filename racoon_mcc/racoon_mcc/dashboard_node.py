@@ -189,4 +189,4 @@ def _vector(v: object) -> list[float]:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node(DashboardNode, "dashboard", "ground", args)  # a ground-segment node (DESIGN §2)
+    return run_node(DashboardNode, "dashboard", "ground", args)  # a ground-segment node (docs/architecture.md §2)

@@ -103,4 +103,4 @@ class MccNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node(MccNode, "mcc", "ground", args)  # a ground-segment node: RACOON_GROUND_DOMAIN, DESIGN §2
+    return run_node(MccNode, "mcc", "ground", args)  # on RACOON_GROUND_DOMAIN: docs/architecture.md §2

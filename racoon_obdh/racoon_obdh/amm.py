@@ -138,7 +138,7 @@ class Decision:
 
 @dataclass
 class Guards:
-    """What the AMM watches every tick (DESIGN: link, controller health, lighting, target track)."""
+    """What the AMM watches every tick (docs/architecture.md §7: link, controller health, lighting, target track)."""
 
     link_up: bool = True
     link_down_for_s: float = 0.0

@@ -3,7 +3,7 @@
 Thin by design: sensor messages → ``Readings`` → ``OnboardComputer.step`` → ``JointCommand``;
 ``Telecommand`` → ``TelecommandVerifier`` → ``OnboardComputer.telecommand`` → ``TelecommandAck``.
 
-Threads (DESIGN §8). The executor's callbacks only store what arrives; the control step — AMM,
+Threads (docs/architecture.md §8). The executor's callbacks only store what arrives; the control step — AMM,
 planner, NMPC, a few milliseconds — runs in its own thread, fed one period at a time, so the
 ``/clock`` subscription and the sensor callbacks are never starved behind it. Only that thread
 touches the ``OnboardComputer``: telecommands wait in an inbox and are executed at the next period
@@ -484,4 +484,4 @@ class ObdhNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node(ObdhNode, "obdh", "space", args)  # a space-segment node: RACOON_SPACE_DOMAIN, DESIGN §2
+    return run_node(ObdhNode, "obdh", "space", args)  # on RACOON_SPACE_DOMAIN: docs/architecture.md §2

@@ -1,4 +1,4 @@
-"""Estimating the tumbling target's motion from the relative-navigation measurement (issue 6, §5.5.4).
+"""Estimating the tumbling target's motion from the relative-navigation measurement (thesis §5.5.4).
 
 The target is un-cooperative — it does not help — but its design may be known. With its inertia
 (``inertia``, the target model's) the filter propagates the torque-free Euler equations

@@ -1,7 +1,7 @@
 # The relay's topic map: the only things that cross between the ground and the space domain.
 # kind: how the link treats a frame (racoon_relay.link): telecommand (reliable, never dropped
 # silently), status (reliable, oldest dropped on overflow), telemetry (best effort, decimated).
-# qos: a kind of racoon_common.qos (DESIGN §4), the same on both sides.
+# qos: a kind of racoon_common.qos (docs/architecture.md §4), the same on both sides.
 relay_acks: /mcc/telecommand_ack    # where the relay answers a telecommand it cannot deliver (NACK_LINK)
 uplink:                             # ground → space
   - ground: /mcc/telecommand

@@ -1,4 +1,4 @@
-"""The ``relay`` node: the GEO data-relay satellite, the only process in both DDS domains (DESIGN §2).
+"""The ``relay`` node: the GEO data-relay satellite, the only process in both DDS domains (docs/architecture.md §2).
 
 Thin by design: a subscription per route of the topic map hands each message, with its serialised
 size, to the link model (racoon_relay.link); a delivery thread sleeps until the model's next
