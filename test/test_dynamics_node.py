@@ -83,10 +83,10 @@ def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -
         [str(DYNAMICS), "--ros-args", "--params-file", str(PARAMS), "-p", "pacing:=realtime",
          "-p", "real_time_factor:=2.0"],
     )  # fmt: skip
-    sampler = processes.program("sample_clock", "--domain-id", str(processes.lease.space), "--duration", "3")
+    sampler = processes.program("sample_clock", "--domain-id", str(processes.lease.space), "--ticks", "300")
     sampler.wait_for_event("done", 60)
     ticks = [e for e in sampler.events() if e["event"] == "tick"]
-    assert len(ticks) > 100, sampler.output
+    assert len(ticks) == 300, sampler.output  # it stopped at its count, not at a timeout
     ratio = (ticks[-1]["sim"] - ticks[0]["sim"]) / (ticks[-1]["wall"] - ticks[0]["wall"])
     assert 1.3 < ratio < 2.5, ratio  # loose: pacing, not a timing claim
     steps = {round(b["sim"] - a["sim"], 6) for a, b in itertools.pairwise(ticks)}

@@ -55,6 +55,7 @@ from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
+from racoon_common.readiness import writer_matched
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console
 from racoon_mcc.dashboard import recording_files
@@ -272,11 +273,7 @@ class Operator:
         in between is lost on a volatile topic — a CI run saw the start vanish that way. A writer's
         matched count is the endpoints' own handshake.
         """
-        for publisher in (self.telecommands, self.joy):
-            subscribers = self.node.get_subscriptions_info_by_topic(publisher.topic_name)
-            if publisher.get_subscription_count() < len(subscribers):
-                return False
-        return True
+        return all(writer_matched(self.node, publisher, minimum=0) for publisher in (self.telecommands, self.joy))
 
     def release_time(self) -> str:
         if self.agent is None:

@@ -101,8 +101,3 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
             node.destroy_node()
             rclpy.try_shutdown(context=contexts[segment])
     return 0
-
-
-def subscribed_by(node: Node, topic: str, subscriber: str) -> bool:
-    """Whether the node named ``subscriber`` subscribes ``topic``: a count would also see the recorder."""
-    return any(info.node_name == subscriber for info in node.get_subscriptions_info_by_topic(topic))

@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
-from racoon_common.nodes import subscribed_by
+from racoon_common.readiness import ready_for
 from racoon_common.telecommand_auth import TelecommandKeyError
 from racoon_mcc.console import COMMANDS, Console
 from racoon_mcc.messages import telecommand_msg
@@ -180,7 +180,7 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
         )
         print(f"phase: {session.state()}\nlink:  {session.link_text()}")
         return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
-    if not session.spin_until(lambda: subscribed_by(session.node, "/mcc/telecommand", RELAY_GROUND_NODE), deadline):
+    if not session.spin_until(lambda: ready_for(session.node, session.publisher, RELAY_GROUND_NODE), deadline):
         print(
             "mcc: the relay does not subscribe /mcc/telecommand on the ground domain: is it running?", file=sys.stderr
         )

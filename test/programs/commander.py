@@ -17,6 +17,7 @@ from _common import emit, ros_node
 from std_srvs.srv import Trigger
 
 from racoon_common import qos
+from racoon_common.readiness import spin_until, writer_matched
 from racoon_msgs.msg import JointCommand, ServicerState
 
 LIMITS = [5.0, 5.0, 2.2, 2.2, 1.0, 1.0, 0.5]
@@ -84,8 +85,7 @@ def main() -> None:
             if time.monotonic() > deadline:
                 emit("error", reason="no /dynamics/reset service")
                 return
-        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        spin_until(executor, lambda: writer_matched(node, publisher), max(0.0, deadline - time.monotonic()))
         future = reset.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         reset_done = True

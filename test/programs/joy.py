@@ -20,6 +20,7 @@ from sensor_msgs.msg import Joy
 
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
+from racoon_common.readiness import spin_until, writer_matched
 
 
 def main() -> None:
@@ -35,8 +36,7 @@ def main() -> None:
         node.create_subscription(Clock, "/clock", lambda m: now.update(sim=seconds_of(m.clock)), qos.clock())
         deadline = time.monotonic() + args.timeout
         # The clock (the relay) and a subscriber of /joy (the mcc node) first: discovery takes seconds.
-        while time.monotonic() < deadline and (now["sim"] is None or publisher.get_subscription_count() == 0):
-            executor.spin_once(timeout_sec=0.01)
+        spin_until(executor, lambda: now["sim"] is not None and writer_matched(node, publisher), args.timeout)
         origin = now["sim"] or 0.0
         for stroke in strokes:
             while time.monotonic() < deadline and now["sim"] < origin + stroke["at"]:

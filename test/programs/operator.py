@@ -28,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 
 from racoon_common import qos
 from racoon_common.conversions import placement_of, seconds_of, stamp_of
-from racoon_common.nodes import subscribed_by
+from racoon_common.readiness import ready_for
 from racoon_common.telecommand_auth import load_key, sign
 from racoon_msgs.msg import (
     CollisionStatus,
@@ -98,7 +98,7 @@ def main() -> None:
         def triggered(trigger: str) -> bool:
             kind, _, value = trigger.partition(":")
             if kind == "start":
-                return subscribed_by(node, publisher.topic_name, uplink_node)
+                return ready_for(node, publisher, uplink_node)
             if kind == "state":
                 return value in f"{state['phase']}.{state['sub_state']}"
             if kind == "time":
@@ -230,7 +230,7 @@ def main() -> None:
 
         deadline = time.monotonic() + args.timeout
         # The relay's uplink subscription first: time triggers would otherwise fire into the void.
-        while (args.side == "ground" or args.fuzz) and not subscribed_by(node, publisher.topic_name, uplink_node) \
+        while (args.side == "ground" or args.fuzz) and not ready_for(node, publisher, uplink_node) \
                 and time.monotonic() < deadline:  # fmt: skip
             executor.spin_once(timeout_sec=0.05)
         rng = random.Random(5)

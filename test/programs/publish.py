@@ -11,6 +11,7 @@ import time
 from _common import base_parser, emit, message_class, ros_node
 
 from racoon_common import qos
+from racoon_common.readiness import spin_until, writer_matched
 
 
 def main() -> None:
@@ -27,9 +28,7 @@ def main() -> None:
         publisher = node.create_publisher(message_class(args.type), args.topic, qos.profile(args.qos_kind, period))
         emit("ready", topic=args.topic)
 
-        waited_until = time.monotonic() + args.wait_for_subscriber
-        while publisher.get_subscription_count() == 0 and time.monotonic() < waited_until:
-            executor.spin_once(timeout_sec=0.05)
+        spin_until(executor, lambda: writer_matched(node, publisher), args.wait_for_subscriber, 0.05)
         emit("matched", subscribers=publisher.get_subscription_count())
 
         message = message_class(args.type)()

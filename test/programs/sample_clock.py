@@ -14,21 +14,20 @@ from racoon_common import qos
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--domain-id", type=int, required=True)
-    parser.add_argument("--duration", type=float, default=3.0, help="wall seconds after the first tick")
+    parser.add_argument("--ticks", type=int, default=300, help="how many /clock samples to report")
     parser.add_argument("--timeout", type=float, default=30.0)
     args = parser.parse_args()
     with ros_node("racoon_test_clock_sampler", args.domain_id) as (node, executor):
-        first: list[float] = []
+        ticks: list[float] = []
 
         def on_clock(msg: Clock) -> None:
             now = time.monotonic()
-            if not first:
-                first.append(now)
+            ticks.append(now)
             emit("tick", wall=now, sim=msg.clock.sec + msg.clock.nanosec * 1e-9)
 
         node.create_subscription(Clock, "/clock", on_clock, qos.clock())
         deadline = time.monotonic() + args.timeout
-        while time.monotonic() < deadline and not (first and time.monotonic() - first[0] > args.duration):
+        while time.monotonic() < deadline and len(ticks) < args.ticks:
             executor.spin_once(timeout_sec=0.05)
         emit("done")
 

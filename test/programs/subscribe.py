@@ -11,7 +11,8 @@ from racoon_common import qos
 
 def main() -> None:
     parser = base_parser(__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=5.0, help="seconds to listen")
+    parser.add_argument("--duration", type=float, default=5.0, help="seconds to listen at most")
+    parser.add_argument("--messages", type=int, default=0, help="stop once this many arrived (0: listen --duration)")
     args = parser.parse_args()
 
     with ros_node("racoon_test_subscriber", args.domain_id) as (node, executor):
@@ -35,7 +36,7 @@ def main() -> None:
         )
         emit("ready", topic=args.topic)
         end = time.monotonic() + args.duration
-        while time.monotonic() < end:
+        while time.monotonic() < end and not (args.messages and counts["messages"] >= args.messages):
             executor.spin_once(timeout_sec=0.05)
         emit("summary", **counts)
 
