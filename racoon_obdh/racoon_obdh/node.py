@@ -77,6 +77,7 @@ QP_STATUS = {
     "solved": ControllerStatus.QP_SOLVED,
     "relaxed": ControllerStatus.QP_SOLVED_RELAXED,
     "current_step_only": ControllerStatus.QP_SOLVED_RELAXED,
+    "hard_feasible_point": ControllerStatus.QP_MAX_ITERATIONS,  # the solver gave up; a point meeting the hard rows
     "fallback": ControllerStatus.QP_FAILED,
 }
 REFUSAL_STATUS = {

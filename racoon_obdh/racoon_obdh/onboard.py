@@ -373,7 +373,7 @@ class OnboardComputer:
         report.min_distance_m = self.closest_distance
         if report.diagnostics is not None:
             self.observer_input = self.nmpc.last_input.copy()
-            failed = report.diagnostics.qp_status == "fallback"
+            failed = report.diagnostics.qp_status in ("fallback", "hard_feasible_point")
             self.qp_fallbacks = self.qp_fallbacks + 1 if failed else 0
         else:
             self.observer_input = np.zeros(7)  # compound hold: no acceleration model, zero is the prior

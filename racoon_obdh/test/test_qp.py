@@ -166,8 +166,9 @@ def hard_and_conflicting_soft_sets(rng: np.random.Generator) -> tuple[np.ndarray
         rows = int(rng.integers(1, 5))
         g = rng.normal(size=(rows, n))
         sets.append(ConstraintSet(str(name), g, g @ inside + rng.uniform(0.01, 0.5, rows), True))
-    for priority, name in enumerate(rng.choice(["collision", "singularity"], size=int(rng.integers(1, 4)))):
+    for priority, drawn in enumerate(rng.choice(["collision", "singularity"], size=int(rng.integers(1, 4)))):
         hard_set = sets[int(rng.integers(len(sets)))]
+        name = hard_set.name if priority % 2 == 0 else drawn  # the same class as the hard set it conflicts with
         rows = int(rng.integers(1, 6))  # a row count of its own: the old code raised on a mismatch
         g = np.vstack([-hard_set.matrix, rng.normal(size=(rows, n))])[:rows]
         away = g @ inside - rng.uniform(0.5, 3.0, rows) if priority % 2 == 0 else rng.normal(size=rows)
@@ -175,15 +176,18 @@ def hard_and_conflicting_soft_sets(rng: np.random.Generator) -> tuple[np.ndarray
     return p, q, sets
 
 
+@pytest.mark.parametrize("shared", [False, True], ids=["fresh", "warm_started"])
 @pytest.mark.parametrize("solver_name", list(SOLVERS))
-def test_two_thousand_random_problems_keep_every_hard_row(solver_name: str) -> None:
+def test_two_thousand_random_problems_keep_every_hard_row(solver_name: str, shared: bool) -> None:
     """Property: when the hard sets are feasible, the returned control meets every hard row to 1e-6
-    (a numerical tolerance: the solvers' own feasibility test) and no exception escapes."""
-    rng = np.random.default_rng(2026)
+    (a numerical tolerance: the solvers' own feasibility test) and no exception escapes. Shared: one
+    solver over all problems, warm-started from its previous solutions as the NMPC's is."""
+    rng = np.random.default_rng(2026 + shared)
     relaxed = 0
+    one_solver = SOLVERS[solver_name]()
     for _ in range(2000):
         p, q, sets = hard_and_conflicting_soft_sets(rng)
-        result = solve_prioritized(p, q, sets, SOLVERS[solver_name]())
+        result = solve_prioritized(p, q, sets, one_solver if shared else SOLVERS[solver_name]())
         for s in sets:
             if s.hard:
                 assert np.all(s.matrix @ result.solution <= s.upper + 1e-6), (result.status, s.name)
@@ -196,3 +200,20 @@ def test_the_nmpc_refuses_a_solver_that_cannot_keep_its_hard_rows() -> None:
 
     with pytest.raises(ValueError, match="'proxqp', got 'hildreth'"):
         NMPC(None, np.ones(7), -np.ones(7), np.ones(7), np.ones(7), NMPCConfig(solver="hildreth"))  # type: ignore[arg-type]
+
+
+class GivingUp:
+    """A solver that never solves: an iteration limit on every problem."""
+
+    name = "giving_up"
+
+    def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
+        return SolveOutcome(np.zeros(p.shape[0]), False, 1000, "max_iter_reached")
+
+
+def test_a_solver_that_fails_on_feasible_hard_sets_still_gets_a_control_within_them() -> None:
+    hard = ConstraintSet("collision", np.array([[-1.0, 0.0], [0.0, 1.0]]), np.array([-2.0, -1.0]), True,
+                         current_step=np.array([False, False]))  # fmt: skip
+    result = solve_prioritized(np.eye(2), np.array([5.0, -5.0]), [hard], GivingUp())  # type: ignore[arg-type]
+    assert result.status == "hard_feasible_point"
+    assert np.all(hard.matrix @ result.solution <= hard.upper + 1e-9)

@@ -85,7 +85,9 @@ def main() -> None:
             if time.monotonic() > deadline:
                 emit("error", reason="no /dynamics/reset service")
                 return
-        spin_until(executor, lambda: writer_matched(node, publisher), max(0.0, deadline - time.monotonic()))
+        if not spin_until(executor, lambda: writer_matched(node, publisher), max(0.0, deadline - time.monotonic())):
+            emit("error", reason="the joint-command writer never matched the dynamics")
+            return
         future = reset.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         reset_done = True

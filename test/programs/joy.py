@@ -36,7 +36,9 @@ def main() -> None:
         node.create_subscription(Clock, "/clock", lambda m: now.update(sim=seconds_of(m.clock)), qos.clock())
         deadline = time.monotonic() + args.timeout
         # The clock (the relay) and a subscriber of /joy (the mcc node) first: discovery takes seconds.
-        spin_until(executor, lambda: now["sim"] is not None and writer_matched(node, publisher), args.timeout)
+        if not spin_until(executor, lambda: now["sim"] is not None and writer_matched(node, publisher), args.timeout):
+            emit("error", reason="no /clock or no matched /joy reader")
+            raise SystemExit(1)
         origin = now["sim"] or 0.0
         for stroke in strokes:
             while time.monotonic() < deadline and now["sim"] < origin + stroke["at"]:

@@ -28,7 +28,11 @@ def main() -> None:
         publisher = node.create_publisher(message_class(args.type), args.topic, qos.profile(args.qos_kind, period))
         emit("ready", topic=args.topic)
 
-        spin_until(executor, lambda: writer_matched(node, publisher), args.wait_for_subscriber, 0.05)
+        if args.wait_for_subscriber and not spin_until(
+            executor, lambda: writer_matched(node, publisher), args.wait_for_subscriber, 0.05
+        ):
+            emit("error", reason="no subscriber matched")
+            raise SystemExit(1)
         emit("matched", subscribers=publisher.get_subscription_count())
 
         message = message_class(args.type)()

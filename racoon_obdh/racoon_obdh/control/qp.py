@@ -5,8 +5,10 @@ its class (torque, joint limits, collision, singularity …), hard or soft, and 
 six steps of §5.4.2:
 
 1. solve with the hard sets only; if that is infeasible, go to 2, else to 3;
-2. keep only the hard rows of the current step (no prediction); if still infeasible, take the
-   unconstrained optimum and let the caller clip it into the hard limits (``fallback``);
+2. if an exact LP still finds a point meeting every hard row (the solver failed, not the problem),
+   return that point (``hard_feasible_point``); else keep only the hard rows of the current step (no
+   prediction); if still infeasible, take the unconstrained optimum and let the caller clip it into
+   the hard limits (``fallback``);
 3. solve with every set as hard; done if feasible;
 4. add the soft sets one priority at a time until the first k that cannot be met;
 5. compute the least slack s ≥ 0 (min ‖s‖²) that makes S_k … S_ns feasible beside the hard sets
@@ -59,7 +61,7 @@ class SolveOutcome:
 @dataclass
 class QPResult:
     solution: np.ndarray
-    status: str  # solved | relaxed | current_step_only | fallback
+    status: str  # solved | relaxed | hard_feasible_point | current_step_only | fallback
     relaxed: list[str] = field(default_factory=list)  # names of the soft sets relaxed in step 5
     slack: dict[str, float] = field(default_factory=dict)  # their largest slack
     iterations: int = 0
@@ -82,10 +84,18 @@ def relaxed_by(constraint_set: ConstraintSet, slack: np.ndarray) -> ConstraintSe
     return replace(constraint_set, upper=constraint_set.upper + slack)
 
 
-def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
-    """Whether some z meets every row of G z ≤ g: an exact LP feasibility test (HiGHS's dual simplex)."""
+def feasible_point(g: np.ndarray, upper: np.ndarray) -> np.ndarray | None:
+    """A z meeting every row of G z ≤ g, found by an exact LP (HiGHS); None when the rows are proven
+    infeasible or HiGHS could not decide."""
     outcome = linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs")
-    return bool(outcome.status == 0)
+    return np.asarray(outcome.x) if outcome.status == 0 else None
+
+
+def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
+    """False only when HiGHS proves G z ≤ g infeasible (its status 2); an undecided LP counts as
+    feasible, so that a solver's own verdict is not overruled by a guess."""
+    outcome = linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs")
+    return bool(outcome.status != 2)
 
 
 class ProxQPSolver:
@@ -271,6 +281,11 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
             ConstraintSet(s.name, s.matrix[s.current_step], s.upper[s.current_step], True)
             for s in hard if s.current_step is not None and np.any(s.current_step)
         ]  # fmt: skip
+        # The solver may have failed on hard sets that can be met (an iteration limit, a misjudged
+        # verdict): then a point that meets them all, never a control that drops them.
+        point = feasible_point(*_stack(hard, size)) if hard else None
+        if point is not None:
+            return result(point, "hard_feasible_point")
         now = attempt(current)
         if now.feasible:
             return result(now.solution, "current_step_only")
