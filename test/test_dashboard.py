@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from racoon_common.telecommand_auth import write_key
@@ -63,8 +64,15 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
         assert any(r["sim"] is None for r in recording[f"/world/target/{shape.name}"])
     end = transitions[-1]["stamp"]
     tool = [r for r in recording["/world/tool"] if r["sim"] is not None]
-    assert len(tool) > 0.7 * 10 * end  # the 10 Hz telemetry, most frames through the best-effort downlink
-    assert [r["sim"] for r in tool] == sorted(r["sim"] for r in tool)
+    # Every frame the dashboard received is in the file (its own count at shutdown), in order, and they
+    # span the mission without a gap its telemetry deadline (link_lost_after_s, 2 s) would call a loss.
+    report = dashboard.wait_for(lambda line: "dashboard down:" in line, 1)
+    recorded = int(report.split("dashboard down: ")[1].split()[0])
+    assert len(tool) == recorded > 0
+    stamps = [r["sim"] for r in tool]
+    assert stamps == sorted(stamps)
+    assert stamps[0] < transitions[1]["stamp"] and stamps[-1] > end - 2.0, (stamps[0], stamps[-1], end)
+    assert max(np.diff(stamps)) < 2.0, max(np.diff(stamps))
     assert recording["/world/predicted/tool"] and recording["/world/nmpc/predicted_path"]
     assert recording["/world/distances"]
 

@@ -17,7 +17,7 @@ TOPIC = "/racoon_test/state"
 def start_publisher(processes: ProcessGroup, period_s: float = 0.02) -> None:
     publisher = processes.program(
         "publish", "--domain-id", str(processes.lease.space), "--topic", TOPIC, "--period", str(period_s),
-        "--duration", "30", "--tag", "introspection",
+        "--tag", "introspection",  # until the test ends (ProcessGroup stops it)
     )  # fmt: skip
     publisher.wait_for_event("ready", 10)
 

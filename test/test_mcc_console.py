@@ -108,7 +108,8 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     key = tmp_path / "telecommand.key"
     write_key(key)
     # Lockstep keeps the run deterministic on this 2-core machine; the joystick's strokes are timed in
-    # wall seconds, so what they should do is reckoned from the simulated time each one spanned.
+    # simulated seconds (test/programs/joy.py), and what they should do is reckoned from the simulated
+    # time each one spanned.
     start_space_segment(processes, key)
     wait_for_uplink(start_relay(processes))
     mcc = processes.start("mcc", [str(executable("racoon_mcc", "mcc")), "--ros-args", "-p", f"key_file:={key}"])

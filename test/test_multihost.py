@@ -51,18 +51,21 @@ def test_a_telecommand_and_telemetry_cross_three_hosts_through_the_relay(
     relay = on_host(processes, hosts, "relay", "relay",
                     [str(executable("racoon_relay", "relay")), "--ros-args", "-p", "fixed_delay_s:=0.1"])  # fmt: skip
     relay.wait_for(lambda line: "relay up" in line, 30)
-    probe_command = [PYTHON, str(PROGRAMS / "space_probe.py"), "--domain-id", str(lease.space), "--duration", "12"]
+    probe_command = [PYTHON, str(PROGRAMS / "space_probe.py"), "--domain-id", str(lease.space)]
     probe = on_host(processes, hosts, "space", "space_probe", probe_command)
     script = [{"on": "time:6.0", "command": "start"}]
     operator = on_host(processes, hosts, "ground", "operator", [
         PYTHON, str(PROGRAMS / "operator.py"), "--domain-id", str(lease.ground), "--key-file", str(key),
-        "--script", json.dumps(script), "--until", "time:9.0", "--side", "ground", "--timeout", "60",
+        "--script", json.dumps(script), "--until", "time:9.0&telemetry:10&link:1", "--side", "ground",
+        "--timeout", "60",
     ])  # fmt: skip
     assert operator.wait(90) == 0, operator.output[-3000:]
-    assert probe.wait(30) == 0, probe.output[-3000:]
+    assert [e for e in operator.events() if e["event"] == "done"][-1]["finished"], operator.output[-3000:]
+    probe.wait_for_event("telecommand", 30)
+    assert probe.stop() == 0, probe.output[-3000:]
     arrived = [e for e in probe.events() if e["event"] == "telecommand"]
     assert [e["command"] for e in arrived] == ["start"], probe.output[-2000:] + relay.output[-2000:]
     assert 0.1 <= arrived[0]["sim_time"] - arrived[0]["time_tag"] <= 0.3
     frames = [e for e in operator.events() if e["event"] == "telemetry"]
-    assert len(frames) >= 10  # telemetry made it down to the ground host
+    assert len(frames) >= 10  # telemetry made it down to the ground host (the operator waited for 10)
     assert any(e["event"] == "link" and e["up"] for e in operator.events())

@@ -22,6 +22,7 @@ from racoon_testing import (
     start_relay,
     start_space_segment,
     wait_for_uplink,
+    wait_until,
 )
 
 pytestmark = pytest.mark.system
@@ -43,6 +44,12 @@ def events(process: ManagedProcess, kind: str) -> list[dict]:
     return [e for e in process.events() if e["event"] == kind]
 
 
+def finished(operator: ManagedProcess) -> bool:
+    """The operator program ended because its ``--until`` held, not at its timeout."""
+    assert operator.wait(90) == 0, operator.output[-3000:]
+    return bool(events(operator, "done")[-1]["finished"])
+
+
 @pytest.fixture
 def key(tmp_path: Path) -> Path:
     path = tmp_path / "telecommand.key"
@@ -54,10 +61,13 @@ def test_telecommands_arrive_after_the_delay_in_order_unaltered_and_telemetry_co
     processes: ProcessGroup, key: Path
 ) -> None:
     start_relay(processes, "fixed_delay_s:=0.25", "uplink.jitter_s:=0.02")
-    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "7")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space))
     script = [{"on": f"time:{1.0 + 0.1 * k:.1f}", "command": "start", "arguments": [f"n={k}"]} for k in range(10)]
-    operator = ground_operator(processes, key, script, until="time:5.0")
-    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    # Until 5 s of on-board time, 10 telemetry frames and a link report came down: events, not a wall duration.
+    operator = ground_operator(processes, key, script, until="time:5.0&telemetry:10&link:1")
+    assert finished(operator)
+    wait_until(lambda: len(events(probe, "telecommand")) >= 10, 30, "the 10 telecommands at the space end")
+    assert probe.stop() == 0
     arrived = events(probe, "telecommand")
     assert [e["sequence"] for e in arrived] == list(range(1, 11))  # all, in order
     delays = [e["sim_time"] - e["time_tag"] for e in arrived]
@@ -72,7 +82,7 @@ def test_telecommands_arrive_after_the_delay_in_order_unaltered_and_telemetry_co
         tag = sign(load_key(key), e["sequence"], round(e["time_tag"] * 1e9), e["command"], e["arguments"])
         assert bytes(e["tag"]) == tag  # the relay forwarded exactly what was signed
     frames = events(operator, "telemetry")
-    assert len(frames) >= 10  # of ~45 sent in the 4.5 s it listened, discovery permitting (a loaded CI run got 18)
+    assert len(frames) >= 10
     latency = [f["sim_time"] - f["stamp"] for f in frames]
     # The operator's /clock reader can match a moment after its telemetry reader (a CI run: 3 s); until
     # then its clock stands still, and the first frames seem to arrive before they were sent. Its first
@@ -88,12 +98,14 @@ def test_telecommands_arrive_after_the_delay_in_order_unaltered_and_telemetry_co
 
 def test_nothing_crosses_but_the_mapped_topics(processes: ProcessGroup, key: Path) -> None:
     start_relay(processes, "fixed_delay_s:=0.1")
-    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "4")
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space))
     # A ground publisher on the space side's own topic name: the relay does not map it, DDS domains keep it out.
     intruder = ground_operator(processes, key, [{"on": "time:1.0", "command": "abort"}], until="time:2.5",
                                side="space", name="intruder")  # fmt: skip
     control = ground_operator(processes, key, [{"on": "time:1.5", "command": "start"}], until="time:2.5")
-    assert intruder.wait(90) == 0 and control.wait(90) == 0 and probe.wait(30) == 0
+    assert finished(intruder) and finished(control)
+    probe.wait_for_event("telecommand", 30)  # the relayed start, 0.1 s after it was sent
+    assert probe.stop() == 0
     assert events(intruder, "sent")  # it did publish
     assert [e["command"] for e in events(probe, "telecommand")] == ["start"]  # only the relayed one
 
@@ -104,9 +116,12 @@ def test_an_outage_queues_telecommands_and_the_ground_sees_link_lost_within_a_se
     # The outage starts at 6 s: the operator's telemetry reader must have matched before it (a loaded
     # CI run's first frame came too late to see the deadline fire, with an outage at 3 s).
     start_relay(processes, "fixed_delay_s:=0.25", "outages:=6.0:8.0")
-    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "11")
-    operator = ground_operator(processes, key, [{"on": "time:6.5", "command": "start"}], until="time:10.0")
-    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space))
+    # Until a frame sent after the outage came down (and 10 s of on-board time).
+    operator = ground_operator(processes, key, [{"on": "time:6.5", "command": "start"}], until="time:10.0&frame:8.5")
+    assert finished(operator)
+    probe.wait_for_event("telecommand", 30)
+    assert probe.stop() == 0
     (arrived,) = events(probe, "telecommand")  # queued through the outage, then delivered
     assert 8.25 <= arrived["sim_time"] <= 8.25 + 0.03 + 2 * TICK
     frames = events(operator, "telemetry")
@@ -181,9 +196,11 @@ def test_end_to_end_only_valid_telecommands_reach_the_obdh_through_the_relay(
 
 def test_geometry_mode_reports_the_orbit_s_delay_and_next_window(processes: ProcessGroup, key: Path) -> None:
     start_relay(processes, "mode:=geometry", "geometry.leo_phase_deg:=40.0")
-    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space), "--duration", "6")
-    operator = ground_operator(processes, key, [{"on": "time:1.0", "command": "start"}], until="time:5.0")
-    assert operator.wait(90) == 0 and probe.wait(30) == 0
+    probe = processes.program("space_probe", "--domain-id", str(processes.lease.space))
+    operator = ground_operator(processes, key, [{"on": "time:1.0", "command": "start"}], until="time:5.0&link:1")
+    assert finished(operator)
+    probe.wait_for_event("telecommand", 30)
+    assert probe.stop() == 0
     geometry = LinkGeometry(GeometryConfig(leo_phase_deg=40.0))
     reports = events(operator, "link")
     assert reports

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -20,14 +21,29 @@ from racoon_common.processes import fix_mmap_threshold
 EXIT_BAD_CONFIGURATION = 2
 
 
+def report_native_crashes() -> None:
+    """A crash in native code (a SIGSEGV in a DDS, Rerun or Pinocchio thread) prints every thread's
+    Python stack to the process's real stderr before it dies, so the log says where it was.
+
+    Left alone when something already handles it (pytest's faulthandler plugin) or when stderr is not a
+    file descriptor (a captured stream).
+    """
+    if faulthandler.is_enabled():
+        return
+    with contextlib.suppress(AttributeError, ValueError, OSError):
+        faulthandler.enable(file=sys.__stderr__, all_threads=True)
+
+
 def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Sequence[str] | None = None) -> int:
     """Build the node on the ``segment``'s DDS domain (docs/architecture.md §2) and spin it until Ctrl-C or shutdown.
 
     A ValueError or TypeError while building it (a bad parameter, a missing key file) ends the
     process with ``EXIT_BAD_CONFIGURATION`` and the reason on stderr, never a traceback. The heap's
-    mmap threshold is fixed first, so a node that runs for hours does not creep (``fix_mmap_threshold``).
+    mmap threshold is fixed first, so a node that runs for hours does not creep (``fix_mmap_threshold``),
+    and a native crash prints the Python stacks (``report_native_crashes``).
     """
     fix_mmap_threshold()
+    report_native_crashes()
     rclpy.init(args=args, domain_id=segment_domain(segment))
     try:
         node = make_node()
@@ -61,6 +77,7 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     threshold is fixed first, as in ``run_node``.
     """
     fix_mmap_threshold()
+    report_native_crashes()
     contexts = {segment: Context() for segment in ("ground", "space")}
     for segment, context in contexts.items():
         rclpy.init(args=args, context=context, domain_id=segment_domain(segment))

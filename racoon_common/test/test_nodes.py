@@ -1,6 +1,11 @@
-"""run_node / run_bridge: a bad configuration ends the process with its reason; the heap is set up first."""
+"""run_node / run_bridge: a bad configuration ends the process with its reason; the heap is set up first; a
+native crash leaves the Python stacks in the log."""
 
 from __future__ import annotations
+
+import signal
+import subprocess
+import sys
 
 import pytest
 from rclpy.node import Node
@@ -34,3 +39,26 @@ def test_a_bad_configuration_exits_with_its_reason_and_the_heap_was_fixed_first(
     assert code == nodes.EXIT_BAD_CONFIGURATION
     assert "probe: bad configuration: parameter speed must be > 0" in capsys.readouterr().err
     assert heap_setups == ["fixed"]
+
+
+def test_a_native_crash_in_a_node_process_prints_where_every_thread_was() -> None:
+    """What ``run_node`` and ``run_bridge`` set up first: a SIGSEGV leaves the Python stacks in the log."""
+    program = (
+        "import faulthandler, threading, time\n"
+        "from racoon_common.nodes import report_native_crashes\n"
+        "report_native_crashes()\n"
+        "threading.Thread(target=time.sleep, args=(30,), name='worker', daemon=True).start()\n"
+        "faulthandler._sigsegv()\n"
+    )
+    result = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=60)
+    assert result.returncode == -signal.SIGSEGV
+    assert "Fatal Python error: Segmentation fault" in result.stderr
+    assert result.stderr.lower().count("thread 0x") >= 2, result.stderr  # the worker's stack too
+
+
+def test_native_crash_reports_leave_an_existing_handler_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    enabled: list[object] = []
+    monkeypatch.setattr(nodes.faulthandler, "is_enabled", lambda: True)
+    monkeypatch.setattr(nodes.faulthandler, "enable", lambda **kwargs: enabled.append(kwargs))
+    nodes.report_native_crashes()
+    assert enabled == []

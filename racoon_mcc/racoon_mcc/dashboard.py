@@ -131,6 +131,7 @@ class Dashboard:
         self.near_collision_m = near_collision_m
         self.series: dict[str, _Series] = defaultdict(_Series)
         self.frames_since_flush = 0
+        self.frames_recorded = 0  # every telemetry frame placed in the scene, for the shutdown report
         self.held: bool | None = None
         self.near_pair: str | None = None
         self.link_up: bool | None = None
@@ -183,6 +184,7 @@ class Dashboard:
         fractions = np.abs(state.joint_torque) / self.servicer.torque_limit
         self._scalar("hud/torque", frame.stamp, fractions)
         self.frames_since_flush += 1
+        self.frames_recorded += 1
         if self.frames_since_flush >= self.batch_frames:
             self.flush()
 

@@ -181,6 +181,10 @@ class DashboardNode(Node):
         self.dashboard.flush()  # the last partial batch: nothing logged is lost at shutdown
         self.recording.flush(timeout_sec=10.0)
         self.recording.disconnect()
+        # Rerun's own threads end here, while the interpreter is whole; its atexit hook would otherwise stop
+        # them during finalisation, after rclpy's shutdown (suspected in one SIGSEGV at Ctrl-C, issue 17).
+        rr.rerun_shutdown()
+        self.get_logger().info(f"dashboard down: {self.dashboard.frames_recorded} telemetry frames recorded")
         super().destroy_node()
 
 

@@ -3,8 +3,9 @@
 ``--script`` is a JSON list of strokes ``{"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0,
 "then": "zero" | "silence"}``: ``at`` simulated seconds after the first /clock this program sees
 (the relay forwards it to the ground) the axes
-are held for ``for`` seconds, then the stick springs back (``zero``: zeros are published for 0.5 s)
-or the cable is pulled (``silence``: nothing more is published). Reports each stroke's start and
+are held for ``for`` simulated seconds, then the stick springs back (``zero``: zeros are published for
+0.5 simulated seconds) or the cable is pulled (``silence``: nothing more is published). Messages go
+out every 20 ms of wall time, as a real stick's driver sends them. Reports each stroke's start and
 end in simulated time.
 """
 
@@ -48,10 +49,13 @@ def main() -> None:
             if stroke.get("then", "zero") == "zero":
                 phases.append(([0.0] * len(stroke["axes"]), 0.5))
             for index, (axes, duration) in enumerate(phases):
-                end = time.monotonic() + duration
-                while time.monotonic() < end:
-                    publisher.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
-                    executor.spin_once(timeout_sec=0.02)
+                end = now["sim"] + duration  # simulated time: a lockstep lab may run at any pace
+                next_message = time.monotonic()
+                while now["sim"] < end and time.monotonic() < deadline:
+                    if time.monotonic() >= next_message:
+                        publisher.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
+                        next_message += 0.02
+                    executor.spin_once(timeout_sec=max(0.0, next_message - time.monotonic()))
                 if index == 0:
                     emit("stroke_release", sim_time=now["sim"])  # the last deflected message
             emit("stroke_end", sim_time=now["sim"])

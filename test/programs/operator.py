@@ -3,7 +3,9 @@
 Follows a script (JSON list) of telecommands, each sent once when its trigger first holds:
 ``start`` (once the OBDH is discovered), ``state:close_in`` (the AMM's state contains the text),
 ``time:12.5`` (simulated time), ``ack:3`` (after the 3rd ack), ``after:1.5`` (simulated seconds
-after the previous step). A step may ``tamper`` with its command: ``forged`` (a tag from another
+after the previous step), ``telemetry:10`` (10 telemetry frames received), ``frame:8.5`` (a telemetry
+frame stamped at or after 8.5 s received), ``link:1`` (a LinkStatus received); ``a&b`` holds when
+both do. A step may ``tamper`` with its command: ``forged`` (a tag from another
 key), ``altered`` (argument changed after signing), ``replay`` (the previous message again),
 ``expired`` (a time tag 100 s old, or 0), ``future`` (50 s ahead), ``malformed`` (a 31-byte tag).
 
@@ -94,8 +96,11 @@ def main() -> None:
         sent: list[Telecommand] = []
         estimate_errors: list[tuple[float, float, float]] = []
         samples = {"next": 0.0, "min_distance": math.inf, "saturated": 0, "contacts": 0}
+        received = {"telemetry": 0, "link": 0, "latest_frame": -math.inf}
 
         def triggered(trigger: str) -> bool:
+            if "&" in trigger:
+                return all(triggered(part) for part in trigger.split("&"))
             kind, _, value = trigger.partition(":")
             if kind == "start":
                 return ready_for(node, publisher, uplink_node)
@@ -107,6 +112,10 @@ def main() -> None:
                 return state["acks"] >= int(value)
             if kind == "after":  # simulated seconds after the previous step was sent
                 return state["sim"] >= state["last_sent"] + float(value)
+            if kind in ("telemetry", "link"):
+                return received[kind] >= int(value)
+            if kind == "frame":
+                return received["latest_frame"] >= float(value)
             raise ValueError(f"unknown trigger {trigger!r}")
 
         def send(step: dict) -> None:
@@ -197,6 +206,8 @@ def main() -> None:
         def on_telemetry(frame: Telemetry) -> None:
             """Relative navigation's error: the capture point in the base frame, estimated vs true."""
             t = round(seconds_of(frame.header.stamp), 6)
+            received["telemetry"] += 1
+            received["latest_frame"] = max(received["latest_frame"], t)
             if args.side == "ground":
                 emit("telemetry", stamp=t, sim_time=state["sim"], counter=frame.frame_counter)
             target, servicer = truth_by_stamp.get(t), servicer_by_stamp.get(t)
@@ -214,6 +225,7 @@ def main() -> None:
             emit("telemetry_deadline_missed", sim_time=state["sim"], total=info.total_count)
 
         def on_link(msg: LinkStatus) -> None:
+            received["link"] += 1
             emit("link", up=msg.up, delay=msg.uplink_delay_s, next_change=msg.time_to_next_change_s,
                  uplink_queue=msg.uplink_queue, sim_time=seconds_of(msg.header.stamp))  # fmt: skip
 
