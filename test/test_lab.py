@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from racoon_bringup.bag import read_messages
+from racoon_bringup.summary import at_least, at_most
 from racoon_mcc.dashboard import read_recording
 from racoon_mcc.verification import Verification
 from racoon_testing import ManagedProcess, ProcessGroup, executable, ros_environment
@@ -45,7 +46,7 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     # (racoon_mcc.verification; a CI run's), one timeout later per copy sent again.
     (start,) = summary["telecommands"]
     assert summary["phases"][1]["start"] < 1.0 + Verification().timeout_s * (start["transmissions"] - 1)
-    assert summary["capture"]["position_error_m"] < 0.005 and summary["capture"]["orientation_error_deg"] <= 1.0
+    assert summary["capture"]["position_error_m"] < 0.005 and at_most(summary["capture"]["orientation_error_deg"], 1.0)
     assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
     assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
@@ -125,11 +126,12 @@ def test_the_thesis_manoeuvres_as_lab_scenarios(processes: ProcessGroup, tmp_pat
     assert summary["success"], summary["checks"]
     expected = ["unfold"] if scenario == "unfold" else ["unfold", scenario]
     assert [m["path"] for m in summary["manoeuvres"] if m["done"]] == expected
-    assert summary["final_state"] == "station_keeping" and summary["max_torque_ratio"] <= 1.0 + 1e-9
+    assert summary["final_state"] == "station_keeping" and at_most(summary["max_torque_ratio"], 1.0)
     if scenario == "ring":
-        assert summary["planner_min_distance_m"] >= 0.02 - 1e-6  # d_uf (1e-6: numerical)
+        assert at_least(summary["planner_min_distance_m"], 0.02)  # d_uf (to NUMERICAL_TOLERANCE, 1e-6)
     if scenario == "line":
-        assert 0.02 - 1e-6 <= summary["min_sigma"] < 0.05  # it reached the influence zone; the dampers held σ_uf
+        # It reached the influence zone; the dampers held σ_uf (to NUMERICAL_TOLERANCE, 1e-6).
+        assert at_least(summary["min_sigma"], 0.02) and summary["min_sigma"] < 0.05
     if constraint is not None:  # the passive constraints did the work, not a slack reference
         active = 0
         for _, _, status in read_messages(Path(summary["bag"]), ["/space/obdh/controller_status"]):

@@ -33,9 +33,11 @@ def test_a_replayed_bag_drives_the_dashboard_pauses_and_loops(processes: Process
     assert dashboard.stop(15) == 0, dashboard.output
     recording = read_recording(rrd)
     tool = [r["sim"] for r in recording["/world/tool"] if r["sim"] is not None]
-    # The 10 Hz telemetry of ~6 s, twice: more frames than one pass holds. Best effort at 3x: a loaded CI run
-    # drew 70 of the ~120 (both passes played: the replay said so above).
-    assert max(tool) > 5.0 and len(tool) > 10 * max(tool)
+    # Every frame the dashboard received is drawn (its own count), the bag's ~6 s of them, and some twice:
+    # both passes reached it (best effort at 3×: which frames of a pass arrive is DDS's choice, not ours).
+    report = dashboard.wait_for(lambda line: "dashboard down:" in line, 1)
+    assert len(tool) == int(report.split("dashboard down: ")[1].split()[0])
+    assert max(tool) > 5.0 and len(set(tool)) < len(tool)
     approach = [t for t, text in ((r["sim"], r["TextLog:text"][0]) for r in recording["/events"])
                 if "→ robotic_operations.approach" in text]  # fmt: skip
     assert len(approach) == 2 and approach[0] == pytest.approx(approach[1])  # the same transition, each pass

@@ -45,9 +45,11 @@ REPRODUCTIONS: dict[str, tuple[str, ...]] = {
     "line-singularity": (),
 }
 
+# repro_str_dls's HELD_AT_SIGMA_UF and SETTLED_ERROR, copied: this tool runs on the system python3, without the
+# lab's packages (tools/tests/test_claims_table.py checks that the copies are the same).
 HELD_AT_SIGMA_UF = (0.015, 0.03)  # "about σ_uf = 0.02" (§4.2.4): the band the STR/DLS tests use
 BAND = f"[{HELD_AT_SIGMA_UF[0]:g}, {HELD_AT_SIGMA_UF[1]:g}]"
-SETTLED = 0.001  # [m] repro_str_dls.SETTLED_ERROR: an overshoot below it is none
+SETTLED = 0.001  # [m] an overshoot below it is none
 
 
 class MissingMetricError(KeyError):

@@ -182,22 +182,35 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
     return summary
 
 
+# A success bound is the requirement itself (1°, d_uf = σ_uf = 0.02 …); a comparison allows only this much
+# floating-point noise on either side of it, never more. The tests compare with the same constant.
+NUMERICAL_TOLERANCE = 1e-6
+
+
+def at_most(value: float, bound: float) -> bool:
+    return value <= bound + NUMERICAL_TOLERANCE
+
+
+def at_least(value: float, bound: float) -> bool:
+    return value >= bound - NUMERICAL_TOLERANCE
+
+
 CHECKS = {  # success key → (summary value, comparison)
     "final_state": (lambda s: s["final_state"], lambda value, wanted: value == wanted),
-    "max_capture_position_error_m": (lambda s: (s["capture"] or {}).get("position_error_m"), lambda v, w: v <= w),
+    "max_capture_position_error_m": (lambda s: (s["capture"] or {}).get("position_error_m"), at_most),
     "max_capture_orientation_error_deg": (lambda s: (s["capture"] or {}).get("orientation_error_deg"),
-                                          lambda v, w: v <= w),
-    "max_capture_relative_speed_mps": (lambda s: (s["capture"] or {}).get("relative_speed_mps"), lambda v, w: v <= w),
+                                          at_most),
+    "max_capture_relative_speed_mps": (lambda s: (s["capture"] or {}).get("relative_speed_mps"), at_most),
     "max_final_target_rate_deg_s": (lambda s: (s["stabilisation"] or {}).get("final_target_rate_deg_s"),
-                                    lambda v, w: v <= w),
-    "min_distance_m": (lambda s: s["min_distance_m"], lambda v, w: v >= w),
-    "max_torque_ratio": (lambda s: s["max_torque_ratio"], lambda v, w: v <= w + 1e-9),
-    "min_manual_tool_travel_m": (lambda s: (s["teleop"] or {}).get("tool_travel_m"), lambda v, w: v >= w),
-    "max_final_tool_speed_mps": (lambda s: (s["teleop"] or {}).get("final_tool_speed_mps"), lambda v, w: v <= w),
+                                    at_most),
+    "min_distance_m": (lambda s: s["min_distance_m"], at_least),
+    "max_torque_ratio": (lambda s: s["max_torque_ratio"], at_most),
+    "min_manual_tool_travel_m": (lambda s: (s["teleop"] or {}).get("tool_travel_m"), at_least),
+    "max_final_tool_speed_mps": (lambda s: (s["teleop"] or {}).get("final_tool_speed_mps"), at_most),
     "manoeuvres_done": (lambda s: [m["path"] for m in s["manoeuvres"] if m["done"]], lambda v, w: v == list(w)),
-    "min_planner_distance_m": (lambda s: s["planner_min_distance_m"], lambda v, w: v >= w),
-    "min_sigma": (lambda s: s["min_sigma"], lambda v, w: v >= w),
-    "max_final_joint_speed_rad_s": (lambda s: s["final_joint_speed_rad_s"], lambda v, w: v <= w),
+    "min_planner_distance_m": (lambda s: s["planner_min_distance_m"], at_least),
+    "min_sigma": (lambda s: s["min_sigma"], at_least),
+    "max_final_joint_speed_rad_s": (lambda s: s["final_joint_speed_rad_s"], at_most),
     # The AMM held for each of these reasons (a fragment of a hold's reason) at least once, e.g. "target not lit".
     "held_for": (lambda s: [p["reason"] for p in s["phases"] if p["name"] == "hold"],
                  lambda v, w: all(any(fragment in reason for reason in v) for fragment in w)),

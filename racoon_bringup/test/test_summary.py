@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from racoon_bringup.summary import Phase, evaluate, manoeuvres
+from racoon_bringup.summary import NUMERICAL_TOLERANCE, Phase, evaluate, manoeuvres
 
 PHASES = [
     Phase("station_keeping", 0.0, 0.3, "OBDH started"),
@@ -38,3 +38,14 @@ def test_held_for_wants_a_hold_with_each_reason() -> None:
     assert evaluate({"phases": phases}, {"held_for": ["target not lit"]})[0]["ok"]
     assert not evaluate({"phases": phases}, {"held_for": ["target not lit", "link lost"]})[0]["ok"]
     assert not evaluate({"phases": phases[:1]}, {"held_for": ["target not lit"]})[0]["ok"]
+
+
+def test_a_bound_is_the_requirement_to_the_stated_numerical_tolerance_only() -> None:
+    """d_uf = 0.02 m: 1e-6 below it is floating-point noise, 2e-6 below it is a miss; the same above a maximum."""
+    assert NUMERICAL_TOLERANCE == 1e-6
+    for value, ok in ((0.02, True), (0.02 - 0.9e-6, True), (0.02 - 2e-6, False), (0.019, False)):
+        assert evaluate({"planner_min_distance_m": value}, {"min_planner_distance_m": 0.02})[0]["ok"] is ok, value
+    capture = {"capture": {"orientation_error_deg": 1.0 + 2e-6}}
+    assert not evaluate(capture, {"max_capture_orientation_error_deg": 1.0})[0]["ok"]
+    capture = {"capture": {"orientation_error_deg": 1.0 + 0.9e-6}}
+    assert evaluate(capture, {"max_capture_orientation_error_deg": 1.0})[0]["ok"]

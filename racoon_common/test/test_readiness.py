@@ -1,6 +1,9 @@
-"""writer_matched / ready_for on a real participant: the graph and the DDS-level match both count."""
+"""writer_matched / ready_for on a real participant and on a stubbed graph: the graph and the DDS-level match
+both count."""
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import rclpy
 from rclpy.context import Context
@@ -38,3 +41,32 @@ def test_a_writer_is_ready_once_it_matched_every_reader_the_graph_shows() -> Non
         finally:
             executor.shutdown()
             rclpy.shutdown(context=context)
+
+
+class GraphStub:
+    """What writer_matched reads: the graph's readers of a topic, and the writer's DDS-level match count."""
+
+    def __init__(self, graph_readers: int, matched: int, readers: tuple[str, ...] = ()) -> None:
+        self.topic_name = "/racoon_test/ready"
+        self.graph_readers, self.matched = graph_readers, matched
+        self.names = readers or tuple(f"reader_{k}" for k in range(graph_readers))
+
+    def get_subscriptions_info_by_topic(self, topic: str) -> list[SimpleNamespace]:
+        assert topic == self.topic_name
+        return [SimpleNamespace(node_name=name) for name in self.names[: self.graph_readers]]
+
+    def get_subscription_count(self) -> int:
+        return self.matched
+
+
+def test_a_reader_the_graph_shows_but_dds_has_not_matched_keeps_the_writer_waiting() -> None:
+    """The window the rule is for: two readers on the graph, one matched endpoint — a sample now misses one."""
+    stub = GraphStub(graph_readers=2, matched=1)
+    assert not writer_matched(stub, stub)
+    assert not ready_for(stub, stub, "reader_0")  # the one it waits for is on the graph, the other not matched
+    stub.matched = 2
+    assert writer_matched(stub, stub) and ready_for(stub, stub, "reader_0")
+    assert not ready_for(stub, stub, "relay_ground")  # matched everyone, but not the node it is for
+    # Matched before the graph shows the reader (endpoints can come first): matched, and ready by the count.
+    early = GraphStub(graph_readers=0, matched=1)
+    assert writer_matched(early, early) and not writer_matched(early, early, minimum=2)

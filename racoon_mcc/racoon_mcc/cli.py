@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
-from racoon_common.readiness import ready_for
+from racoon_common.readiness import ready_for, spin_until
 from racoon_common.telecommand_auth import TelecommandKeyError
 from racoon_mcc.console import COMMANDS, Console
 from racoon_mcc.messages import telecommand_msg
@@ -106,13 +106,6 @@ class Session:
     def on_link(self, msg: LinkStatus) -> None:
         self.link = msg
 
-    def spin_until(self, done: object, deadline: float) -> bool:
-        while time.monotonic() < deadline:
-            if done():  # type: ignore[operator]
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return bool(done())  # type: ignore[operator]
-
     def await_outcome(self, console: Console, verification: Verification, deadline: float) -> Outcome | None:
         """Spin until the telecommand sent is answered or given up, sending it again when due."""
         read = 0
@@ -170,17 +163,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run(session: Session, console: Console | None, args: argparse.Namespace, arguments: list[str]) -> int:
     deadline = time.monotonic() + args.timeout
-    if not session.spin_until(lambda: session.clock is not None, deadline):
+    if not spin_until(session.executor, lambda: session.clock is not None, deadline - time.monotonic()):
         print("mcc: no /clock on the ground domain within the timeout: is the relay running?", file=sys.stderr)
         return EXIT_NO_ANSWER
     if console is None:  # status
         wanted = args.wait
-        reached = session.spin_until(
-            lambda: session.status is not None and (not wanted or wanted in session.state().split(" ")[0]), deadline
+        reached = spin_until(
+            session.executor,
+            lambda: session.status is not None and (not wanted or wanted in session.state().split(" ")[0]),
+            deadline - time.monotonic(),
         )
         print(f"phase: {session.state()}\nlink:  {session.link_text()}")
         return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
-    if not session.spin_until(lambda: ready_for(session.node, session.publisher, RELAY_GROUND_NODE), deadline):
+    if not spin_until(
+        session.executor,
+        lambda: ready_for(session.node, session.publisher, RELAY_GROUND_NODE),
+        deadline - time.monotonic(),
+    ):
         print(
             "mcc: the relay does not subscribe /mcc/telecommand on the ground domain: is it running?", file=sys.stderr
         )
@@ -196,7 +195,7 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
     if outcome is None:
         print(f"mcc: no answer to telecommand {signed.sequence} within {args.timeout:g} s", file=sys.stderr)
         return EXIT_NO_ANSWER
-    session.spin_until(lambda: False, time.monotonic() + 0.3)  # the transition's status follows the ack
+    spin_until(session.executor, lambda: False, 0.3)  # the transition's status follows the ack
     print(outcome.text)
     print(f"phase: {session.state()}\nlink:  {session.link_text()}")
     if outcome.accepted:

@@ -132,7 +132,8 @@ class OnboardConfig:
     stowed_pose: tuple[float, ...] = tuple(THETA_0)
     retreat_duration: float = 4.0
     backoff_duration: float = 2.0  # abort from tracking: first back away from the fixture along the tool's z …
-    backoff_speed_mps: float = 0.1  # … at this speed, then the quintic to the stowed pose
+    backoff_speed_mps: float = 0.1  # … at this speed, by speed × duration (twice the time at most: a joint at its
+    # limit slows it), then the quintic to the stowed pose
     capture_gains: CaptureGains = field(default_factory=lambda: CaptureGains(2.0, 2.0, 2, 0.15))
     aligned_position_m: float = 0.005
     aligned_angle_deg: float = 1.0
@@ -240,7 +241,8 @@ class OnboardComputer:
         self.settled = 0
         self.near_limit = 0  # periods in a row with a joint within reach_margin_deg of its limit
         self.first_period = True
-        self.backoff_until = -math.inf  # aborting from tracking: backing away from the fixture until then
+        self.backoff_until = -math.inf  # aborting from tracking: backing away from the fixture, at most until then
+        self.backoff_from: tuple[np.ndarray, np.ndarray] | None = None  # where the back-off began, and away from what
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -415,7 +417,8 @@ class OnboardComputer:
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
             near_the_target = bool(self.mission.history) and self.mission.history[-1].source in TRACKING
-            self.backoff_until = time + c.backoff_duration if near_the_target else -math.inf
+            self.backoff_until = time + 2.0 * c.backoff_duration if near_the_target else -math.inf
+            self.backoff_from = None
             if not near_the_target:
                 self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)  # else after the back-off
         elif state == amm.CAPTURE:
@@ -512,15 +515,22 @@ class OnboardComputer:
         if self.mission.holding_target:  # never let go of a 200 kg tumbling body: hold it, then safe hold
             self.mission.event("retreated", time, "target held: the compound is held, no retreat")
             return self._compound_hold(q, v, readings)
+        c = self.config
         if time < self.backoff_until:  # straight back from the fixture first: a joint-space path could sweep past it
-            approach = self.kinematics.tool_pose().rotation[:, self.config.capture_gains.approach_axis]
-            back = np.concatenate([-self.config.backoff_speed_mps * approach, np.zeros(3)])
-            rate = self.ik.step(q, back, self.limit_horizon_s).joint_rate
-            command = Command(self._rate_command(time, q, v, rate, report), GRIPPER_OPEN)
-            if time + self.config.sample_time >= self.backoff_until:
-                self._plan(time + self.config.sample_time, q, np.array(self.config.stowed_pose),
-                           self.config.retreat_duration)  # fmt: skip
-            return command
+            tool = self.kinematics.tool_pose()
+            if self.backoff_from is None:
+                self.backoff_from = (tool.translation.copy(), tool.rotation[:, c.capture_gains.approach_axis].copy())
+            origin, approach = self.backoff_from
+            # By distance, not by time: the joint limits (SNS) may slow the back-off, never shorten it.
+            if float((origin - tool.translation) @ approach) < c.backoff_speed_mps * c.backoff_duration:
+                back = np.concatenate([-c.backoff_speed_mps * tool.rotation[:, c.capture_gains.approach_axis],
+                                       np.zeros(3)])  # fmt: skip
+                rate = self.ik.step(q, back, self.limit_horizon_s).joint_rate
+                return Command(self._rate_command(time, q, v, rate, report), GRIPPER_OPEN)
+            self.backoff_until = -math.inf
+        if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
+            self.backoff_from = None
+            self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)
         command = self._follow_trajectory(time, q, v, report, "retreated")
         command.gripper = GRIPPER_OPEN
         return command

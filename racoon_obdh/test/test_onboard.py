@@ -181,10 +181,18 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
     # Started 3 s late, the default tumble carries the fixture towards joint 1's limit during close-in.
     loop = Loop(start_at=3.04)
     loop.run_until(loop.in_state(amm.ABORTING), 25.0)
-    last = loop.computer.mission.history[-1]
+    computer = loop.computer
+    last = computer.mission.history[-1]
     assert last.event == "out_of_reach" and last.source == amm.CLOSE_IN
     assert "capture point out of reach: joint 1 within" in last.reason
-    loop.run_until(loop.in_state(amm.SAFE_HOLD), 15.0)  # the retreat to the stowed pose, then safe hold
+    # First straight back from the fixture, by the whole back-off distance (speed × duration: 0.2 m) even with
+    # joint 1 near its limit, then the retreat to the stowed pose, then safe hold.
+    start = loop.sim.tool_pose().copy()
+    away = -start.rotation[:, computer.config.capture_gains.approach_axis]
+    loop.run_until(lambda: computer.backoff_until == -math.inf, 2 * computer.config.backoff_duration + 0.1)
+    backed = float((loop.sim.tool_pose().translation - start.translation) @ away)
+    assert backed >= computer.config.backoff_speed_mps * computer.config.backoff_duration, backed
+    loop.run_until(loop.in_state(amm.SAFE_HOLD), 15.0)
     assert loop.min_distance > 0.02
 
 

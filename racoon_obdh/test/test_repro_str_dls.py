@@ -16,11 +16,10 @@ from pathlib import Path
 
 import pytest
 
-from racoon_obdh.planning.repro_str_dls import main_high_gain, main_two_tasks
+from racoon_obdh.planning.repro_str_dls import HELD_AT_SIGMA_UF, main_high_gain, main_two_tasks
+from racoon_obdh.planning.repro_str_dls import SETTLED_ERROR as SETTLED
 
 SIGMA_INFLUENCE = 0.05  # σ_if (thesis §4.2.4)
-HELD_AT_SIGMA_UF = (0.015, 0.03)  # "about σ_uf = 0.02", the band test_task_priority's single-task case uses
-SETTLED = 0.001  # [m] the error the reproduction counts as converged (repro_str_dls.SETTLED_ERROR)
 
 
 @pytest.fixture(scope="module")

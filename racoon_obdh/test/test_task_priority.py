@@ -10,6 +10,7 @@ import pytest
 
 from racoon_obdh.planning import task_priority as tp
 from racoon_obdh.planning.planar import PlanarArm, solve_position
+from racoon_obdh.planning.repro_str_dls import HELD_AT_SIGMA_UF
 
 ARM = PlanarArm((0.35, 0.35, 0.26))
 RNG = np.random.default_rng(11)
@@ -105,8 +106,8 @@ def test_str_dls_single_reproduces_the_thesis(tmp_path) -> None:
 
     assert main_single(["--out", str(tmp_path)]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert 0.015 <= metrics["str"]["min_sigma"] <= 0.03  # held near σ_uf
-    assert metrics["dls"]["min_sigma"] < 0.015  # DLS lets it fall
+    assert HELD_AT_SIGMA_UF[0] <= metrics["str"]["min_sigma"] <= HELD_AT_SIGMA_UF[1]  # held near σ_uf
+    assert metrics["dls"]["min_sigma"] < HELD_AT_SIGMA_UF[0]  # DLS lets it fall
     assert metrics["dls_over_str_peak_joint_speed_near_singularity"] >= 2.0  # thesis: about 4
     assert metrics["str"]["final_task_error"] < 1e-4 and metrics["dls"]["final_task_error"] < 1e-4
     assert (tmp_path / metrics["figure"]).stat().st_size > 20_000

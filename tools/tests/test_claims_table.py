@@ -109,3 +109,11 @@ def test_every_reproduction_is_run_and_claimed() -> None:
         ct.check_coverage([*ct.REPRODUCTIONS, "new-one"])
     with pytest.raises(SystemExit, match=r"no claim for \['line-singularity'\]"):
         ct.check_coverage(list(ct.REPRODUCTIONS), [c for c in ct.CLAIMS if c.reproduction != "line-singularity"])
+
+
+def test_the_str_dls_criteria_are_the_reproductions_own() -> None:
+    """The tool keeps copies (it runs without the lab's packages); they are the reproduction's values."""
+    from racoon_obdh.planning import repro_str_dls
+
+    assert ct.HELD_AT_SIGMA_UF == repro_str_dls.HELD_AT_SIGMA_UF
+    assert ct.SETTLED == repro_str_dls.SETTLED_ERROR

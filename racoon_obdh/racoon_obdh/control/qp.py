@@ -33,6 +33,8 @@ from scipy.optimize import linprog
 
 INFINITY = 1e20
 FEASIBILITY_TOLERANCE = 1e-7
+# One control period (obdh.yaml's sample_time, 10 ms): a feasibility check never holds a step longer.
+LP_TIME_LIMIT_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -84,18 +86,23 @@ def relaxed_by(constraint_set: ConstraintSet, slack: np.ndarray) -> ConstraintSe
     return replace(constraint_set, upper=constraint_set.upper + slack)
 
 
+def _feasibility_lp(g: np.ndarray, upper: np.ndarray) -> object:
+    """HiGHS on min 0 s.t. G z ≤ g, stopped after ``LP_TIME_LIMIT_S`` (then undecided, status 1)."""
+    return linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs",
+                   options={"time_limit": LP_TIME_LIMIT_S})  # fmt: skip
+
+
 def feasible_point(g: np.ndarray, upper: np.ndarray) -> np.ndarray | None:
     """A z meeting every row of G z ≤ g, found by an exact LP (HiGHS); None when the rows are proven
-    infeasible or HiGHS could not decide."""
-    outcome = linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs")
+    infeasible or HiGHS could not decide in time."""
+    outcome = _feasibility_lp(g, upper)
     return np.asarray(outcome.x) if outcome.status == 0 else None
 
 
 def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
-    """False only when HiGHS proves G z ≤ g infeasible (its status 2); an undecided LP counts as
-    feasible, so that a solver's own verdict is not overruled by a guess."""
-    outcome = linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs")
-    return bool(outcome.status != 2)
+    """False only when HiGHS proves G z ≤ g infeasible (its status 2); an undecided LP (out of time)
+    counts as feasible, so that a solver's own verdict is not overruled by a guess."""
+    return bool(_feasibility_lp(g, upper).status != 2)
 
 
 class ProxQPSolver:

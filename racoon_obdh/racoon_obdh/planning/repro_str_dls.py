@@ -37,6 +37,8 @@ START_PHASE = math.pi
 SEED = np.array([1.2, -1.9, 2.27])
 RE_ENTRY_WINDOW = 1.0  # [s] after the reference is reachable again, where an overshoot shows
 SETTLED_ERROR = 0.001  # [m] the task error that counts as converged once the reference is reachable again
+# σ_min "held about σ_uf = 0.02" (§4.2.4): the band the STR/DLS claims are judged on (tests, tools/claims_table.py).
+HELD_AT_SIGMA_UF = (0.015, 0.03)
 
 
 @dataclass(frozen=True)
