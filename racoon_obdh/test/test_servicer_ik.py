@@ -9,6 +9,7 @@ import pytest
 from racoon_dynamics.models import load_servicer
 from racoon_obdh.planning.servicer_ik import ServicerIK, sphere
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
+from racoon_obdh.planning.task_priority import saturate_in_null_space
 
 THETA_1 = np.array([0.0, np.pi / 4, 0.0, 2 * np.pi / 5, 0.0, -np.pi / 6, 0.0])
 
@@ -64,3 +65,43 @@ def test_within_the_joint_limits_a_joint_at_its_limit_leaves_the_twist_to_the_ot
     assert q[7 + 5] + 0.2 * limited.joint_rate[5] == pytest.approx(upper)
     assert np.allclose(kinematics.tool_jacobian() @ limited.joint_rate, twist, atol=1e-10)
     assert np.array_equal(ik.step(q, -twist, limit_horizon_s=0.2).joint_rate, ik.step(q, -twist).joint_rate)
+
+
+def test_within_the_joint_limits_a_link_near_an_obstacle_never_turns_back_towards_it(kinematics) -> None:
+    """Random poses with one joint 1 mm from its limit and a ball near a link: where the joint limits bind,
+    the link's escape (eq. 4.36) is kept at least at the tool's share; plain SNS turned it back in about half."""
+    rng = np.random.default_rng(1)
+    lower_limit, upper_limit = kinematics.servicer.position_lower, kinematics.servicer.position_upper
+    tried = turned_back_by_plain_sns = 0
+    for _ in range(300):
+        joints = rng.uniform(0.9 * lower_limit, 0.9 * upper_limit)
+        j = rng.integers(7)
+        joints[j] = upper_limit[j] - 1e-3 if rng.random() < 0.5 else lower_limit[j] + 1e-3
+        q = configuration(kinematics.model, joints)
+        kinematics.update(q)
+        link = rng.integers(2, 6)
+        centre = (
+            kinematics.data.oMi[kinematics.model.getJointId(f"joint_{link}")].translation + rng.normal(size=3) * 0.1
+        )
+        ik = ServicerIK(kinematics)
+        ik.set_obstacles([sphere("ball", centre, 0.03)])
+        twist = rng.normal(size=6) * 0.05
+        free = ik.step(q, twist)
+        inside = [p for p in free.control_points if 0.0 < p.distance < ik.avoidance.influence]
+        lower, upper = ik.rate_bounds(q[7:], 0.2)
+        if not inside or np.all((free.joint_rate >= lower) & (free.joint_rate <= upper)):
+            continue  # no escape, or the limits do not bind
+        point = inside[0]
+        escape = point.normal @ kinematics.point_jacobian(ik.link_objects[point.link].parentJoint, point.point)
+        if escape @ free.joint_rate <= 1e-6:
+            continue
+        tried += 1
+        limited = ik.step(q, twist, limit_horizon_s=0.2)
+        tool_jacobian = kinematics.tool_jacobian()
+        plain = saturate_in_null_space(tool_jacobian, free.joint_rate, lower, upper)
+        turned_back_by_plain_sns += int(escape @ plain.joint_rate < 0.0)
+        assert np.all(limited.joint_rate >= lower - 1e-9) and np.all(limited.joint_rate <= upper + 1e-9)
+        assert escape @ limited.joint_rate >= limited.task_scale * (escape @ free.joint_rate) - 1e-7
+        planned = tool_jacobian @ free.joint_rate  # the twist, slowed by α_e near the ball (eq. 4.36)
+        assert np.allclose(tool_jacobian @ limited.joint_rate, limited.task_scale * planned, atol=1e-7)
+    assert tried > 50 and turned_back_by_plain_sns > tried / 4, (tried, turned_back_by_plain_sns)

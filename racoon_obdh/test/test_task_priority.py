@@ -146,3 +146,29 @@ def test_sns_scales_a_task_that_does_not_fit_and_keeps_its_direction() -> None:
         assert np.allclose(jacobian @ result.joint_rate, result.scale * (jacobian @ rate), atol=1e-9)
     with pytest.raises(ValueError, match="lower ≤ 0 ≤ upper"):
         tp.saturate_in_null_space(np.eye(2), np.ones(2), np.array([0.1, -1.0]), np.ones(2))
+
+
+def test_sns_keeping_escape_keeps_bounds_direction_and_the_escape_at_the_tasks_share() -> None:
+    """Random 6×7 tasks with one escape row: plain SNS turns the escape back in many; this never does."""
+    reversed_by_sns = 0
+    for _ in range(200):
+        jacobian, escape, rate = RNG.normal(size=(6, 7)), RNG.normal(size=(1, 7)), RNG.normal(size=7)
+        lower, upper = -np.abs(RNG.normal(size=7)) * 0.3, np.abs(RNG.normal(size=7)) * 0.3
+        if (escape @ rate)[0] <= 0.0:
+            rate = rate + escape[0] * (1.0 - (escape @ rate)[0]) / float(escape[0] @ escape[0])  # it escapes
+        plain = tp.saturate_in_null_space(jacobian, rate, lower, upper)
+        reversed_by_sns += int((escape @ plain.joint_rate)[0] < 0.0)
+        kept = tp.saturate_keeping_escape(jacobian, escape, rate, lower, upper)
+        assert np.all(kept.joint_rate >= lower - 1e-9) and np.all(kept.joint_rate <= upper + 1e-9)
+        assert 0.0 <= kept.scale <= 1.0
+        assert np.allclose(jacobian @ kept.joint_rate, kept.scale * (jacobian @ rate), atol=1e-7)
+        assert (escape @ kept.joint_rate)[0] >= kept.scale * (escape @ rate)[0] - 1e-7
+        # The largest such share: the escape's rows as equalities (stacked SNS) can only do as well or worse.
+        stacked = tp.saturate_in_null_space(np.vstack([jacobian, escape]), rate, lower, upper)
+        assert kept.scale >= stacked.scale - 1e-7
+    assert reversed_by_sns > 20  # the premise: plain SNS does turn escapes back
+
+
+def test_sns_keeping_escape_refuses_bounds_without_zero() -> None:
+    with pytest.raises(ValueError, match="lower ≤ 0 ≤ upper"):
+        tp.saturate_keeping_escape(np.eye(2), np.ones((1, 2)), np.ones(2), np.array([0.1, -1.0]), np.ones(2))

@@ -14,7 +14,8 @@ its limit). Given a horizon, the step keeps each joint's rate within its rate li
 reaches its position limit no sooner than that (the NMPC's whole prediction horizon, so the joint
 reference the NMPC gets never crosses a limit), and a joint held there leaves its share
 of the tool twist to the others (``saturate_in_null_space``, SNS): the tool keeps its direction, and
-slows only where the free joints cannot take it all.
+slows only where the free joints cannot take it all. A link inside the influence distance keeps its
+escape (its distance rate, eq. 4.35) at least at the tool's share (``saturate_keeping_escape``).
 """
 
 from __future__ import annotations
@@ -36,7 +37,13 @@ from racoon_obdh.planning.collision_avoidance import (
     control_point_from_nearest,
 )
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.task_priority import STRParameters, Task, prioritized_velocities, saturate_in_null_space
+from racoon_obdh.planning.task_priority import (
+    STRParameters,
+    Task,
+    prioritized_velocities,
+    saturate_in_null_space,
+    saturate_keeping_escape,
+)
 
 
 @dataclass(frozen=True)
@@ -137,6 +144,7 @@ class ServicerIK:
         solution = prioritized_velocities(q[7:], [Task(jacobian_at, tool_rate)], "str", self.str_parameters)
         points = self.control_points() if self.obstacles else []
         joint_rate = solution.joint_rate
+        distance_jacobians = []  # J_d = n0ᵀ J_P0 of each control point inside d_if (eq. 4.35)
         if any(p.distance < self.avoidance.influence for p in points):
             point_jacobians = [
                 kinematics.point_jacobian(self.link_objects[p.link].parentJoint, p.point) for p in points
@@ -144,11 +152,20 @@ class ServicerIK:
             joint_rate = avoidance_velocities(
                 jacobian, tool_rate, point_jacobians, points, self.avoidance, solution.joint_rate, solution.null_space
             )
+            distance_jacobians = [p.normal @ j for p, j in zip(points, point_jacobians, strict=True)
+                                  if p.distance < self.avoidance.influence]  # fmt: skip
         level = solution.levels[0]
         scale, limited = 1.0, ()
         if limit_horizon_s is not None:
             lower, upper = self.rate_bounds(q[7:], limit_horizon_s)
             saturated = saturate_in_null_space(jacobian, joint_rate, lower, upper)
+            if distance_jacobians:
+                # SNS of the tool task alone moves its null space, where the escape lives, at will: it turned the
+                # escape back towards the obstacle in 98 of 207 random cases tried (bench-free: the docstring of
+                # saturate_keeping_escape). Each link must escape by at least the tool's share of its planned rate.
+                escape = np.array(distance_jacobians)
+                if np.any(escape @ saturated.joint_rate < saturated.scale * (escape @ joint_rate) - 1e-12):
+                    saturated = saturate_keeping_escape(jacobian, escape, joint_rate, lower, upper)
             joint_rate, scale, limited = saturated.joint_rate, saturated.scale, saturated.saturated
         return IKResult(joint_rate, level.sigma_min, level.reconstructed, tuple(points), scale, limited)
 

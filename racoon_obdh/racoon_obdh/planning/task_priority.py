@@ -9,7 +9,9 @@
 - ``saturate_in_null_space``: joint-rate bounds (the joint limits ahead) kept without bending the
   task: saturated joints leave the task to the others, and only if they cannot take it all is the
   task scaled down, whole (Flacco, De Luca and Khatib's SNS, 2012; the thesis leaves joint limits to
-  the NMPC's output constraints, eq. 5.37, which would cut a joint and bend the task instead).
+  the NMPC's output constraints, eq. 5.37, which would cut a joint and bend the task instead);
+- ``saturate_keeping_escape``: the same with collision escapes (eq. 4.36) kept at least at the task's
+  share, never turned back towards the obstacle.
 
 The orientation of u_m. SVD returns the minor left-singular vector up to its sign, but STR needs
 to know which way along u_m leads out of the singularity (eq. 4.12–4.14 push along +u_m and
@@ -26,6 +28,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from proxsuite import proxqp
+from scipy.optimize import linprog
 
 JacobianFunction = Callable[[np.ndarray], np.ndarray]
 
@@ -273,3 +277,50 @@ def _saturate(jacobian: np.ndarray, task: np.ndarray, preferred: np.ndarray, low
         held[joint] = upper[joint] if whole[critical] > high[critical] else lower[joint]
         free[joint] = False
     return best
+
+
+def saturate_keeping_escape(
+    jacobian: np.ndarray, escape: np.ndarray, joint_rate: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> Saturated:
+    """SNS for a task with collision escapes in its null space: the largest share s of the task rate
+    J θ̇ of ``joint_rate`` whose joint rate keeps [lower, upper] and moves each control point away by
+    at least s times its planned distance rate (``escape`` rows: J_d = n0ᵀ J_P0, eq. 4.35), then the
+    joint rate of that share nearest ``joint_rate``.
+
+    ``saturate_in_null_space`` keeps the task's direction but moves its null space, where the escape
+    of eq. 4.36 lives, wherever the search leads. Here the escape is an inequality, not a second task:
+    a link may escape faster, never slower than the tool's share. Two small convex problems: an LP
+    (HiGHS) for s, a QP (ProxQP) for the rate. The bounds must hold zero (then s = 0, θ̇ = 0 fits).
+    """
+    rate = np.asarray(joint_rate, dtype=float)
+    if np.any(lower > 0.0) or np.any(upper < 0.0):
+        raise ValueError("saturate_keeping_escape needs lower ≤ 0 ≤ upper")
+    n = rate.shape[0]
+    task, planned = jacobian @ rate, escape @ rate
+    # max s  s.t.  J θ̇ − s J θ̇₀ = 0,  −J_d θ̇ + s J_d θ̇₀ ≤ 0,  lower ≤ θ̇ ≤ upper,  0 ≤ s ≤ 1
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    outcome = linprog(cost, A_ub=np.hstack([-escape, planned[:, None]]), b_ub=np.zeros(escape.shape[0]),
+                      A_eq=np.hstack([jacobian, -task[:, None]]), b_eq=np.zeros(jacobian.shape[0]),
+                      bounds=[*zip(lower, upper, strict=True), (0.0, 1.0)], method="highs")  # fmt: skip
+    if outcome.status != 0:
+        return Saturated(np.zeros(n), 0.0, tuple(range(n)))  # standing still always fits
+    share = float(outcome.x[-1])
+    nearest = outcome.x[:n]
+    problem = proxqp.dense.QP(n, jacobian.shape[0], escape.shape[0] + n)
+    problem.settings.eps_abs = 1e-10
+    problem.settings.verbose = False
+    problem.init(
+        np.eye(n),
+        -rate,
+        jacobian,
+        share * task,
+        np.vstack([escape, np.eye(n)]),
+        np.concatenate([share * planned, lower]),
+        np.concatenate([np.full(escape.shape[0], 1e20), upper]),
+    )
+    problem.solve()
+    if problem.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED:
+        nearest = np.clip(problem.results.x, lower, upper)
+    held = np.flatnonzero((nearest <= lower + 1e-9) & (lower < 0) | (nearest >= upper - 1e-9) & (upper > 0))
+    return Saturated(nearest, share, tuple(int(i) for i in held))
