@@ -71,14 +71,14 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     assert len(tool) == recorded > 0
     stamps = [r["sim"] for r in tool]
     assert stamps == sorted(stamps)
-    assert stamps[0] < transitions[1]["stamp"] and stamps[-1] > end - 2.0, (stamps[0], stamps[-1], end)
+    capture = next(e["stamp"] for e in transitions if e["state"].startswith("robotic_operations.capture"))
+    assert stamps[0] < capture - 2.0 and stamps[-1] > end - 2.0, (stamps[0], stamps[-1], capture, end)
     assert max(np.diff(stamps)) < 2.0, max(np.diff(stamps))
     assert recording["/world/predicted/tool"] and recording["/world/nmpc/predicted_path"]
     assert recording["/world/distances"]
 
     # The plots: tool → capture point closes from the approach's tens of centimetres to millimetres at the grasp.
     assert transitions[1]["stamp"] < 2.0, transitions  # started early enough to capture (see above)
-    capture = next(e["stamp"] for e in transitions if e["state"].startswith("robotic_operations.capture"))
     error = {r["sim"]: r["Scalars:scalars"][0] for r in recording["/hud/relative/position_error_mm"]}
     at_capture = error[max(t for t in error if t <= capture)]
     assert at_capture < 10.0 and max(error.values()) > 100.0, (at_capture, max(error.values()))

@@ -79,6 +79,9 @@ def arguments_of(args: argparse.Namespace) -> list[str]:
     return []
 
 
+TRANSITION_WAIT_S = 2.0  # [s] wall: how long an answered command waits for the transition it may cause
+
+
 class Session:
     """A ground node that watches the mission status, the link and the acks."""
 
@@ -195,7 +198,11 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
     if outcome is None:
         print(f"mcc: no answer to telecommand {signed.sequence} within {args.timeout:g} s", file=sys.stderr)
         return EXIT_NO_ANSWER
-    spin_until(session.executor, lambda: False, 0.3)  # the transition's status follows the ack
+    # A transition the command caused is published after its ack, over the same link: wait for it (a command
+    # that causes none, e.g. set, waits the bound; a paused or aborted mission is then reported as it is).
+    count = -1 if session.status is None else session.status.transition_count
+    spin_until(session.executor, lambda: session.status is not None and session.status.transition_count > count,
+               TRANSITION_WAIT_S)  # fmt: skip
     print(outcome.text)
     print(f"phase: {session.state()}\nlink:  {session.link_text()}")
     if outcome.accepted:

@@ -167,6 +167,7 @@ class Dashboard:
         for obj, placement in zip(self.visual.geometryObjects, self.visual_data.oMg, strict=True):
             rec.log(f"world/servicer/{obj.name}", transform_of(placement))
         rec.log("world/tool", transform_of(frame.tool_pose))
+        self.frames_recorded += 1  # at once: a Ctrl-C later in this call must not leave the count one short
         if state.target_pose is not None:
             rec.log("world/target", transform_of(state.target_pose))
         if frame.capture_point_pose is not None:
@@ -184,7 +185,6 @@ class Dashboard:
         fractions = np.abs(state.joint_torque) / self.servicer.torque_limit
         self._scalar("hud/torque", frame.stamp, fractions)
         self.frames_since_flush += 1
-        self.frames_recorded += 1
         if self.frames_since_flush >= self.batch_frames:
             self.flush()
 

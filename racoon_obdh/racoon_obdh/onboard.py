@@ -521,7 +521,7 @@ class OnboardComputer:
             if self.backoff_from is None:
                 self.backoff_from = (tool.translation.copy(), tool.rotation[:, c.capture_gains.approach_axis].copy())
             origin, approach = self.backoff_from
-            # By distance, not by time: the joint limits (SNS) may slow the back-off, never shorten it.
+            # By distance, not by time: the joint limits (SNS) may slow the back-off; twice its time at the latest.
             if float((origin - tool.translation) @ approach) < c.backoff_speed_mps * c.backoff_duration:
                 back = np.concatenate([-c.backoff_speed_mps * tool.rotation[:, c.capture_gains.approach_axis],
                                        np.zeros(3)])  # fmt: skip

@@ -222,18 +222,18 @@ def test_a_solver_that_fails_on_feasible_hard_sets_still_gets_a_control_within_t
     assert np.all(hard.matrix @ result.solution <= hard.upper + 1e-9)
 
 
-def test_a_feasibility_lp_is_bounded_by_a_control_period_and_out_of_time_it_decides_nothing(
+def test_a_feasibility_lp_has_bounded_iterations_and_out_of_them_it_decides_nothing(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     calls: list[dict] = []
 
-    def out_of_time(*args: object, **kwargs: object) -> SimpleNamespace:
+    def out_of_iterations(*args: object, **kwargs: object) -> SimpleNamespace:
         calls.append(kwargs)
-        return SimpleNamespace(status=1, x=None)  # HiGHS's "time limit reached"
+        return SimpleNamespace(status=1, x=None)  # HiGHS's "iteration limit reached"
 
     g, upper = np.array([[1.0], [-1.0]]), np.array([-1.0, 0.0])  # z ≤ -1 and z ≥ 0: infeasible
     assert not qp.rows_feasible(g, upper) and qp.feasible_point(g, upper) is None  # HiGHS proves it in time
-    monkeypatch.setattr(qp, "linprog", out_of_time)
+    monkeypatch.setattr(qp, "linprog", out_of_iterations)
     assert qp.rows_feasible(g, upper)  # undecided: a solver's verdict stands
     assert qp.feasible_point(g, upper) is None
-    assert [c["options"]["time_limit"] for c in calls] == [qp.LP_TIME_LIMIT_S] * 2
+    assert [c["options"]["maxiter"] for c in calls] == [qp.LP_ITERATION_LIMIT] * 2

@@ -12,7 +12,7 @@ key), ``altered`` (argument changed after signing), ``replay`` (the previous mes
 Reports JSON lines: every MissionStatus and ack; the truth at the grasp (the last state before the
 target is attached); samples every ``--sample-period`` of simulated time (target rate, closest distance,
 saturation); the relative-navigation error of the telemetry's target estimate against the truth.
-Exits when ``--until`` holds (plus ``--linger`` simulated seconds) or at ``--timeout``.
+Exits when ``--until`` holds (plus ``--linger`` simulated seconds), or at ``--timeout`` with exit code 3.
 """
 
 from __future__ import annotations
@@ -42,6 +42,8 @@ from racoon_msgs.msg import (
     TelecommandAck,
     Telemetry,
 )
+
+EXIT_UNTIL_NEVER_HELD = 3
 
 
 def fuzzed(rng: random.Random) -> dict:
@@ -264,6 +266,8 @@ def main() -> None:
                  position_max_m=float(errors[:, 1].max()), angle_rms_deg=float(np.sqrt(np.mean(errors[:, 2] ** 2))),
                  angle_max_deg=float(errors[:, 2].max()), series=errors[::5].tolist())  # fmt: skip
         emit("done", finished=finished, sim_time=state["sim"], pending=len(pending))
+    if not finished:
+        raise SystemExit(EXIT_UNTIL_NEVER_HELD)
 
 
 if __name__ == "__main__":

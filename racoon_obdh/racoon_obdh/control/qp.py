@@ -33,8 +33,9 @@ from scipy.optimize import linprog
 
 INFINITY = 1e20
 FEASIBILITY_TOLERANCE = 1e-7
-# One control period (obdh.yaml's sample_time, 10 ms): a feasibility check never holds a step longer.
-LP_TIME_LIMIT_S = 0.01
+# HiGHS's simplex iterations for a feasibility check: bounded work, and the same verdict on any machine
+# (a time limit would make a lockstep run depend on the load). The NMPC's hard sets need ~100 here.
+LP_ITERATION_LIMIT = 2000
 
 
 @dataclass(frozen=True)
@@ -87,20 +88,20 @@ def relaxed_by(constraint_set: ConstraintSet, slack: np.ndarray) -> ConstraintSe
 
 
 def _feasibility_lp(g: np.ndarray, upper: np.ndarray) -> object:
-    """HiGHS on min 0 s.t. G z ≤ g, stopped after ``LP_TIME_LIMIT_S`` (then undecided, status 1)."""
+    """HiGHS on min 0 s.t. G z ≤ g, stopped after ``LP_ITERATION_LIMIT`` iterations (then undecided, status 1)."""
     return linprog(np.zeros(g.shape[1]), A_ub=g, b_ub=upper, bounds=(None, None), method="highs",
-                   options={"time_limit": LP_TIME_LIMIT_S})  # fmt: skip
+                   options={"maxiter": LP_ITERATION_LIMIT})  # fmt: skip
 
 
 def feasible_point(g: np.ndarray, upper: np.ndarray) -> np.ndarray | None:
     """A z meeting every row of G z ≤ g, found by an exact LP (HiGHS); None when the rows are proven
-    infeasible or HiGHS could not decide in time."""
+    infeasible or HiGHS could not decide within its iterations."""
     outcome = _feasibility_lp(g, upper)
     return np.asarray(outcome.x) if outcome.status == 0 else None
 
 
 def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
-    """False only when HiGHS proves G z ≤ g infeasible (its status 2); an undecided LP (out of time)
+    """False only when HiGHS proves G z ≤ g infeasible (its status 2); an undecided LP (out of iterations)
     counts as feasible, so that a solver's own verdict is not overruled by a guess."""
     return bool(_feasibility_lp(g, upper).status != 2)
 

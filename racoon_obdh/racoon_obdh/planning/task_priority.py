@@ -32,6 +32,9 @@ from proxsuite import proxqp
 from scipy.optimize import linprog
 
 JacobianFunction = Callable[[np.ndarray], np.ndarray]
+# HiGHS's simplex iterations for saturate_keeping_escape's LP (n + 1 variables): bounded work, the same on any
+# machine; out of them the arm stands still, which always fits.
+ESCAPE_ITERATION_LIMIT = 200
 
 
 def pseudo_inverse(jacobian: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
@@ -302,25 +305,24 @@ def saturate_keeping_escape(
     cost[-1] = -1.0
     outcome = linprog(cost, A_ub=np.hstack([-escape, planned[:, None]]), b_ub=np.zeros(escape.shape[0]),
                       A_eq=np.hstack([jacobian, -task[:, None]]), b_eq=np.zeros(jacobian.shape[0]),
-                      bounds=[*zip(lower, upper, strict=True), (0.0, 1.0)], method="highs")  # fmt: skip
+                      bounds=[*zip(lower, upper, strict=True), (0.0, 1.0)], method="highs",
+                      options={"maxiter": ESCAPE_ITERATION_LIMIT})  # fmt: skip
     if outcome.status != 0:
-        return Saturated(np.zeros(n), 0.0, tuple(range(n)))  # standing still always fits
-    share = float(outcome.x[-1])
-    nearest = outcome.x[:n]
+        return Saturated(np.zeros(n), 0.0, tuple(range(n)))  # undecided: standing still always fits
+    # Just inside the largest share: at the LP's optimum the feasible rates can shrink to one point, where
+    # ProxQP converges slowly. The LP's point scaled by the same factor stays feasible (the set is convex, 0 in it).
+    shrink = 1.0 - 1e-9
+    share = float(outcome.x[-1]) * shrink
+    nearest = np.clip(outcome.x[:n] * shrink, lower, upper)
     problem = proxqp.dense.QP(n, jacobian.shape[0], escape.shape[0] + n)
-    problem.settings.eps_abs = 1e-10
+    problem.settings.eps_abs = 1e-9
+    problem.settings.max_iter = 200
     problem.settings.verbose = False
-    problem.init(
-        np.eye(n),
-        -rate,
-        jacobian,
-        share * task,
-        np.vstack([escape, np.eye(n)]),
-        np.concatenate([share * planned, lower]),
-        np.concatenate([np.full(escape.shape[0], 1e20), upper]),
-    )
+    rows = np.vstack([escape, np.eye(n)])
+    row_lower, row_upper = np.concatenate([share * planned, lower]), np.concatenate([np.full(len(escape), 1e20), upper])
+    problem.init(np.eye(n), -rate, jacobian, share * task, rows, row_lower, row_upper)
     problem.solve()
     if problem.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED:
-        nearest = np.clip(problem.results.x, lower, upper)
-    held = np.flatnonzero((nearest <= lower + 1e-9) & (lower < 0) | (nearest >= upper - 1e-9) & (upper > 0))
+        nearest = np.clip(problem.results.x, lower, upper)  # else the LP's point: feasible, if not the nearest
+    held = np.flatnonzero((nearest <= lower + 1e-9) | (nearest >= upper - 1e-9))
     return Saturated(nearest, share, tuple(int(i) for i in held))
