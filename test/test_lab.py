@@ -106,7 +106,12 @@ def test_the_eclipse_scenario_holds_in_the_shadow_and_still_captures(processes: 
     hold = names.index("hold")
     assert names[hold - 1 : hold + 2] == ["robotic_operations.tracking.align", "hold",
                                           "robotic_operations.tracking.align"]  # fmt: skip
-    assert 4.6 <= summary["phases"][hold]["start"] < 4.7 and 5.6 <= summary["phases"][hold]["end"] < 5.8
+    # The hold begins when the AMM is aligning and the target unlit — at the shadow's onset (4.6 s), or at the
+    # alignment's start if a late start telecommand (retransmitted) brought that into the shadow — and ends
+    # within the dwell the lit target needs after the shadow (1 s) has passed.
+    onset = max(4.6, summary["phases"][hold - 1]["start"])
+    assert onset <= summary["phases"][hold]["start"] < onset + 0.1, (onset, summary["phases"][hold])
+    assert 5.6 <= summary["phases"][hold]["end"] < 5.8, summary["phases"][hold]
     # The camera saw nothing in the shadow: no relative-navigation fix was recorded inside it.
     fixes = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
              for _, _, m in read_messages(run / "bag", ["/space/sensors/target_relative_pose"])]  # fmt: skip
