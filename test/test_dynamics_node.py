@@ -16,11 +16,12 @@ PERIOD = 0.01
 COMMAND_NOMINAL, COMMAND_SAFE_DEADLINE, COMMAND_SAFE_INVALID = 0, 1, 2
 
 
-def run_lockstep(processes: ProcessGroup, *commander_args: str) -> tuple[list[dict], object, object]:
+def run_lockstep(processes: ProcessGroup, *commander_args: str, parameters: tuple[str, ...] = ()
+                 ) -> tuple[list[dict], object, object]:  # fmt: skip
     dynamics = processes.start(
         "dynamics",
         [str(DYNAMICS), "--ros-args", "--params-file", str(PARAMS), "-p", "pacing:=lockstep",
-         "-p", "lockstep_timeout_s:=0.2"],
+         "-p", "lockstep_timeout_s:=0.2", *itertools.chain.from_iterable(("-p", p) for p in parameters)],
     )  # fmt: skip
     commander = processes.program("commander", "--domain-id", str(processes.lease.space), *commander_args)
     done = commander.wait_for_event("done", 120)
@@ -91,3 +92,19 @@ def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -
     assert 1.3 < ratio < 2.5, ratio  # loose: pacing, not a timing claim
     steps = {round(b["sim"] - a["sim"], 6) for a, b in itertools.pairwise(ticks)}
     assert steps <= {0.01, 0.02, 0.03}  # /clock moves by whole control periods
+
+
+def test_a_target_drifting_into_the_arm_is_pushed_off_and_the_contact_is_published(processes: ProcessGroup) -> None:
+    """The target 1 cm from the folded arm's shoulder, closing at 5 cm/s: contact physics pushes it off
+    (racoon_dynamics.contact) and /servicer/collisions says which pair touched, how deep, how hard."""
+    placement = ("target_position:=[-0.2, 0.5638, 1.5082]", "target_velocity:=[0.0, -0.0399, -0.0301]",
+                 "target_omega_deg_s:=[0.0, 0.0, 0.0]")  # fmt: skip
+    _, _, commander = run_lockstep(processes, "--periods", "150", "--observe", "150", "--scale", "0.0",
+                                   "--collisions", parameters=placement)  # fmt: skip
+    contacts = [e for e in commander.events() if e["event"] == "contact"]
+    assert contacts, commander.output[-2000:]
+    first = contacts[0]
+    assert "link_1/target_bus" in first["pairs"] and 0.1 < first["sim_time"] < 0.5, first
+    deepest = max(d for e in contacts for d in e["depth"])
+    assert 0.0 < deepest < 0.005 and max(f for e in contacts for f in e["force"]) > 1.0
+    assert contacts[-1]["sim_time"] < 1.4  # pushed off: apart again before the run ends (1.5 s)

@@ -49,7 +49,8 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert summary["capture"]["position_error_m"] < 0.005 and at_most(summary["capture"]["orientation_error_deg"], 1.0)
     assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
-    assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 7
+    assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 8
+    assert summary["unplanned_contacts"] == 0 and summary["deepest_contact_m"] == 0.0  # contact physics on
     assert (start["command"], start["status"]) == ("start", 0)  # ACCEPTED
     assert (run / "phases.png").stat().st_size > 10_000
     # The bag decodes with mcap_ros2, both domains in it; the .rrd holds the mission's events.

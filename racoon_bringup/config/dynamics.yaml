@@ -25,6 +25,12 @@ dynamics:
     capture_relative_speed_mps: 0.02
     capture_relative_rate_deg_s: 2.0
     contact_margin: 0.0           # [m] a pair at or below this distance is a contact
+    contact_physics: true         # compliant contact (racoon_dynamics.contact); false: bodies pass through
+    contact_stiffness: 50000.0    # [N/m] normal spring
+    contact_dissipation: 0.5      # [s/m] Hunt–Crossley α (restitution ≈ 0.95 at 0.1 m/s)
+    contact_friction: 0.3         # Coulomb μ
+    contact_slip_speed: 0.001     # [m/s] friction regularised below this slip speed
+    contact_gate_distance: 0.02   # [m] a period starting with every pair farther apart skips the checks
     sensor_seed: 7
     navigation_rate_hz: 20.0
     navigation_position_noise_m: 0.005

@@ -62,6 +62,8 @@ class BagRun:
     servicer: dict[float, Any] = field(default_factory=dict)
     target: dict[float, Any] = field(default_factory=dict)
     min_distance: float = math.inf
+    contacts: int = 0  # contact events: a pair that touches in a period after one it did not touch in
+    deepest_contact: float = 0.0  # [m] the deepest penetration of the run
     planner_min_distance: float = math.inf  # what the OBDH's planner saw: the target estimate, keep-out volumes
     sigmas: list[float] = field(default_factory=list)
     solve_ms: list[float] = field(default_factory=list)
@@ -72,6 +74,7 @@ class BagRun:
 def read_run(bag: Path) -> BagRun:
     run = BagRun()
     seen_transitions: set[int] = set()
+    touching: set[str] = set()
     for topic, _, msg in read_messages(bag, TOPICS):
         if topic == "/space/obdh/mission_status":
             if msg.transition_count in seen_transitions:
@@ -89,6 +92,10 @@ def read_run(bag: Path) -> BagRun:
             run.target[round(seconds(msg.header.stamp), 6)] = msg
         elif topic == "/space/servicer/collisions":
             run.min_distance = min(run.min_distance, float(msg.min_distance))
+            touched = set(getattr(msg, "touched", ()))  # older bags: no contact physics
+            run.contacts += len(touched - touching)
+            touching = touched
+            run.deepest_contact = max(run.deepest_contact, *getattr(msg, "touched_depth", ()), 0.0)
         elif topic == "/space/obdh/controller_status":
             if msg.min_singular_value > 0:  # NaN when the phase has no tool task
                 run.sigmas.append(float(msg.min_singular_value))
@@ -144,6 +151,9 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
         "capture": None,
         "stabilisation": None,
         "min_distance_m": None if math.isinf(run.min_distance) else run.min_distance,
+        # Every contact is unplanned: the grasp's own pairs are not monitored once the target is held.
+        "unplanned_contacts": run.contacts,
+        "deepest_contact_m": run.deepest_contact,
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,
@@ -204,6 +214,7 @@ CHECKS = {  # success key → (summary value, comparison)
     "max_final_target_rate_deg_s": (lambda s: (s["stabilisation"] or {}).get("final_target_rate_deg_s"),
                                     at_most),
     "min_distance_m": (lambda s: s["min_distance_m"], at_least),
+    "max_unplanned_contacts": (lambda s: s["unplanned_contacts"], lambda value, wanted: value <= wanted),
     "max_torque_ratio": (lambda s: s["max_torque_ratio"], at_most),
     "min_manual_tool_travel_m": (lambda s: (s["teleop"] or {}).get("tool_travel_m"), at_least),
     "max_final_tool_speed_mps": (lambda s: (s["teleop"] or {}).get("final_tool_speed_mps"), at_most),

@@ -21,4 +21,5 @@ success:
   max_capture_relative_speed_mps: 0.005
   max_final_target_rate_deg_s: 0.05
   min_distance_m: 0.02          # the planner's inner distance d_uf: nothing closer before the grasp
+  max_unplanned_contacts: 0     # no contact but the grasp (contact physics: racoon_dynamics.contact)
   max_torque_ratio: 1.0

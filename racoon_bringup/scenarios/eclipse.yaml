@@ -24,4 +24,5 @@ success:
   max_capture_relative_speed_mps: 0.005
   max_final_target_rate_deg_s: 0.05
   min_distance_m: 0.02
+  max_unplanned_contacts: 0     # no contact but the grasp (contact physics: racoon_dynamics.contact)
   max_torque_ratio: 1.0

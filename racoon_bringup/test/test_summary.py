@@ -49,3 +49,8 @@ def test_a_bound_is_the_requirement_to_the_stated_numerical_tolerance_only() -> 
     assert not evaluate(capture, {"max_capture_orientation_error_deg": 1.0})[0]["ok"]
     capture = {"capture": {"orientation_error_deg": 1.0 + 0.9e-6}}
     assert evaluate(capture, {"max_capture_orientation_error_deg": 1.0})[0]["ok"]
+
+
+def test_no_unplanned_contact_is_a_requirement() -> None:
+    assert evaluate({"unplanned_contacts": 0}, {"max_unplanned_contacts": 0})[0]["ok"]
+    assert not evaluate({"unplanned_contacts": 1}, {"max_unplanned_contacts": 0})[0]["ok"]

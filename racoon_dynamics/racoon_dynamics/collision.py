@@ -123,6 +123,7 @@ class CollisionMonitor:
             pairs.append((bus, target_id))
         for a, b in pairs:
             self.geometry.addCollisionPair(pin.CollisionPair(a, b))
+        self.pair_indices = tuple(pairs)  # geometry objects of each pair, as in pair_names
         self.pair_names = tuple((self.names[a], self.names[b]) for a, b in pairs)
         self.data = pin.GeometryData(self.geometry)
 

@@ -17,6 +17,7 @@ import pinocchio as pin
 from racoon_common.parameters import from_parameters, parse_windows
 from racoon_dynamics.collision import CollisionMonitor, CollisionReport
 from racoon_dynamics.commands import GRIPPER_CLOSE, GRIPPER_OPEN, ValidCommand, safe_torque
+from racoon_dynamics.contact import Contact, ContactParameters
 from racoon_dynamics.lighting import Lighting, LightingConfig
 from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
 from racoon_dynamics.sensors import (
@@ -59,6 +60,13 @@ class DynamicsConfig:
     capture_relative_speed_mps: float = 0.02
     capture_relative_rate_deg_s: float = 2.0
     contact_margin: float = 0.0
+    # Contact physics (racoon_dynamics.contact): a penetrating pair pushes both bodies apart.
+    contact_physics: bool = True  # false: bodies pass through each other (the contact is only reported)
+    contact_stiffness: float = 5.0e4  # [N/m]
+    contact_dissipation: float = 0.5  # Hunt–Crossley α [s/m]
+    contact_friction: float = 0.3  # Coulomb μ
+    contact_slip_speed: float = 1e-3  # [m/s] Coulomb's law regularised below it
+    contact_gate_distance: float = 0.02  # [m] a period starting farther apart than this skips the checks
     sensor_seed: int = 7
     navigation_rate_hz: float = 20.0
     navigation_position_noise_m: float = 0.005
@@ -69,6 +77,12 @@ class DynamicsConfig:
     sun_direction: tuple[float, float, float] = (0.0, -0.5, -1.0)
     eclipses: str = ""  # "start:end, ..." simulated seconds in the Earth's shadow
     max_phase_angle_deg: float = 90.0
+
+    def contact(self) -> ContactParameters | None:
+        if not self.contact_physics:
+            return None
+        return ContactParameters(self.contact_stiffness, self.contact_dissipation, self.contact_friction,
+                                 self.contact_slip_speed, self.contact_gate_distance)  # fmt: skip
 
     def lighting(self) -> LightingConfig:
         sun = tuple(float(x) for x in self.sun_direction)
@@ -114,6 +128,11 @@ class DynamicsConfig:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"parameter {name} must be within [0, 1]")
         self.lighting()  # its own checks: a direction, eclipse windows, a phase angle
+        if not isinstance(self.contact_physics, bool):
+            raise ValueError(f"parameter contact_physics must be true or false, got {self.contact_physics!r}")
+        contact = self.contact()
+        if contact is not None:
+            contact.validate()
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> DynamicsConfig:
@@ -136,6 +155,7 @@ class PeriodResult:
     attitude: AttitudeMeasurement
     navigation: NavigationMeasurement | None  # None: none due, lost, or the target not lit
     sun_in_base: np.ndarray | None = None  # the sun sensor: unit direction in the base frame; zero in eclipse
+    contacts: tuple[Contact, ...] = ()  # the pairs that touched during the period, each at its deepest
 
 
 class DynamicsCore:
@@ -163,6 +183,7 @@ class DynamicsCore:
                 c.capture_position_m, c.capture_orientation_deg, c.capture_relative_speed_mps,
                 c.capture_relative_rate_deg_s,
             ),
+            contact=c.contact(),
         )  # fmt: skip
         self.simulator = Simulator(self.servicer, self.target, simulator_config)
         self.simulator.set_state(np.array(c.initial_joint_position))
@@ -263,6 +284,7 @@ class DynamicsCore:
             attitude=self.sensors.attitude(base.rotation, sim.v[3:6]),
             navigation=fix,
             sun_in_base=self.lighting.sun_in_base(sim.time, base.rotation),
+            contacts=tuple(sim.period_contacts.values()),
         )
 
     def check_collisions(self) -> CollisionReport:

@@ -260,6 +260,9 @@ class DynamicsNode(Node):
         collisions.min_pair = f"{closest.name_a}/{closest.name_b}"
         collisions.contact = report.contact
         collisions.contacts = [f"{p.name_a}/{p.name_b}" for p in report.contacts]
+        collisions.touched = [contact.pair for contact in result.contacts]
+        collisions.touched_depth = [contact.depth for contact in result.contacts]
+        collisions.touched_force = [contact.force_magnitude for contact in result.contacts]
         self.collision_pub.publish(collisions)
 
         encoders = JointState()

@@ -2,9 +2,9 @@
 
 No rclpy here; the ``dynamics`` node only feeds commands in and publishes what ``Simulator`` holds.
 
-Equations of motion: eq. 3.17 with f_e = 0 before contact,
+Equations of motion: eq. 3.17,
 
-    [H_b  H_bm; H_bmᵀ H_m] q̈ + [c_b; c_m] = [f_b; τ],
+    [H_b  H_bm; H_bmᵀ H_m] q̈ + [c_b; c_m] = [f_b; τ] + Σ J_cᵀ f_c,
 
 solved by Pinocchio's ABA on the free-flyer model (gravity zero). f_b is the base wrench allowed by
 the flying mode (§2.1): none (free-floating), torque only (free-flying), force and torque
@@ -22,6 +22,14 @@ the last link; then a combined Pinocchio model (servicer + target inertia on joi
 as one. The grasp is perfectly inelastic: the post-grasp velocity is the kinetic-energy-metric
 projection of the pre-grasp velocity onto the rigid-attachment constraint (Gauss's principle), so
 the grasp impulse is internal and the total momentum does not change.
+
+Contact (``contact.py``): the external forces f_c of eq. 3.17 come from every monitored pair that
+penetrates (``collision.py``'s pairs; the held target's grasp pairs are exempt). They are applied at
+the start of each physics step as impulses f_c·dt, equal and opposite at one point: Δv = H⁻¹ J_cᵀ f_c dt
+on the servicer, Δv_cm = f dt / m and ΔL = (p − c) × f dt on the free target. So the total momentum of
+servicer + target is unchanged by a contact, to round-off (test_contact.py). A period that starts with
+every pair farther apart than ``gate_distance`` is not checked within it (nothing can close 2 cm in
+10 ms here), so contact costs nothing far from the target.
 """
 
 from __future__ import annotations
@@ -33,6 +41,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from racoon_dynamics.collision import CollisionMonitor
+from racoon_dynamics.contact import Contact, ContactParameters, contact_force
 from racoon_dynamics.models import NQ_BASE, NV_BASE, ServicerModel, TargetModel
 from racoon_dynamics.rigid_body import TorqueFreeBody
 from racoon_dynamics.spatial import cross, skew
@@ -79,6 +89,8 @@ class SimulatorConfig:
     base_torque_limit: float = 2.0  # [N·m] per axis, reaction wheels
     momentum_projection: bool = True  # restore the momentum map each step (free-floating)
     capture: CaptureTolerance = field(default_factory=CaptureTolerance)
+    # None: bodies pass through each other (a bare simulator; the lab's DynamicsCore turns contact on).
+    contact: ContactParameters | None = None
 
 
 @dataclass
@@ -119,6 +131,8 @@ class Simulator:
         self.joint_limit_hits = 0
         self._lowest_limit = float(servicer.position_lower.max())
         self._highest_limit = float(servicer.position_upper.min())
+        self.contact_monitor = CollisionMonitor(servicer, target) if self.config.contact is not None else None
+        self.period_contacts: dict[str, Contact] = {}  # the deepest contact of each pair in the last step() call
 
     # --- state set-up ------------------------------------------------------------------------
 
@@ -241,7 +255,11 @@ class Simulator:
         conserving = not np.any(self.applied.base_wrench)
         half, sixth = 0.5 * dt, dt / 6.0
         integrate, aba, data = pin.integrate, pin.aba, self.data
+        self.period_contacts = {}
+        touching = self._contact_possible()
         for _ in range(steps):
+            if touching and self._apply_contacts(dt) and conserving:
+                self.momentum_reference = self.servicer_momentum()  # the contact's impulse is external
             q, v = self.q, self.v
             a1 = aba(model, data, q, v, tau).copy()
             v2 = v + half * a1
@@ -256,12 +274,76 @@ class Simulator:
                 self._restore_momentum()  # the clamp moved the configuration: re-impose h₀ at once
             self.steps += 1
             self.time = self.steps * dt
+            if touching and not self.attached:
+                self.target = self.target_body.step(self.target, dt)  # step by step: its contacts move it
         if conserving:
             self._restore_momentum()
         else:
             self.momentum_reference = self.servicer_momentum()
-        if not self.attached:
+        if not touching and not self.attached:
             self.target = self.target_body.step(self.target, steps * dt)
+
+    # --- contact --------------------------------------------------------------------------------
+
+    def _check_distances(self) -> float:
+        assert self.contact_monitor is not None
+        target_pose = None if self.attached else pin.SE3(self.target.rotation, self.target.position)
+        return self.contact_monitor.check(self.model, self.data, self.q, target_pose).min_distance
+
+    def _contact_possible(self) -> bool:
+        """Whether any pair is within the contact gate at the start of a period."""
+        if self.config.contact is None or self.contact_monitor is None:
+            return False
+        return self._check_distances() <= self.config.contact.gate_distance
+
+    def _apply_contacts(self, dt: float) -> bool:
+        """The impulses f·dt of every penetrating pair, on both of its bodies; True if there was any."""
+        assert self.config.contact is not None and self.contact_monitor is not None
+        if self._check_distances() >= 0.0:
+            return False
+        monitor, model, data = self.contact_monitor, self.model, self.data
+        pin.forwardKinematics(model, data, self.q, self.v)
+        pin.computeJointJacobians(model, data, self.q)
+        generalized = np.zeros(model.nv)
+        target_wrench = np.zeros(6)  # [force, torque about the centre of mass]
+        for (a, b), (name_a, name_b), result in zip(monitor.pair_indices, monitor.pair_names,
+                                                     monitor.data.distanceResults, strict=True):  # fmt: skip
+            if result.min_distance >= 0.0:
+                continue
+            normal = np.array(result.normal)
+            point = 0.5 * (result.getNearestPoint1() + result.getNearestPoint2())
+            relative = self._point_velocity(b, point) - self._point_velocity(a, point)
+            force = contact_force(-result.min_distance, normal, relative, self.config.contact)
+            contact = Contact(name_a, name_b, -result.min_distance, point, normal, force)
+            known = self.period_contacts.get(contact.pair)
+            if known is None or contact.depth > known.depth:
+                self.period_contacts[contact.pair] = contact
+            for index, push in ((a, -force), (b, force)):
+                joint = monitor.geometry.geometryObjects[index].parentJoint
+                if joint == 0:  # the free target
+                    target_wrench += np.concatenate([push, cross(point - self.target.position, push)])
+                else:
+                    jacobian = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+                    origin = data.oMi[joint].translation
+                    generalized += (jacobian[:3] - skew(point - origin) @ jacobian[3:]).T @ push
+        if np.any(generalized):
+            self.v = self.v + np.linalg.solve(_symmetric(pin.crba(model, data, self.q)), generalized * dt)
+        if np.any(target_wrench):
+            self.target.velocity = self.target.velocity + target_wrench[:3] * dt / self.target_body.mass
+            self.target.angular_momentum = self.target.angular_momentum + target_wrench[3:] * dt
+        return True
+
+    def _point_velocity(self, geometry_index: int, point: np.ndarray) -> np.ndarray:
+        """World velocity of the material point at ``point`` of the body carrying geometry ``geometry_index``
+        (kinematics with velocities already computed)."""
+        assert self.contact_monitor is not None
+        joint = self.contact_monitor.geometry.geometryObjects[geometry_index].parentJoint
+        if joint == 0:
+            omega = self.target_body.world_rate(self.target)
+            return self.target.velocity + cross(omega, point - self.target.position)
+        placement, velocity = self.data.oMi[joint], self.data.v[joint]
+        omega = placement.rotation @ velocity.angular
+        return placement.rotation @ velocity.linear + cross(omega, point - placement.translation)
 
     def _restore_momentum(self) -> None:
         """Re-solve the base velocity from the momentum map A(q) v = h₀ (no external wrench acted).
@@ -411,6 +493,8 @@ class Simulator:
         self.v = u_after[:nv]
         self.attached = True
         self.momentum_reference = self.servicer_momentum()
+        if self.contact_monitor is not None:  # held: its shapes ride on joint 7, the grasp pairs are exempt
+            self.contact_monitor.set_target_held(self.attachment)
 
     def _release(self) -> None:
         pose = self.target_pose()
@@ -421,6 +505,8 @@ class Simulator:
         self.attachment = None
         self.target = self.target_body.state_from_rate(pose.translation, pose.rotation, twist[:3], twist[3:])
         self.momentum_reference = self.servicer_momentum()
+        if self.contact_monitor is not None:
+            self.contact_monitor.set_target_held(None)
 
     # --- snapshots for deterministic tests and resets --------------------------------------------
 
@@ -444,5 +530,7 @@ class Simulator:
         self.attached = bool(snapshot["attached"])
         self.attachment = snapshot["attachment"]  # type: ignore[assignment]
         self.momentum_reference = snapshot["momentum_reference"].copy()  # type: ignore[union-attr]
+        if self.contact_monitor is not None:
+            self.contact_monitor.set_target_held(self.attachment if self.attached else None)
         n = self.servicer.n_joints
         self.applied = AppliedCommand(np.zeros(n), np.zeros(n, dtype=bool), np.zeros(6))

@@ -11,3 +11,8 @@ float64 min_distance                  # smallest distance over all pairs [m]
 string min_pair                       # "name_a/name_b" of the smallest distance
 bool contact                          # true when any distance is at or below the contact margin
 string[] contacts                     # "name_a/name_b" of every pair in contact
+# Contact physics (racoon_dynamics.contact): every pair that penetrated at any 1-kHz step of the period,
+# with its deepest penetration and the contact force's magnitude at that step. Empty: no contact.
+string[] touched                      # "name_a/name_b"
+float64[] touched_depth               # [m] > 0
+float64[] touched_force               # [N]

@@ -4,7 +4,9 @@ Resets the dynamics once it is discovered (in lockstep it then holds at t = 0 un
 command), then answers every new ServicerState at time t with a
 JointCommand stamped t whose torques are a fixed function of t. Reports every state as a JSON
 line with its floats in hex, so two runs can be compared bit for bit. ``--bad KIND --bad-at N``
-sends one invalid command (nan, short, huge) in place of the N-th answer.
+sends one invalid command (nan, short, huge) in place of the N-th answer. ``--collisions`` also
+reports every pair that touched in a period (``/servicer/collisions``), its reader matched before
+the reset.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ from _common import emit, ros_node
 from std_srvs.srv import Trigger
 
 from racoon_common import qos
+from racoon_common.conversions import seconds_of
 from racoon_common.readiness import spin_until, writer_matched
-from racoon_msgs.msg import JointCommand, ServicerState
+from racoon_msgs.msg import CollisionStatus, JointCommand, ServicerState
 
 LIMITS = [5.0, 5.0, 2.2, 2.2, 1.0, 1.0, 0.5]
 
@@ -36,6 +39,7 @@ def main() -> None:
     parser.add_argument("--bad", choices=["nan", "short", "huge"])
     parser.add_argument("--bad-at", type=int, default=10)
     parser.add_argument("--timeout", type=float, default=60.0)
+    parser.add_argument("--collisions", action="store_true", help="report the contacts of each period too")
     args = parser.parse_args()
 
     with ros_node("racoon_test_commander", args.domain_id) as (node, executor):
@@ -79,6 +83,13 @@ def main() -> None:
             answered += 1
 
         node.create_subscription(ServicerState, "/servicer/state", on_state, qos.state(0.01))
+
+        def on_collisions(msg: CollisionStatus) -> None:
+            if reset_done and msg.touched:
+                emit("contact", sim_time=seconds_of(msg.header.stamp), pairs=list(msg.touched),
+                     depth=list(msg.touched_depth), force=list(msg.touched_force))  # fmt: skip
+
+        collisions = node.create_subscription(CollisionStatus, "/servicer/collisions", on_collisions, qos.state(0.01))
         deadline = time.monotonic() + args.timeout
         while not reset.wait_for_service(timeout_sec=0.1):
             executor.spin_once(timeout_sec=0.05)
@@ -87,6 +98,10 @@ def main() -> None:
                 return
         if not spin_until(executor, lambda: writer_matched(node, publisher), max(0.0, deadline - time.monotonic())):
             emit("error", reason="the joint-command writer never matched the dynamics")
+            return
+        if args.collisions and not spin_until(executor, lambda: collisions.get_publisher_count() > 0,
+                                              max(0.0, deadline - time.monotonic())):  # fmt: skip
+            emit("error", reason="the collision reader never matched the dynamics")
             return
         future = reset.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=10.0)
