@@ -62,7 +62,7 @@ class BagRun:
     servicer: dict[float, Any] = field(default_factory=dict)
     target: dict[float, Any] = field(default_factory=dict)
     min_distance: float = math.inf
-    contacts: int = 0  # contact events: a pair that touches in a period after one it did not touch in
+    contacts: int = 0  # contact events (the dynamics' count): a pair that began to touch
     deepest_contact: float = 0.0  # [m] the deepest penetration of the run
     planner_min_distance: float = math.inf  # what the OBDH's planner saw: the target estimate, keep-out volumes
     sigmas: list[float] = field(default_factory=list)
@@ -74,7 +74,6 @@ class BagRun:
 def read_run(bag: Path) -> BagRun:
     run = BagRun()
     seen_transitions: set[int] = set()
-    touching: set[str] = set()
     for topic, _, msg in read_messages(bag, TOPICS):
         if topic == "/space/obdh/mission_status":
             if msg.transition_count in seen_transitions:
@@ -92,10 +91,9 @@ def read_run(bag: Path) -> BagRun:
             run.target[round(seconds(msg.header.stamp), 6)] = msg
         elif topic == "/space/servicer/collisions":
             run.min_distance = min(run.min_distance, float(msg.min_distance))
-            touched = set(getattr(msg, "touched", ()))  # older bags: no contact physics
-            run.contacts += len(touched - touching)
-            touching = touched
-            run.deepest_contact = max(run.deepest_contact, *getattr(msg, "touched_depth", ()), 0.0)
+            if hasattr(msg, "contact_events"):  # cumulative since the reset: a dropped message loses nothing
+                run.contacts = max(run.contacts, int(msg.contact_events))
+                run.deepest_contact = max(run.deepest_contact, float(msg.deepest_contact))
         elif topic == "/space/obdh/controller_status":
             if msg.min_singular_value > 0:  # NaN when the phase has no tool task
                 run.sigmas.append(float(msg.min_singular_value))

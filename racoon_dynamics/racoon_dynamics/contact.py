@@ -8,7 +8,10 @@ on b (−force on a) is
   δ̇ = −n · (v_b − v_a) is the rate the bodies close at, α the dissipation that sets the restitution
   (e ≈ 1 − α v_impact for small α v);
 - tangential: Coulomb friction μ f_n against the slip velocity, regularised below ``slip_speed`` so
-  that it is continuous at zero slip: f_t = −μ f_n v_t / √(|v_t|² + v_s²).
+  that it is continuous at zero slip: f_t = −μ f_n v_t / √(|v_t|² + v_s²). Applied explicitly (from the
+  velocities before the step), the regularised law is a damper of gain μ f_n / v_s, which overshoots
+  on a light link (1.4 kg at the tool: gain × dt / mass ≈ 10 at 50 N) and makes a held contact
+  chatter; ``limit_friction`` caps the friction impulse at what stops the slip in one step.
 
 Pure functions: the simulator applies the forces (``Simulator.step``) as equal and opposite impulses
 at the same point, so the momentum of servicer + target is unchanged by a contact.
@@ -76,3 +79,18 @@ def contact_force(depth: float, normal: np.ndarray, relative_velocity: np.ndarra
     slip = relative_velocity - normal_speed * normal
     friction = -p.friction * normal_force * slip / math.sqrt(float(slip @ slip) + p.slip_speed**2)
     return normal_force * normal + friction
+
+
+def limit_friction(force: np.ndarray, normal: np.ndarray, relative_velocity: np.ndarray,
+                   inverse_mass: float, dt: float) -> np.ndarray:  # fmt: skip
+    """``force`` with its friction part capped so that its impulse over ``dt`` at most stops the slip:
+    |f_t| dt ≤ |v_t| / w, with w = t̂ᵀ W t̂ the inverse effective mass of the two bodies' contact points
+    along the slip (W = J H⁻¹ Jᵀ of the relative motion). Implicit friction's answer for one contact."""
+    normal_part = float(force @ normal) * normal
+    friction = force - normal_part
+    slip = relative_velocity - float(relative_velocity @ normal) * normal
+    magnitude = float(np.linalg.norm(friction))
+    if magnitude == 0.0 or inverse_mass <= 0.0:
+        return force
+    cap = float(np.linalg.norm(slip)) / (dt * inverse_mass)
+    return force if magnitude <= cap else normal_part + friction * (cap / magnitude)

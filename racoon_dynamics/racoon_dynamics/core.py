@@ -209,6 +209,10 @@ class DynamicsCore:
         self.last_grasp: GraspResult | None = None
         self.pending_gripper: int | None = None
         self.rejected_commands = 0
+        # Since the reset, for /servicer/collisions: counted here, so a reader that drops a message loses nothing.
+        self.contact_events = 0  # a pair that touches in a period after one it did not touch in
+        self.deepest_contact = 0.0  # [m]
+        self._touching: set[str] = set()
         # What the controller sees before the first period: sampled once, so re-sending it is identical.
         self.initial_result = self._observe(COMMAND_SAFE_DEADLINE, "no joint command received yet")
 
@@ -265,6 +269,10 @@ class DynamicsCore:
         torque, wrench, state, reason = self._choose_torque()
         sim.apply_command(torque, wrench)
         sim.step(self.config.steps_per_period)
+        touching = set(sim.period_contacts)
+        self.contact_events += len(touching - self._touching)
+        self._touching = touching
+        self.deepest_contact = max([self.deepest_contact, *(c.depth for c in sim.period_contacts.values())])
         return self._observe(state, reason, grasp)
 
     def _observe(self, command_state: int, command_reason: str, grasp: GraspResult | None = None) -> PeriodResult:

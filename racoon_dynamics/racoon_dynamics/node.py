@@ -263,6 +263,8 @@ class DynamicsNode(Node):
         collisions.touched = [contact.pair for contact in result.contacts]
         collisions.touched_depth = [contact.depth for contact in result.contacts]
         collisions.touched_force = [contact.force_magnitude for contact in result.contacts]
+        collisions.contact_events = self.core.contact_events
+        collisions.deepest_contact = self.core.deepest_contact
         self.collision_pub.publish(collisions)
 
         encoders = JointState()

@@ -28,8 +28,8 @@ penetrates (``collision.py``'s pairs; the held target's grasp pairs are exempt).
 the start of each physics step as impulses f_c·dt, equal and opposite at one point: Δv = H⁻¹ J_cᵀ f_c dt
 on the servicer, Δv_cm = f dt / m and ΔL = (p − c) × f dt on the free target. So the total momentum of
 servicer + target is unchanged by a contact, to round-off (test_contact.py). A period that starts with
-every pair farther apart than ``gate_distance`` is not checked within it (nothing can close 2 cm in
-10 ms here), so contact costs nothing far from the target.
+every pair farther apart than ``gate_distance`` plus what the fastest points can close within it is not
+checked within it, so contact costs nothing far from the target.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_dynamics.collision import CollisionMonitor
-from racoon_dynamics.contact import Contact, ContactParameters, contact_force
+from racoon_dynamics.contact import Contact, ContactParameters, contact_force, limit_friction
 from racoon_dynamics.models import NQ_BASE, NV_BASE, ServicerModel, TargetModel
 from racoon_dynamics.rigid_body import TorqueFreeBody
 from racoon_dynamics.spatial import cross, skew
@@ -102,6 +102,14 @@ class AppliedCommand:
     base_wrench: np.ndarray  # [force(3), torque(3)] in the base frame
 
 
+def _extent(shape: object) -> float:
+    """The largest distance from a coal shape's centre to its surface (box, capsule, sphere, cylinder)."""
+    if hasattr(shape, "halfSide"):
+        return float(np.linalg.norm(shape.halfSide))
+    radius = float(getattr(shape, "radius", 0.0))
+    return radius + float(getattr(shape, "halfLength", 0.0))
+
+
 def _symmetric(upper: np.ndarray) -> np.ndarray:
     """Pinocchio's CRBA fills the upper triangle only."""
     return np.triu(upper) + np.triu(upper, 1).T
@@ -132,6 +140,12 @@ class Simulator:
         self._lowest_limit = float(servicer.position_lower.max())
         self._highest_limit = float(servicer.position_upper.min())
         self.contact_monitor = CollisionMonitor(servicer, target) if self.config.contact is not None else None
+        # How far a material point lies from its body's joint (servicer) or centre of mass (target), at most:
+        # with the bodies' rates, a bound on how fast any pair can close (the contact gate).
+        self._servicer_reach = max(_extent(obj.geometry) + float(np.linalg.norm(obj.placement.translation))
+                                   for obj in servicer.geometry.geometryObjects)  # fmt: skip
+        self._target_reach = max(_extent(o.shape) + float(np.linalg.norm(o.placement.translation))
+                                 for o in target.obstacles)  # fmt: skip
         self.period_contacts: dict[str, Contact] = {}  # the deepest contact of each pair in the last step() call
 
     # --- state set-up ------------------------------------------------------------------------
@@ -256,7 +270,7 @@ class Simulator:
         half, sixth = 0.5 * dt, dt / 6.0
         integrate, aba, data = pin.integrate, pin.aba, self.data
         self.period_contacts = {}
-        touching = self._contact_possible()
+        touching = self._contact_possible(steps * dt)
         for _ in range(steps):
             if touching and self._apply_contacts(dt) and conserving:
                 self.momentum_reference = self.servicer_momentum()  # the contact's impulse is external
@@ -290,11 +304,25 @@ class Simulator:
         target_pose = None if self.attached else pin.SE3(self.target.rotation, self.target.position)
         return self.contact_monitor.check(self.model, self.data, self.q, target_pose).min_distance
 
-    def _contact_possible(self) -> bool:
-        """Whether any pair is within the contact gate at the start of a period."""
+    def _contact_possible(self, period: float) -> bool:
+        """Whether any pair can touch within the coming ``period``: closer than the gate distance plus what
+        the fastest material points of both bodies can close in that time."""
         if self.config.contact is None or self.contact_monitor is None:
             return False
-        return self._check_distances() <= self.config.contact.gate_distance
+        pin.forwardKinematics(self.model, self.data, self.q, self.v)
+        servicer = max(float(np.linalg.norm(v.linear)) + float(np.linalg.norm(v.angular)) * self._servicer_reach
+                       for v in self.data.v[1:])  # fmt: skip
+        target = 0.0
+        if not self.attached:
+            target = float(np.linalg.norm(self.target.velocity)) + float(
+                np.linalg.norm(self.target_body.world_rate(self.target))) * self._target_reach  # fmt: skip
+        gate = self.config.contact.gate_distance + period * (servicer + target)
+        return self._check_distances() <= gate
+
+    def _point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
+        """3 × nv: the world velocity of ``point`` on joint ``joint``'s body (joint Jacobians computed)."""
+        jacobian = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+        return jacobian[:3] - skew(point - self.data.oMi[joint].translation) @ jacobian[3:]
 
     def _apply_contacts(self, dt: float) -> bool:
         """The impulses f·dt of every penetrating pair, on both of its bodies; True if there was any."""
@@ -304,6 +332,8 @@ class Simulator:
         monitor, model, data = self.contact_monitor, self.model, self.data
         pin.forwardKinematics(model, data, self.q, self.v)
         pin.computeJointJacobians(model, data, self.q)
+        inertia_inverse = np.linalg.inv(_symmetric(pin.crba(model, data, self.q)))
+        target_inertia_inverse = self.target.rotation @ self.target_body.inertia_inv @ self.target.rotation.T
         generalized = np.zeros(model.nv)
         target_wrench = np.zeros(6)  # [force, torque about the centre of mass]
         for (a, b), (name_a, name_b), result in zip(monitor.pair_indices, monitor.pair_names,
@@ -314,20 +344,32 @@ class Simulator:
             point = 0.5 * (result.getNearestPoint1() + result.getNearestPoint2())
             relative = self._point_velocity(b, point) - self._point_velocity(a, point)
             force = contact_force(-result.min_distance, normal, relative, self.config.contact)
+            # The inverse effective mass of the relative motion along the slip, for the friction cap.
+            joints = [monitor.geometry.geometryObjects[index].parentJoint for index in (a, b)]
+            servicer_jacobian = np.zeros((3, model.nv))
+            slip = relative - float(relative @ normal) * normal
+            direction = slip / max(float(np.linalg.norm(slip)), 1e-12)
+            inverse_mass = 0.0
+            for joint, sign in zip(joints, (-1.0, 1.0), strict=True):
+                if joint == 0:  # the free target
+                    arm = cross(point - self.target.position, direction)
+                    inverse_mass += 1.0 / self.target_body.mass + float(arm @ target_inertia_inverse @ arm)
+                else:
+                    servicer_jacobian += sign * self._point_jacobian(joint, point)
+            along = direction @ servicer_jacobian
+            inverse_mass += float(along @ inertia_inverse @ along)
+            force = limit_friction(force, normal, relative, inverse_mass, dt)
             contact = Contact(name_a, name_b, -result.min_distance, point, normal, force)
             known = self.period_contacts.get(contact.pair)
             if known is None or contact.depth > known.depth:
                 self.period_contacts[contact.pair] = contact
-            for index, push in ((a, -force), (b, force)):
-                joint = monitor.geometry.geometryObjects[index].parentJoint
-                if joint == 0:  # the free target
+            for joint, push in zip(joints, (-force, force), strict=True):
+                if joint == 0:
                     target_wrench += np.concatenate([push, cross(point - self.target.position, push)])
                 else:
-                    jacobian = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-                    origin = data.oMi[joint].translation
-                    generalized += (jacobian[:3] - skew(point - origin) @ jacobian[3:]).T @ push
+                    generalized += self._point_jacobian(joint, point).T @ push
         if np.any(generalized):
-            self.v = self.v + np.linalg.solve(_symmetric(pin.crba(model, data, self.q)), generalized * dt)
+            self.v = self.v + inertia_inverse @ (generalized * dt)
         if np.any(target_wrench):
             self.target.velocity = self.target.velocity + target_wrench[:3] * dt / self.target_body.mass
             self.target.angular_momentum = self.target.angular_momentum + target_wrench[3:] * dt

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from unfolding import THETA_1
 
-from racoon_dynamics.contact import ContactParameters, contact_force
+from racoon_dynamics.contact import ContactParameters, contact_force, limit_friction
 from racoon_dynamics.simulator import Simulator, SimulatorConfig
 
 PARAMETERS = ContactParameters()
@@ -91,3 +91,45 @@ def test_an_impact_at_the_1_khz_step_is_stable_and_never_gains_energy(servicer, 
     fine.config.physics_dt = 0.0001
     _, fine_deepest = fly(fine, 200)
     assert deepest["gripper/target_bus"] == pytest.approx(fine_deepest["gripper/target_bus"], rel=0.02)
+
+
+def test_the_friction_impulse_at_most_stops_the_slip() -> None:
+    """Explicit regularised friction on a light link would overshoot (a damper of gain μ f_n / v_s): capped."""
+    normal, slip = np.array([0.0, 0.0, 1.0]), np.array([1e-4, 0.0, 0.0])  # 0.1 mm/s: inside the regularisation
+    force = contact_force(0.001, normal, slip, PARAMETERS)
+    inverse_mass, dt = 1.0 / 1.4, 0.001  # the tool's lightest direction, 1.4 kg
+    assert abs(force[0]) * dt * inverse_mass > abs(slip[0])  # the premise: uncapped, it reverses the slip
+    capped = limit_friction(force, normal, slip, inverse_mass, dt)
+    assert capped[0] == pytest.approx(-slip[0] / (dt * inverse_mass)) and capped[2] == force[2]
+    sliding = np.array([0.2, 0.0, 0.0])  # fast: Coulomb's μ f_n stops no slip in one step, left as it is
+    coulomb = contact_force(0.001, normal, sliding, PARAMETERS)
+    assert np.array_equal(limit_friction(coulomb, normal, sliding, inverse_mass, dt), coulomb)
+
+
+def test_hunt_crossley_dissipation_takes_the_energy_of_an_impact(servicer, target) -> None:
+    energies = []
+    for dissipation in (0.0, 0.5):
+        sim = target_at_the_tool(servicer, target, 0.1, dissipation=dissipation)
+        fly(sim, 200)
+        energies.append(sim.kinetic_energy())
+    assert energies[1] < energies[0]
+
+
+def test_far_from_every_pair_contact_physics_changes_nothing(servicer, target) -> None:
+    """With no pair touching, the servicer's run is bit for bit the run without contact physics
+    (the target's attitude to 1e-12: while a self-collision pair is within the gate, it is stepped per
+    physics step instead of once a period, which RKMK4 repeats to round-off)."""
+    runs = []
+    for contact in (None, PARAMETERS):
+        sim = Simulator(servicer, target, SimulatorConfig(contact=contact))
+        sim.set_state(THETA_1.copy())
+        sim.set_target(np.array([0.0, 3.0, 1.0]), np.eye(3), np.zeros(3), np.radians([1.0, 2.0, 0.5]))
+        torque = np.array([0.5, -0.5, 0.2, 0.2, 0.1, 0.1, 0.05])
+        for _ in range(100):
+            sim.apply_command(torque)
+            sim.step(10)
+        assert not sim.period_contacts
+        runs.append((sim.q.copy(), sim.v.copy(), sim.target.rotation.copy()))
+    (q, v, rotation), (q_contact, v_contact, rotation_contact) = runs
+    assert np.array_equal(q, q_contact) and np.array_equal(v, v_contact)
+    assert np.abs(rotation - rotation_contact).max() < 1e-12

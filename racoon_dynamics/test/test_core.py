@@ -83,3 +83,17 @@ def test_configuration_from_parameters() -> None:
         DynamicsConfig.from_mapping({"initial_joint_position": [0.0] * 6})
     with pytest.raises(ValueError, match="control_rate_hz must be a finite number > 0"):
         DynamicsConfig.from_mapping({"control_rate_hz": float("nan")})
+
+
+def test_contacts_are_counted_since_the_reset_once_per_onset() -> None:
+    """The target 1 cm from the folded arm's shoulder, closing at 5 cm/s: one contact event (link 1), however
+    many periods it lasts, its depth kept; a reset starts the count again."""
+    core = DynamicsCore(DynamicsConfig(target_position=(-0.2, 0.5638, 1.5082), target_velocity=(0.0, -0.0399, -0.0301),
+                                       target_omega_deg_s=(0.0, 0.0, 0.0)))  # fmt: skip
+    touching = [bool(core.advance_period().contacts) for _ in range(150)]
+    assert sum(touching) > 1 and not touching[-1]  # several periods of contact, then apart
+    assert core.contact_events >= 1 and 0.0 < core.deepest_contact < 0.005
+    onsets = sum(1 for before, now in zip([False, *touching], touching, strict=False) if now and not before)
+    assert core.contact_events == onsets
+    core.reset()
+    assert core.contact_events == 0 and core.deepest_contact == 0.0

@@ -16,3 +16,5 @@ string[] contacts                     # "name_a/name_b" of every pair in contact
 string[] touched                      # "name_a/name_b"
 float64[] touched_depth               # [m] > 0
 float64[] touched_force               # [N]
+uint32 contact_events                 # since the last reset: how many times a pair began to touch
+float64 deepest_contact               # [m] since the last reset: the deepest penetration (0: none)
