@@ -52,7 +52,7 @@ def parser() -> argparse.ArgumentParser:
     root.add_argument("values", nargs="*", help=values_help)
     root.add_argument("--key", default=os.environ.get("RACOON_TC_KEY", ""), help="telecommand key file")
     root.add_argument("--timeout", type=float, default=15.0, help="wall seconds to wait for the answer")
-    root.add_argument("--wait", default="", help="status: wait until the AMM state contains this")
+    root.add_argument("--wait", default="", help="wait until the AMM state contains this (then send the command)")
     root.add_argument("--linear", default="0,0,0", help="teleop: tool linear velocity vx,vy,vz [m/s]")
     root.add_argument("--angular", default="0,0,0", help="teleop: angular velocity wx,wy,wz [rad/s]")
     root.add_argument("--frame", default="tool", help="teleop: tool | world")
@@ -169,15 +169,19 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
     if not spin_until(session.executor, lambda: session.clock is not None, deadline - time.monotonic()):
         print("mcc: no /clock on the ground domain within the timeout: is the relay running?", file=sys.stderr)
         return EXIT_NO_ANSWER
+    wanted = args.wait
+    reached = spin_until(
+        session.executor,
+        lambda: session.status is not None and (not wanted or wanted in session.state().split(" ")[0]),
+        deadline - time.monotonic(),
+    )
     if console is None:  # status
-        wanted = args.wait
-        reached = spin_until(
-            session.executor,
-            lambda: session.status is not None and (not wanted or wanted in session.state().split(" ")[0]),
-            deadline - time.monotonic(),
-        )
         print(f"phase: {session.state()}\nlink:  {session.link_text()}")
         return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
+    if wanted and not reached:  # a command sent on an event: the event, as the ground sees it, first
+        print(f"mcc: the AMM never entered a state with {wanted!r} within the timeout (now: {session.state()}); "
+              "nothing sent", file=sys.stderr)  # fmt: skip
+        return EXIT_NO_ANSWER
     if not spin_until(
         session.executor,
         lambda: ready_for(session.node, session.publisher, RELAY_GROUND_NODE),
