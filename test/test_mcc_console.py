@@ -125,10 +125,8 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     mcc.wait_for(lambda line: "'teleop': NACK_STATE (obdh)" in line and "station_keeping" in line, 10)
     code, output = console(processes, key, "start")
     assert code == 0, output
-    # Manual mode while the arm still aligns, well off the target: sent on the event (the ground sees align),
-    # not after a console's start-up, whose wall seconds lockstep may turn into any simulated time (a CI run
-    # sent it at t = 16.7 s, when the late-started mission had aborted: the fixture out of reach).
-    code, output = console(processes, key, "mode", "manual", "--wait", "align", timeout=120)
+    assert console(processes, key, "status", "--wait", "align", timeout=120)[0] == 0
+    code, output = console(processes, key, "mode", "manual")  # while the arm still aligns, well off the target
     assert code == 0, output
     # Both strokes from one joystick: a fresh Joy participant's first second or more can be lost before the
     # mcc's reader has matched it (a CI run saw 1.7 mm of a 1-s stroke), even once its writer has matched.
