@@ -206,3 +206,9 @@ def start_relay(processes: ProcessGroup, *parameters: str) -> ManagedProcess:
 def wait_for_uplink(relay: ManagedProcess) -> None:
     """Until the relay sees the OBDH's telecommand subscriber (else it nacks telecommands: nobody to take them)."""
     relay.wait_for(lambda line: "route to space /obdh/telecommand: subscribed" in line, 30)
+
+
+def dashboard_frames_recorded(dashboard: ManagedProcess) -> int:
+    """The dashboard's own count at shutdown ("dashboard down: N telemetry frames recorded")."""
+    line = dashboard.wait_for(lambda text: "dashboard down:" in text, 1)
+    return int(line.split("dashboard down: ")[1].split()[0])

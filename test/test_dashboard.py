@@ -13,7 +13,14 @@ from racoon_common.telecommand_auth import write_key
 from racoon_dynamics.models import load_servicer, load_visuals
 from racoon_mcc.dashboard import read_recording, recording_files
 from racoon_mcc.web_check import find_browser, free_port
-from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink
+from racoon_testing import (
+    ProcessGroup,
+    dashboard_frames_recorded,
+    executable,
+    start_relay,
+    start_space_segment,
+    wait_for_uplink,
+)
 
 pytestmark = pytest.mark.system
 
@@ -66,9 +73,7 @@ def test_the_rrd_of_a_mission_holds_the_scene_the_plots_and_the_events(processes
     tool = [r for r in recording["/world/tool"] if r["sim"] is not None]
     # Every frame the dashboard received is in the file (its own count at shutdown), in order, and they
     # span the mission without a gap its telemetry deadline (link_lost_after_s, 2 s) would call a loss.
-    report = dashboard.wait_for(lambda line: "dashboard down:" in line, 1)
-    recorded = int(report.split("dashboard down: ")[1].split()[0])
-    assert len(tool) == recorded > 0
+    assert len(tool) == dashboard_frames_recorded(dashboard) > 0
     stamps = [r["sim"] for r in tool]
     assert stamps == sorted(stamps)
     capture = next(e["stamp"] for e in transitions if e["state"].startswith("robotic_operations.capture"))

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from racoon_mcc.dashboard import read_recording
-from racoon_testing import ProcessGroup, executable
+from racoon_testing import ProcessGroup, dashboard_frames_recorded, executable
 
 pytestmark = pytest.mark.system
 
@@ -35,8 +35,7 @@ def test_a_replayed_bag_drives_the_dashboard_pauses_and_loops(processes: Process
     tool = [r["sim"] for r in recording["/world/tool"] if r["sim"] is not None]
     # Every frame the dashboard received is drawn (its own count), the bag's ~6 s of them, and some twice:
     # both passes reached it (best effort at 3×: which frames of a pass arrive is DDS's choice, not ours).
-    report = dashboard.wait_for(lambda line: "dashboard down:" in line, 1)
-    assert len(tool) == int(report.split("dashboard down: ")[1].split()[0])
+    assert len(tool) == dashboard_frames_recorded(dashboard)
     assert max(tool) > 5.0 and len(set(tool)) < len(tool)
     approach = [t for t, text in ((r["sim"], r["TextLog:text"][0]) for r in recording["/events"])
                 if "→ robotic_operations.approach" in text]  # fmt: skip

@@ -346,16 +346,17 @@ class Simulator:
             force = contact_force(-result.min_distance, normal, relative, self.config.contact)
             # The inverse effective mass of the relative motion along the slip, for the friction cap.
             joints = [monitor.geometry.geometryObjects[index].parentJoint for index in (a, b)]
+            jacobians = [None if joint == 0 else self._point_jacobian(joint, point) for joint in joints]
             servicer_jacobian = np.zeros((3, model.nv))
             slip = relative - float(relative @ normal) * normal
             direction = slip / max(float(np.linalg.norm(slip)), 1e-12)
             inverse_mass = 0.0
-            for joint, sign in zip(joints, (-1.0, 1.0), strict=True):
-                if joint == 0:  # the free target
+            for jacobian, sign in zip(jacobians, (-1.0, 1.0), strict=True):
+                if jacobian is None:  # the free target
                     arm = cross(point - self.target.position, direction)
                     inverse_mass += 1.0 / self.target_body.mass + float(arm @ target_inertia_inverse @ arm)
                 else:
-                    servicer_jacobian += sign * self._point_jacobian(joint, point)
+                    servicer_jacobian += sign * jacobian
             along = direction @ servicer_jacobian
             inverse_mass += float(along @ inertia_inverse @ along)
             force = limit_friction(force, normal, relative, inverse_mass, dt)
@@ -363,11 +364,11 @@ class Simulator:
             known = self.period_contacts.get(contact.pair)
             if known is None or contact.depth > known.depth:
                 self.period_contacts[contact.pair] = contact
-            for joint, push in zip(joints, (-force, force), strict=True):
-                if joint == 0:
+            for jacobian, push in zip(jacobians, (-force, force), strict=True):
+                if jacobian is None:
                     target_wrench += np.concatenate([push, cross(point - self.target.position, push)])
                 else:
-                    generalized += self._point_jacobian(joint, point).T @ push
+                    generalized += jacobian.T @ push
         if np.any(generalized):
             self.v = self.v + inertia_inverse @ (generalized * dt)
         if np.any(target_wrench):
