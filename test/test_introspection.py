@@ -51,14 +51,22 @@ def test_topic_hz_measures_the_publication_rate(processes: ProcessGroup) -> None
 
 def test_topic_list_and_node_list_show_the_publisher(processes: ProcessGroup) -> None:
     start_publisher(processes)
-    # Discovery between two fresh participants took 0.02-2.6 s here (Fast DDS on localhost).
-    listing = processes.racoon("topic", "list", "-t", "--domain", "space", "--discovery-time", "6")
-    assert listing.wait(30) == 0, listing.output
+    # Listed once the publisher is discovered (0.02-2.6 s here, Fast DDS on localhost), not after a fixed wait.
+    listing = processes.racoon("topic", "list", "-t", "--domain", "space", "--expect", TOPIC, "--discovery-time", "60")
+    assert listing.wait(90) == 0, listing.output
     assert f"{TOPIC} [racoon_msgs/msg/ServicerState]" in listing.output.splitlines()
-    nodes = processes.racoon("node", "list", "--domain", "space", "--discovery-time", "6")
-    assert nodes.wait(30) == 0, nodes.output
+    nodes = processes.racoon("node", "list", "--domain", "space", "--expect", "/racoon_test_publisher",
+                             "--discovery-time", "60")  # fmt: skip
+    assert nodes.wait(90) == 0, nodes.output
     assert "/racoon_test_publisher" in nodes.output.splitlines()
     assert not any(line.startswith("/_racoon_introspection") for line in nodes.output.splitlines())
+
+
+def test_topic_list_says_which_expected_topic_was_not_discovered(processes: ProcessGroup) -> None:
+    listing = processes.racoon("topic", "list", "--domain", "space", "--expect", "racoon_test/absent",
+                               "--discovery-time", "1")  # fmt: skip
+    assert listing.wait(30) == 1
+    assert f"topic /racoon_test/absent not discovered on domain {processes.lease.space} within 1 s" in listing.output
 
 
 def test_topic_echo_on_a_missing_topic_times_out_clearly(processes: ProcessGroup) -> None:

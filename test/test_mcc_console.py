@@ -6,9 +6,12 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from racoon_common.telecommand_auth import write_key
+from racoon_obdh.planning.servicer_ik import ServicerIK
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_relay.link import ChannelConfig, Link, LinkConfig, LossConfig
 from racoon_testing import ProcessGroup, executable, start_relay, start_space_segment, wait_for_uplink, wait_until
 
@@ -102,6 +105,34 @@ def joystick(processes: ProcessGroup, *strokes: dict) -> list[dict]:
     return joy.events()
 
 
+TOOL_AXES = ((2, -1.0), (0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0))  # back first; towards the target last
+
+
+def a_free_tool_axis(configuration: list[float], speed: float, duration: float) -> tuple[int, float]:
+    """The first tool axis (of TOOL_AXES) along which the arm, at rest in ``configuration``, has room for a
+    ``duration``-long stroke at ``speed`` within its joint limits (the OBDH's IK, flown free-floating).
+
+    Manual mode is entered on align's entry, wherever the approach left the arm: in CI runs its elbow was
+    1.5° from its limit, where backing the tool runs the elbow into it and the stroke stops short (as it
+    must: racoon_obdh/test/test_servicer_ik.py). An operator strokes where the arm can go; this test is
+    about the chain from the stick to the tool, so it does too."""
+    kinematics = ServicerKinematics()
+    ik = ServicerIK(kinematics)
+    for axis, sign in TOOL_AXES:
+        q = np.array(configuration)
+        kinematics.update(q)
+        start = kinematics.tool_pose().translation.copy()
+        for _ in range(round(duration / 0.01)):
+            kinematics.update(q)
+            twist = np.concatenate([sign * speed * kinematics.tool_pose().rotation[:, axis], np.zeros(3)])
+            rate = ik.step(q, twist, limit_horizon_s=0.2).joint_rate
+            q = pin.integrate(kinematics.model, q, np.concatenate([kinematics.base_velocity_map @ rate, rate]) * 0.01)
+        kinematics.update(q)
+        if np.linalg.norm(kinematics.tool_pose().translation - start) >= 0.95 * speed * duration:
+            return axis, sign
+    raise AssertionError(f"no tool axis with room for a {speed * duration * 1000:.0f}-mm stroke at {configuration}")
+
+
 def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     processes: ProcessGroup, tmp_path: Path
 ) -> None:
@@ -125,32 +156,49 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     mcc.wait_for(lambda line: "'teleop': NACK_STATE (obdh)" in line and "station_keeping" in line, 10)
     code, output = console(processes, key, "start")
     assert code == 0, output
-    assert console(processes, key, "status", "--wait", "align", timeout=120)[0] == 0
-    code, output = console(processes, key, "mode", "manual")  # while the arm still aligns, well off the target
-    assert code == 0, output
+    # Manual mode on align's entry, well off the target: sent on the event (the ground sees align), not after
+    # a console's start-up, whose wall seconds lockstep turns into any simulated time (a CI run sent it at
+    # t = 16.7 s, when the late-started mission had aborted: the fixture out of reach).
+    code, output = console(processes, key, "mode", "manual", "--wait", "align", timeout=120)
+    assert code == 0 and "mode set to manual" in output, output
+
+    def samples() -> list[dict]:
+        return [e for e in observer.events() if e["event"] == "sample"]
+
+    # The arm at rest in manual mode (its last tracking motion damped out) before a stroke is chosen and made.
+    switched = len(samples())
+
+    def at_rest() -> bool:
+        recent = samples()[switched:][-11:]
+        return len(recent) == 11 and np.ptp([s["tool_position"] for s in recent], axis=0).max() < 2e-4
+
+    wait_until(at_rest, 120, "the tool at rest in manual mode (11 samples within 0.2 mm)")
+    axis, sign = a_free_tool_axis(samples()[-1]["configuration"], 0.03, 2.0)  # room for both strokes
+    stick = [0.0] * 6
+    stick[axis] = sign
     # Both strokes from one joystick: a fresh Joy participant's first second or more can be lost before the
     # mcc's reader has matched it (a CI run saw 1.7 mm of a 1-s stroke), even once its writer has matched.
-    strokes = joystick(processes, {"at": 1.0, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "zero"},
-                       {"at": 5.5, "axes": [0, 0, -1, 0, 0, 0], "for": 1.0, "then": "silence"})  # fmt: skip
+    strokes = joystick(processes, {"at": 1.0, "axes": stick, "for": 1.0, "then": "zero"},
+                       {"at": 5.5, "axes": stick, "for": 1.0, "then": "silence"})  # fmt: skip
     starts = [k for k, e in enumerate(strokes) if e["event"] == "stroke_start"]
     assert len(starts) == 2, strokes
     back, cut = strokes[: starts[1]], strokes[starts[1] :]
     # Until the observer has sampled the tool past the last instant judged below (the second stroke's stop
     # and the settling after it), by simulated time.
     settled = next(e["sim_time"] for e in cut if e["event"] == "stroke_end") + 0.5 + 0.27 + 0.8 + 0.5
-    wait_until(lambda: any(e["event"] == "sample" and e["sim_time"] >= settled for e in observer.events()), 120,
+    wait_until(lambda: any(s["sim_time"] >= settled for s in samples()), 120,
                f"a tool sample at simulated time ≥ {settled:.2f} s")  # fmt: skip
     observer.stop()
-    samples = [e for e in observer.events() if e["event"] == "sample"]
+    tool_samples = samples()
 
     def tool_at(t: float) -> dict:
-        return min(samples, key=lambda s: abs(s["sim_time"] - t))
+        return min(tool_samples, key=lambda s: abs(s["sim_time"] - t))
 
     def speed_around(t: float) -> float:
         a, b = tool_at(t - 0.25), tool_at(t + 0.25)
         return float(np.linalg.norm(np.subtract(b["tool_position"], a["tool_position"]))) / 0.5
 
-    # Stroke 1: full deflection back along the tool's z. The mcc sends 0.03 m/s while the stick is held and a zero
+    # Stroke 1: full deflection along one tool axis. The mcc sends 0.03 m/s while the stick is held and a zero
     # twist at its release, both through the same link delay: the commanded travel is 0.03 m/s × the simulated
     # time the stick was held (the mcc's 0.2-s period is wall time, each twist's 0.4-s hold on-board time: this
     # holds while lockstep runs below 2× real time, ~0.7× here, else the holds would leave gaps).
@@ -158,14 +206,15 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
                            for kind in ("stroke_start", "stroke_release", "stroke_end"))  # fmt: skip
     before, after = tool_at(start), tool_at(end + 1.0)
     moved = np.subtract(after["tool_position"], before["tool_position"])
-    axis = np.array(before["tool_z"])
-    along = float(moved @ axis)
-    expected = -0.03 * (release - start)
-    sideways = float(np.linalg.norm(moved - along * axis))
-    context = {"moved": moved, "axis": axis, "expected": expected, "joints": before["joint_position"]}
+    direction = sign * np.array(before["tool_rotation"])[:, axis]
+    along = float(moved @ direction)
+    expected = 0.03 * (release - start)
+    sideways = float(np.linalg.norm(moved - along * direction))
+    context = {"moved": moved, "direction": direction, "expected": expected, "axis": (axis, sign),
+               "configuration": before["configuration"]}  # fmt: skip
     # What the operator expects: the commanded travel within ±15 %, at most 10 % of it sideways. (A joint running
     # into its limit during the stroke bent it by up to 0.6 of its travel, issue 17: test_onboard.py.)
-    assert 1.15 * expected <= along <= 0.85 * expected, context
+    assert 0.85 * expected <= along <= 1.15 * expected, context
     assert sideways <= 0.1 * abs(along), context
     assert speed_around(end + 1.5) < 0.003  # the stick sprang back: the arm stopped
     # Stroke 2: the Joy stream stops mid-stroke; the dead man (0.5 s) and the link (0.27 s) later it stands still.

@@ -136,11 +136,26 @@ def full_topic_name(topic: str) -> str:
     return topic if topic.startswith("/") else f"/{topic}"
 
 
+def discover(tool: GraphTool, args: argparse.Namespace, seen: Callable[[], set[str]], kind: str) -> bool:
+    """Spin for the discovery time, or only until every ``--expect``ed name is seen (an event, not a duration:
+    discovery between fresh participants took 0.02–2.6 s here). Says which were not seen in time."""
+    expected = {full_topic_name(name) for name in args.expect}
+    if not expected:
+        tool.spin_for(args.discovery_time)
+        return True
+    if tool.spin_for(args.discovery_time, lambda: expected <= seen()):
+        return True
+    missing = ", ".join(sorted(expected - seen()))
+    print(f"error: {kind} {missing} not discovered on domain {tool.domain_id} within {args.discovery_time:g} s",
+          file=sys.stderr)  # fmt: skip
+    return False
+
+
 def cmd_topic_list(tool: GraphTool, args: argparse.Namespace) -> int:
-    tool.spin_for(args.discovery_time)
+    found = discover(tool, args, lambda: set(tool.topic_types()), "topic")
     for name, types in sorted(tool.topic_types().items()):
         print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return EXIT_OK
+    return EXIT_OK if found else EXIT_FAILURE
 
 
 def cmd_topic_echo(tool: GraphTool, args: argparse.Namespace) -> int:
@@ -218,15 +233,28 @@ def cmd_topic_hz(tool: GraphTool, args: argparse.Namespace) -> int:
 
 
 def cmd_node_list(tool: GraphTool, args: argparse.Namespace) -> int:
-    tool.spin_for(args.discovery_time)
-    names = sorted(
-        f"{namespace.rstrip('/')}/{name}"
-        for name, namespace in tool.node.get_node_names_and_namespaces()
-        if args.all or not name.startswith("_")
-    )
-    for name in names:
+    def names() -> set[str]:
+        return {
+            f"{namespace.rstrip('/')}/{name}"
+            for name, namespace in tool.node.get_node_names_and_namespaces()
+            if args.all or not name.startswith("_")
+        }
+
+    found = discover(tool, args, names, "node")
+    for name in sorted(names()):
         print(name)
-    return EXIT_OK
+    return EXIT_OK if found else EXIT_FAILURE
+
+
+def _discovery(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--discovery-time", type=_positive, default=3.0, help="seconds to discover (3)")
+    parser.add_argument(
+        "--expect",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="list once NAME is discovered (repeatable); exit 1 if not within the discovery time",
+    )
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -258,7 +286,7 @@ def topic_parser() -> argparse.ArgumentParser:
     listing = verbs.add_parser("list", help="list the topics on a domain")
     _common(listing)
     listing.add_argument("-t", "--show-types", action="store_true", help="show each topic's type")
-    listing.add_argument("--discovery-time", type=_positive, default=3.0, help="seconds to discover (3)")
+    _discovery(listing)
     listing.set_defaults(handler=cmd_topic_list)
 
     echo = verbs.add_parser("echo", help="print the messages of a topic")
@@ -287,7 +315,7 @@ def node_parser() -> argparse.ArgumentParser:
     listing = verbs.add_parser("list", help="list the nodes on a domain")
     _common(listing)
     listing.add_argument("-a", "--all", action="store_true", help="include hidden nodes (names starting with _)")
-    listing.add_argument("--discovery-time", type=_positive, default=3.0, help="seconds to discover (3)")
+    _discovery(listing)
     listing.set_defaults(handler=cmd_node_list)
     return parser
 

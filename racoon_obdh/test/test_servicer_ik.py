@@ -67,6 +67,35 @@ def test_within_the_joint_limits_a_joint_at_its_limit_leaves_the_twist_to_the_ot
     assert np.array_equal(ik.step(q, -twist, limit_horizon_s=0.2).joint_rate, ik.step(q, -twist).joint_rate)
 
 
+def test_a_stroke_into_the_elbow_limit_slows_to_a_stop_along_its_line(kinematics) -> None:
+    """The arm at align's entry in a lab run: joint 4 (the elbow) 1.5° from its limit, where backing the tool
+    along its z bends it further. With the elbow held, the six joints left are singular (σ_min 0.002 < σ_uf):
+    SNS solved them anyway and drove joints 1 and 7 at their rate limits (3.1 rad/s here; in the lab run the
+    tool turned 7° and its 30-mm stroke went 22 mm along its line). Flown free-floating (the base moves as zero
+    momentum says), the tool now slows to a stop on its line as the elbow reaches its limit, and stays square
+    (before: 1.8 mm off a 14.7-mm travel, turned 0.5°)."""
+    q = configuration(kinematics.model, [-1.009, 1.116, 0.167, 2.068, 0.743, 0.899, 0.378])
+    ik = ServicerIK(kinematics)
+    kinematics.update(q)
+    start = kinematics.tool_pose().copy()
+    period, fastest = 0.01, 0.0
+    for _ in range(100):  # 1 s of the operator's 0.03 m/s backwards, in the tool frame, as teleop sends it
+        kinematics.update(q)
+        twist = np.concatenate([kinematics.tool_pose().rotation @ np.array([0.0, 0.0, -0.03]), np.zeros(3)])
+        rate = ik.step(q, twist, limit_horizon_s=0.2).joint_rate
+        fastest = max(fastest, float(np.abs(rate).max()))
+        q = pin.integrate(kinematics.model, q, np.concatenate([kinematics.base_velocity_map @ rate, rate]) * period)
+    kinematics.update(q)
+    end = kinematics.tool_pose()
+    moved = end.translation - start.translation
+    along = float(moved @ -start.rotation[:, 2])
+    sideways = float(np.linalg.norm(moved + along * start.rotation[:, 2]))
+    turned = float(np.degrees(np.linalg.norm(pin.log3(start.rotation.T @ end.rotation))))
+    assert q[7 + 3] <= kinematics.servicer.position_upper[3] + 1e-9
+    assert 0.005 < along < 0.03 and sideways <= 0.1 * along, (along, sideways)  # on the line, short of it
+    assert turned < 0.1 and fastest < 0.2, (turned, fastest)  # no swing: the stroke's own rates are ≤ 0.07
+
+
 def test_within_the_joint_limits_a_link_near_an_obstacle_never_turns_back_towards_it(kinematics) -> None:
     """Random poses with one joint 1 mm from its limit and a ball near a link: where the joint limits bind,
     the link's escape (eq. 4.36) is kept at least at the tool's share; plain SNS turned it back in about half."""

@@ -195,7 +195,8 @@ def main() -> None:
                      min_distance=samples["min_distance"], saturated=samples["saturated"],
                      contacts=samples["contacts"], attached=bool(msg.target_attached), gripper=msg.gripper,
                      joint_position=list(msg.joint_position), tool_position=tool.translation.tolist(),
-                     tool_z=tool.rotation[:, 2].tolist())  # fmt: skip
+                     tool_rotation=tool.rotation.tolist(),
+                     configuration=[*pin.SE3ToXYZQUAT(placement_of(msg.base_pose)), *msg.joint_position])  # fmt: skip
 
         def on_collisions(msg: CollisionStatus) -> None:
             # Arm and gripper against the target's bodies (the servicer's own bus is a separate guard).

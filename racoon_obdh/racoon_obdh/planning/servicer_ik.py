@@ -14,8 +14,10 @@ its limit). Given a horizon, the step keeps each joint's rate within its rate li
 reaches its position limit no sooner than that (the NMPC's whole prediction horizon, so the joint
 reference the NMPC gets never crosses a limit), and a joint held there leaves its share
 of the tool twist to the others (``saturate_in_null_space``, SNS): the tool keeps its direction, and
-slows only where the free joints cannot take it all. A link inside the influence distance keeps its
-escape (its distance rate, eq. 4.35) at least at the tool's share (``saturate_keeping_escape``).
+slows only where the free joints cannot take it all (or would take it only near a singularity, their
+σ_min below STR's σ_uf: the elbow at its limit; then the tool slows to a stop on its line). A link
+inside the influence distance keeps its escape (its distance rate, eq. 4.35) at least at the tool's
+share (``saturate_keeping_escape``).
 """
 
 from __future__ import annotations
@@ -158,7 +160,9 @@ class ServicerIK:
         scale, limited = 1.0, ()
         if limit_horizon_s is not None:
             lower, upper = self.rate_bounds(q[7:], limit_horizon_s)
-            saturated = saturate_in_null_space(jacobian, joint_rate, lower, upper)
+            saturated = saturate_in_null_space(
+                jacobian, joint_rate, lower, upper, min_singular_value=self.str_parameters.sigma_unsafe
+            )
             if distance_jacobians:
                 # SNS of the tool task alone moves its null space, where the escape lives, at will: it turned the
                 # escape back towards the obstacle in 98 of 207 random cases tried (bench-free: the docstring of

@@ -212,7 +212,12 @@ class Saturated:
 
 
 def saturate_in_null_space(
-    jacobian: np.ndarray, joint_rate: np.ndarray, lower: np.ndarray, upper: np.ndarray, tolerance: float = 1e-9
+    jacobian: np.ndarray,
+    joint_rate: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tolerance: float = 1e-9,
+    min_singular_value: float = 0.0,
 ) -> Saturated:
     """The joint rate within [lower, upper] that realises the task rate J θ̇ of ``joint_rate``, or the
     largest share s ≤ 1 of it it can find: SNS (Flacco, De Luca and Khatib, ICRA 2012) for one task.
@@ -224,6 +229,14 @@ def saturate_in_null_space(
     share as it was: the task would be bent, not slowed. A rate within the bounds comes back unchanged.
     When the task must be scaled, the search is run again from the minimum-norm rate (no null-space
     motion), which often fits more of it, and the larger share wins. The bounds must hold zero.
+
+    Holding a joint can leave the free ones singular (the elbow at its limit, shoulder and wrist axes
+    aligned: the free columns' σ_min 0.002). Their pseudo-inverse then asks huge rates along the
+    near-null direction, the share collapses and the linearisation no longer holds: a 30-mm stroke
+    swung joint 1 through 1.1 rad and went 38 mm sideways. Free joints whose smallest singular value is
+    below ``min_singular_value`` (the servicer IK passes STR's unsafe σ_uf, eq. 4.11) therefore no
+    longer span the task: the share found before holding that joint stands, and the task slows to a
+    stop at the limit instead.
     """
     rate = np.asarray(joint_rate, dtype=float)
     if np.any(lower > 0.0) or np.any(upper < 0.0):
@@ -231,17 +244,17 @@ def saturate_in_null_space(
     if np.all(rate >= lower - tolerance) and np.all(rate <= upper + tolerance):
         return Saturated(rate, 1.0, ())
     task = jacobian @ rate
-    best = _saturate(jacobian, task, rate, lower, upper, tolerance)
+    best = _saturate(jacobian, task, rate, lower, upper, tolerance, min_singular_value)
     if best.scale < 1.0 - tolerance:
         minimum_norm = pseudo_inverse(jacobian) @ task
         if not np.allclose(minimum_norm, rate, rtol=0.0, atol=tolerance):
-            other = _saturate(jacobian, task, minimum_norm, lower, upper, tolerance)
+            other = _saturate(jacobian, task, minimum_norm, lower, upper, tolerance, min_singular_value)
             best = other if other.scale > best.scale else best
     return best
 
 
 def _saturate(jacobian: np.ndarray, task: np.ndarray, preferred: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              tolerance: float) -> Saturated:  # fmt: skip
+              tolerance: float, min_singular_value: float) -> Saturated:  # fmt: skip
     n, m = preferred.shape[0], jacobian.shape[0]
     free = np.ones(n, dtype=bool)
     held = np.zeros(n)  # the saturated joints' rates
@@ -249,8 +262,8 @@ def _saturate(jacobian: np.ndarray, task: np.ndarray, preferred: np.ndarray, low
     while free.any():
         columns = jacobian[:, free]
         u, s, vt = np.linalg.svd(columns, full_matrices=False)
-        if s.shape[0] < m or s[-1] <= 1e-9 * s[0]:
-            break  # the free joints no longer span the task
+        if s.shape[0] < m or s[-1] <= max(1e-9 * s[0], min_singular_value):
+            break  # the free joints no longer span the task (or only near a singularity)
         inverse = pseudo_inverse_from_svd(u, s, vt)
         near = preferred[free]
         # θ̇_free(σ) = base + σ·step realises σ·task with the held joints at their bounds.
