@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 
 from racoon_bringup.bag import read_messages
+from racoon_bringup.runner import START_TO_APPROACH_S, MissionRunner
+from racoon_bringup.scenario import load
 from racoon_bringup.summary import at_least, at_most
 from racoon_mcc.dashboard import read_recording
 from racoon_mcc.verification import Verification
@@ -61,6 +63,13 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert any("→ complete" in text for text in events) and any("TC 1 sent: start" in text for text in events)
     pids = json.loads((run / "pids.json").read_text())
     assert not [name for name, pid in pids.items() if alive(pid)]
+    # The in-process mission runner flies the same scenario to the same outcome (issue 18): its start sent so
+    # that it executes on board in the lab's period (the lab's start waits for discovery), the capture within 0.1 s.
+    approach = summary["phases"][1]["start"]
+    flown = MissionRunner(load("capture", ("target.omega_deg_s=[0.5,2.0,1.0]",)), approach - START_TO_APPROACH_S).run()
+    assert flown.summary["phases"][1]["start"] == pytest.approx(approach, abs=1e-6), flown.summary["phases"][:2]
+    assert flown.success and flown.summary["final_state"] == summary["final_state"], flown.failure
+    assert flown.summary["capture"]["time_s"] == pytest.approx(summary["capture"]["time_s"], abs=0.1)
 
 
 def test_the_capture_mission_over_three_hosts(processes: ProcessGroup, tmp_path: Path) -> None:

@@ -50,7 +50,7 @@ from sensor_msgs.msg import Joy
 from racoon_bringup import scenario as scenarios
 from racoon_bringup.hosts import Hosts, HostsUnavailableError, three_hosts
 from racoon_bringup.space_agent import matched_pairs
-from racoon_bringup.summary import evaluate, summarise
+from racoon_bringup.summary import evaluate, read_run, summarise
 from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
@@ -66,7 +66,6 @@ from racoon_msgs.msg import MissionStatus, Telecommand, TelecommandAck
 
 EXIT_SUCCESS, EXIT_FAILED, EXIT_BAD_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CRITICAL = ("dynamics", "obdh", "relay", "recorder")
-FAILURE_STATES = ("safe_hold",)
 STOP_ORDER_LAST = "recorder"  # stopped last: the bag holds everything up to the end
 # A critical node's death → the survivor whose safe reaction the lab waits for, and the log line that says it.
 SAFE_REACTIONS = {"obdh": ("dynamics", "safe command"), "dynamics": ("obdh", "no sensor data")}
@@ -313,32 +312,6 @@ class Operator:
         self.joy.publish(Joy(axes=[float(a) for a in axes], buttons=[0, 0]))
 
 
-@dataclass
-class Playback:
-    """Where the scenario's script and Joy strokes are in a run."""
-
-    steps: list[dict[str, Any]]
-    strokes: list[dict[str, Any]]
-    last_sent_at: float | None = None
-    transitions_at_send: int = 0  # the AMM's transition count the lab had seen when it sent the last step
-    joy_origin: float | None = None
-    joy_done_at: float | None = None
-
-    def due(self, when: str, state: str, t: float, transitions: int) -> bool:
-        """Whether a step's trigger holds: ``start``; ``state:S``, the AMM in S, entered since the last
-        step was sent (so a script can wait for a state it starts in, once it has left it); ``time:T``;
-        ``after:DT`` since the last step."""
-        kind, _, value = str(when).partition(":")
-        if kind == "start":
-            return True
-        if kind == "state":
-            entered_since = self.last_sent_at is None or transitions > self.transitions_at_send
-            return entered_since and value in state
-        if kind == "time":
-            return t >= float(value)
-        return self.last_sent_at is not None and t >= self.last_sent_at + float(value)  # after:dt
-
-
 class Lab:
     def __init__(self, scenario: scenarios.Scenario, run: Path, viewer: str = "none", quiet: bool = False,
                  screenshot: bool = False, hosts: Hosts | None = None) -> None:  # fmt: skip
@@ -536,7 +509,7 @@ class Lab:
 
     def _play(self, operator: Operator) -> None:
         """Run the scenario's script until it ends (its ``until``) or fails; ``self.failure`` says why."""
-        play = Playback(list(self.scenario.script), list(self.scenario.joy))
+        play = scenarios.Playback(list(self.scenario.script), list(self.scenario.joy))
         started = time.monotonic()
         last_progress = started  # the first line after a period: a rate over nothing means nothing
         while True:
@@ -559,27 +532,20 @@ class Lab:
                 last_progress = time.monotonic()
             time.sleep(0.01)
 
-    def _finished(self, play: Playback, t: float, state: str, transitions: int, wall_s: float) -> bool:
+    def _finished(self, play: scenarios.Playback, t: float, state: str, transitions: int, wall_s: float) -> bool:
         scenario = self.scenario
-        kind, _, value = scenario.until.partition(":")
         if self.failure or self.stop_requested:
             return True
         if wall_s > scenario.timeout_s:
             self.failure = f"timeout: {scenario.timeout_s:.0f} wall seconds"
             return True
-        if t >= scenario.max_sim_s:
-            self.failure = f"max_sim_s: {scenario.max_sim_s:.0f} simulated seconds"
-            return True
-        if kind == "state" and not play.steps and transitions > play.transitions_at_send and value in state:
-            return True  # reached after the script's last telecommand, not the state the lab started in
-        if any(f in state for f in FAILURE_STATES):
-            self.failure = f"the AMM ended in {state}"
-            return True
-        if kind == "time" and t >= float(value):
-            return True
-        return kind == "joy_done" and play.joy_done_at is not None and t >= play.joy_done_at + float(value)
+        ended, failure = scenarios.run_end(scenario, play, t, state, transitions)
+        self.failure = self.failure or failure
+        return ended
 
-    def _send_due_steps(self, operator: Operator, play: Playback, t: float, state: str, transitions: int) -> None:
+    def _send_due_steps(
+        self, operator: Operator, play: scenarios.Playback, t: float, state: str, transitions: int
+    ) -> None:
         while play.steps and play.due(play.steps[0]["when"], state, t, transitions):
             step = play.steps.pop(0)
             arguments = [str(a) for a in step.get("arguments", [])]
@@ -601,7 +567,7 @@ class Lab:
             if not (outcome.accepted or outcome.replay_of_lost_answer) and self.failure is None:
                 self.failure = f"a script telecommand failed: {outcome.text}"
 
-    def _manual_mode_acknowledged(self, operator: Operator, play: Playback, t: float) -> bool:
+    def _manual_mode_acknowledged(self, operator: Operator, play: scenarios.Playback, t: float) -> bool:
         """Start the Joy strokes' clock at the manual-mode ack; False (a failure) if it was refused."""
         outcome = operator.outcome(self.manual_sequence) if self.manual_sequence is not None else None
         if outcome is None:
@@ -646,7 +612,7 @@ class Lab:
 
         bag = self.run / "bag"
         if bag.exists():
-            summary = summarise(bag, self.scenario.name, load_servicer().torque_limit, wall_s)
+            summary = summarise(read_run(bag), self.scenario.name, load_servicer().torque_limit, wall_s)
         else:
             summary = {"scenario": self.scenario.name, "phases": operator.transitions, "final_state": operator.state}
         checks = evaluate(summary, self.scenario.success) if bag.exists() else []

@@ -247,3 +247,47 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
         until=until, success=success, parameters=parameters,
         source=copy.deepcopy(document), **numbers,
     )  # fmt: skip
+
+
+FAILURE_STATES = ("safe_hold",)
+
+
+@dataclass
+class Playback:
+    """Where the scenario's script and Joy strokes are in a run."""
+
+    steps: list[dict[str, Any]]
+    strokes: list[dict[str, Any]]
+    last_sent_at: float | None = None
+    transitions_at_send: int = 0  # the AMM's transition count the lab had seen when it sent the last step
+    joy_origin: float | None = None
+    joy_done_at: float | None = None
+
+    def due(self, when: str, state: str, t: float, transitions: int) -> bool:
+        """Whether a step's trigger holds: ``start``; ``state:S``, the AMM in S, entered since the last
+        step was sent (so a script can wait for a state it starts in, once it has left it); ``time:T``;
+        ``after:DT`` since the last step."""
+        kind, _, value = str(when).partition(":")
+        if kind == "start":
+            return True
+        if kind == "state":
+            entered_since = self.last_sent_at is None or transitions > self.transitions_at_send
+            return entered_since and value in state
+        if kind == "time":
+            return t >= float(value)
+        return self.last_sent_at is not None and t >= self.last_sent_at + float(value)  # after:dt
+
+
+def run_end(scenario: Scenario, play: Playback, t: float, state: str, transitions: int) -> tuple[bool, str | None]:
+    """Whether a run is over on the scenario's own terms at simulated time ``t``, the AMM in ``state`` after
+    ``transitions`` transitions, and why if that is a failure (None: its ``until`` was reached, or not over)."""
+    kind, _, value = scenario.until.partition(":")
+    if t >= scenario.max_sim_s:
+        return True, f"max_sim_s: {scenario.max_sim_s:.0f} simulated seconds"
+    if kind == "state" and not play.steps and transitions > play.transitions_at_send and value in state:
+        return True, None  # reached after the script's last telecommand, not the state the run started in
+    if any(f in state for f in FAILURE_STATES):
+        return True, f"the AMM ended in {state}"
+    if kind == "time" and t >= float(value):
+        return True, None
+    return kind == "joy_done" and play.joy_done_at is not None and t >= play.joy_done_at + float(value), None

@@ -54,13 +54,35 @@ class Phase:
     arguments: tuple[str, ...] = ()  # the telecommand's, when one did
 
 
+@dataclass(frozen=True)
+class ServicerSample:
+    """The simulator's servicer at one period (/servicer/state): what the summary reads of it."""
+
+    tool_position: np.ndarray
+    tool_rotation: np.ndarray
+    tool_velocity: np.ndarray  # world [m/s]
+    joint_torque: np.ndarray  # applied, after saturation [N·m]
+    joint_velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class TargetSample:
+    """The simulator's target at one period (/target/state)."""
+
+    fixture_position: np.ndarray
+    fixture_rotation: np.ndarray
+    fixture_velocity: np.ndarray  # world [m/s]
+    angular_velocity: np.ndarray  # world [rad/s]
+
+
 @dataclass
-class BagRun:
-    """The bag's messages the summary needs, by simulated time."""
+class RunRecord:
+    """What a run did, by simulated time: read from a lab's bag (``read_run``) or kept by the in-process
+    mission runner (racoon_bringup.runner) as it goes, so that both are summarised by the same code."""
 
     phases: list[Phase] = field(default_factory=list)
-    servicer: dict[float, Any] = field(default_factory=dict)
-    target: dict[float, Any] = field(default_factory=dict)
+    servicer: dict[float, ServicerSample] = field(default_factory=dict)
+    target: dict[float, TargetSample] = field(default_factory=dict)
     min_distance: float = math.inf
     contacts: int = 0  # contact events (the dynamics' count): a pair that began to touch
     deepest_contact: float = 0.0  # [m] the deepest penetration of the run
@@ -70,9 +92,23 @@ class BagRun:
     link_delays: list[float] = field(default_factory=list)
     link_losses: list[float] = field(default_factory=list)
 
+    def add_phase(self, name: str, start: float, reason: str, event: str = "", arguments: tuple[str, ...] = ()
+                  ) -> None:  # fmt: skip
+        if self.phases:
+            self.phases[-1].end = start
+        self.phases.append(Phase(name, start, None, reason, event, arguments))
 
-def read_run(bag: Path) -> BagRun:
-    run = BagRun()
+    def add_controller(self, min_distance_m: float, min_singular_value: float, solve_time_ms: float) -> None:
+        """One ControllerStatus: the planner's distance, the tool task's σ_min (NaN: no tool task), the solve."""
+        if min_singular_value > 0:  # NaN when the phase has no tool task
+            self.sigmas.append(float(min_singular_value))
+        if math.isfinite(min_distance_m):
+            self.planner_min_distance = min(self.planner_min_distance, float(min_distance_m))
+        self.solve_ms.append(float(solve_time_ms))
+
+
+def read_run(bag: Path) -> RunRecord:
+    run = RunRecord()
     seen_transitions: set[int] = set()
     for topic, _, msg in read_messages(bag, TOPICS):
         if topic == "/space/obdh/mission_status":
@@ -80,38 +116,37 @@ def read_run(bag: Path) -> BagRun:
                 continue  # transient local: the recorder may get the current status twice
             seen_transitions.add(msg.transition_count)
             name = ".".join(filter(None, (msg.phase, msg.sub_state)))
-            stamp = seconds(msg.header.stamp)
-            if run.phases:
-                run.phases[-1].end = stamp
             event, arguments = getattr(msg, "event", ""), tuple(getattr(msg, "arguments", ()))  # older bags: none
-            run.phases.append(Phase(name, stamp, None, msg.reason, event, arguments))
+            run.add_phase(name, seconds(msg.header.stamp), msg.reason, event, arguments)
         elif topic == "/space/servicer/state":
-            run.servicer[round(seconds(msg.header.stamp), 6)] = msg
+            tool, twist = msg.end_effector_pose, msg.end_effector_twist
+            run.servicer[round(seconds(msg.header.stamp), 6)] = ServicerSample(
+                position(tool), rotation(tool), vector(twist.linear), np.array(msg.joint_torque),
+                np.array(msg.joint_velocity),
+            )  # fmt: skip
         elif topic == "/space/target/state":
-            run.target[round(seconds(msg.header.stamp), 6)] = msg
+            fixture = msg.capture_point_pose
+            run.target[round(seconds(msg.header.stamp), 6)] = TargetSample(
+                position(fixture), rotation(fixture), vector(msg.capture_point_twist.linear), vector(msg.twist.angular)
+            )
         elif topic == "/space/servicer/collisions":
             run.min_distance = min(run.min_distance, float(msg.min_distance))
             if hasattr(msg, "contact_events"):  # cumulative since the reset: a dropped message loses nothing
                 run.contacts = max(run.contacts, int(msg.contact_events))
                 run.deepest_contact = max(run.deepest_contact, float(msg.deepest_contact))
         elif topic == "/space/obdh/controller_status":
-            if msg.min_singular_value > 0:  # NaN when the phase has no tool task
-                run.sigmas.append(float(msg.min_singular_value))
-            if math.isfinite(msg.min_distance):
-                run.planner_min_distance = min(run.planner_min_distance, float(msg.min_distance))
-            run.solve_ms.append(float(msg.solve_time_ms))
+            run.add_controller(msg.min_distance, msg.min_singular_value, msg.solve_time_ms)
         elif topic == "/ground/link/status":
             run.link_delays.append(float(msg.downlink_delay_s))
             run.link_losses.append(max(float(msg.uplink_loss), float(msg.downlink_loss)))
     return run
 
 
-def capture_errors(servicer: Any, target: Any) -> dict[str, float]:
-    tool, fixture = servicer.end_effector_pose, target.capture_point_pose
-    relative = rotation(tool).T @ rotation(fixture)
+def capture_errors(servicer: ServicerSample, target: TargetSample) -> dict[str, float]:
+    relative = servicer.tool_rotation.T @ target.fixture_rotation
     angle = math.degrees(math.acos(float(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0))))
-    speed = np.linalg.norm(vector(servicer.end_effector_twist.linear) - vector(target.capture_point_twist.linear))
-    return {"position_error_m": float(np.linalg.norm(position(tool) - position(fixture))),
+    speed = np.linalg.norm(servicer.tool_velocity - target.fixture_velocity)
+    return {"position_error_m": float(np.linalg.norm(servicer.tool_position - target.fixture_position)),
             "orientation_error_deg": angle, "relative_speed_mps": float(speed)}  # fmt: skip
 
 
@@ -136,9 +171,8 @@ def percentile(values: Iterable[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float) -> dict[str, Any]:
+def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: float) -> dict[str, Any]:
     """The run's numbers (``summary.json`` before the success checks)."""
-    run = read_run(bag)
     stamps = sorted(run.servicer)
     capture = next((p for p in run.phases if p.name.startswith("robotic_operations.capture")), None)
     summary: dict[str, Any] = {
@@ -172,12 +206,12 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
     manual = next((p for p in run.phases if "mode set to manual" in p.reason), None)
     if manual is not None and stamps:
         window = [t for t in stamps if t >= manual.start]
-        tool = np.array([position(run.servicer[t].end_effector_pose) for t in window])
+        tool = np.array([run.servicer[t].tool_position for t in window])
         last = run.servicer[window[-1]]
         summary["teleop"] = {
             "manual_from_s": manual.start,
             "tool_travel_m": float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1))),
-            "final_tool_speed_mps": float(np.linalg.norm(vector(last.end_effector_twist.linear))),
+            "final_tool_speed_mps": float(np.linalg.norm(last.tool_velocity)),
         }
     if capture is not None:
         at = max((t for t in stamps if t <= capture.start + 1e-9 and t in run.target), default=None)
@@ -185,8 +219,8 @@ def summarise(bag: Path, scenario: str, torque_limit: np.ndarray, wall_s: float)
             summary["capture"] = {"time_s": capture.start, **capture_errors(run.servicer[at], run.target[at])}
     if capture is not None and run.target:
         last = run.target[max(run.target)]
-        summary["stabilisation"] = {"final_target_rate_deg_s": math.degrees(float(np.linalg.norm(vector(
-            last.twist.angular))))}  # fmt: skip
+        rate = math.degrees(float(np.linalg.norm(last.angular_velocity)))
+        summary["stabilisation"] = {"final_target_rate_deg_s": rate}
     return summary
 
 

@@ -1,8 +1,8 @@
-"""The lab's script triggers (racoon_bringup.lab.Playback): which step is due when."""
+"""The script triggers (racoon_bringup.scenario.Playback, the lab's and the runner's): which step is due when."""
 
 from __future__ import annotations
 
-from racoon_bringup.lab import Playback
+from racoon_bringup.scenario import Playback
 
 
 def test_start_time_and_after_triggers() -> None:

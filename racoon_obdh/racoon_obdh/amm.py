@@ -41,6 +41,7 @@ STABILISATION = f"{OPERATIONS}.stabilisation"
 STATION_KEEPING = "station_keeping"
 PAUSED = "paused"
 HOLD = "hold"
+STARTED = "OBDH started"  # the reason of the state the AMM starts in (its first MissionStatus)
 ABORTING = "aborting"
 SAFE_HOLD = "safe_hold"
 COMPLETE = "complete"

@@ -101,7 +101,7 @@ def mission_status_msg(mission: amm.MissionManager, stamp: float) -> MissionStat
     msg.sub_state = mission.state.partition(".")[2]
     last = mission.history[-1] if mission.history else None
     msg.previous = "" if last is None else last.source
-    msg.reason = "OBDH started" if last is None else last.reason
+    msg.reason = amm.STARTED if last is None else last.reason
     if last is not None:
         msg.event, msg.arguments = last.event, list(last.arguments)
     msg.mode = int(mission.mode)

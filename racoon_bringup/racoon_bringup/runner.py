@@ -1,0 +1,302 @@
+"""The in-process mission runner: the lab's simulator, onboard computer and link model in one process, no DDS.
+
+Each control period it does what the nodes do over DDS in lockstep (docs/architecture.md §5), in
+their order:
+
+1. the OBDH's readings as its node's dispatch builds them: the encoders and IMU of this period,
+   the relative-navigation fix (with its time), the latch and the sun sensor of the period before
+   (the dynamics publishes those after the IMU, whose arrival completes a period on board);
+2. telecommands the uplink's link model delivered by now, verified as on board (HMAC, time tag,
+   replay window: racoon_obdh.telecommands) and executed, then the OBDH's step
+   (racoon_obdh.onboard) with the link's state;
+3. the joint command into the dynamics' period (racoon_dynamics.core): watchdog, grasp, 1 kHz
+   physics with contacts, sensors;
+4. the AMM's transitions back to the ground through the downlink's link model, where the
+   scenario's script (racoon_bringup.scenario) sends the next telecommand when its trigger holds.
+
+The run is kept as a ``RunRecord`` and summarised by the same code as a lab's bag
+(racoon_bringup.summary), its success judged by the scenario's own checks. Deterministic for a
+scenario (its seeds included) and a start time: nothing here reads a clock but for the solve times.
+The lab's configuration files and ``--set`` overrides apply as they do to the nodes.
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from racoon_bringup import scenario as scenarios
+from racoon_bringup.summary import RunRecord, ServicerSample, TargetSample, evaluate, summarise
+from racoon_common.parameters import from_parameters, parse_windows, scalar_fields
+from racoon_common.telecommand_auth import sign
+from racoon_dynamics.commands import ValidCommand
+from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
+from racoon_dynamics.simulator import Simulator
+from racoon_obdh import amm
+from racoon_obdh.onboard import OnboardComputer, OnboardConfig, Readings
+from racoon_obdh.telecommands import TelecommandVerifier
+from racoon_relay.link import Link, LinkConfig
+
+# Frame sizes for the link's bandwidth: a signed telecommand serialises to 84–118 bytes (start,
+# set_parameter with one argument), plus its source and key id; a MissionStatus with its reason.
+TELECOMMAND_BYTES = 128
+STATUS_BYTES = 256
+# A start sent at t executes on board in the first period after t + 0.27 s (the default link's delay) + 16 ms
+# (its bytes at 64 kbit/s): 0.29 s later on the 10-ms grid.
+START_TO_APPROACH_S = 0.29
+
+
+class RunnerError(ValueError):
+    """A scenario the runner cannot fly (it says which part), or bad inputs."""
+
+
+class RunnerTimeoutError(RuntimeError):
+    """``run_until``'s condition did not come within its simulated time."""
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """The three nodes' configurations, as the lab would give them (config/NODE.yaml + the scenario)."""
+
+    dynamics: DynamicsConfig
+    onboard: OnboardConfig
+    link: LinkConfig
+
+    @classmethod
+    def from_scenario(cls, scenario: scenarios.Scenario) -> RunnerConfig:
+        def values(node: str, names: set[str]) -> dict[str, Any]:
+            merged = {**scenarios.flatten(scenarios.node_defaults(node)), **scenario.node_parameters(node)}
+            return {name: value for name, value in merged.items() if name in names}  # the rest is the node's own
+
+        dynamics = DynamicsConfig.from_mapping(values("dynamics", set(vars(DynamicsConfig()))))
+        onboard = from_parameters(OnboardConfig, values("obdh", set(scalar_fields(OnboardConfig))), "obdh")
+        relay = {**scenarios.flatten(scenarios.node_defaults("relay")), **scenario.node_parameters("relay")}
+        outages = parse_windows(str(relay.get("outages", "")), "outages")
+        link = from_parameters(LinkConfig(outages=outages), values("relay", set(scalar_fields(LinkConfig))), "relay")
+        return cls(dynamics, onboard, link)
+
+
+@dataclass
+class Uplinked:
+    """A signed telecommand on its way up."""
+
+    sequence: int
+    time_tag_ns: int
+    command: str
+    arguments: list[str]
+    tag: bytes
+
+
+@dataclass
+class RunResult:
+    """A finished run: the summary (``summary.json``'s numbers and checks) and how it ended."""
+
+    summary: dict[str, Any]
+    checks: list[dict[str, Any]]
+    failure: str | None  # why the run ended early (safe hold, max_sim_s, a refused telecommand), or None
+    start_s: float | None  # when the script's start telecommand left the ground (None: never)
+    wall_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.failure is None and all(check["ok"] for check in self.checks)
+
+
+@dataclass
+class Ground:
+    """The operator's side: what it has seen of the AMM (through the downlink) and its script."""
+
+    play: scenarios.Playback
+    state: str = ""
+    transitions: int = 0
+    sequence: int = 0
+    refusals: list[str] = field(default_factory=list)
+
+
+class MissionRunner:
+    """One run of a scenario, a control period at a time (``step``), or to its end (``run``).
+
+    ``start_s``: when the script's ``start`` trigger fires on the ground (the lab fires it once every
+    node is ready: t ≈ 0; None: never). ``config``: the nodes' configurations (default: the scenario's).
+    ``camera_blocked`` (a fault to inject): the relative-navigation camera sees nothing while it is set."""
+
+    def __init__(self, scenario: scenarios.Scenario, start_s: float | None = 0.0,
+                 config: RunnerConfig | None = None) -> None:  # fmt: skip
+        if scenario.joy:
+            raise RunnerError(f"scenario {scenario.name}: the runner flies no Joy strokes; run it in the lab")
+        if start_s is not None and not (math.isfinite(start_s) and start_s >= 0.0):
+            raise RunnerError(f"start_s must be a finite time ≥ 0 or None, got {start_s!r}")
+        self.scenario = scenario
+        self.start_s = start_s
+        self.config = config or RunnerConfig.from_scenario(scenario)
+        self.core = DynamicsCore(self.config.dynamics)
+        self.computer = OnboardComputer(self.core.servicer, self.core.target, self.config.onboard)
+        self.link = Link(self.config.link)
+        key = secrets.token_bytes(32)  # per run: nothing outside this process signs for it
+        self.key = key
+        self.verifier = TelecommandVerifier(key)
+        self.ground = Ground(scenarios.Playback(list(scenario.script), []))
+        self.record = RunRecord()
+        self.result: PeriodResult = self.core.initial_result
+        self.latched = False  # the latch sensor published with ``result``
+        self.previous: PeriodResult | None = None  # the period whose fix, latch and sun the OBDH reads now
+        self.previous_latched = False
+        self.transitions_sent = 0
+        self.link_down_since = 0.0
+        self.failure: str | None = None
+        self.camera_blocked = False
+        self.saturated_periods = 0  # periods in which the dynamics clipped a joint torque
+        self.wall_s = 0.0
+        self.record.add_phase(self.computer.mission.state, 0.0, amm.STARTED)  # the node's first MissionStatus
+        self._record_period(self.result)
+
+    @property
+    def simulator(self) -> Simulator:
+        return self.core.simulator
+
+    @property
+    def time(self) -> float:
+        return self.core.simulator.time
+
+    def in_state(self, state: str) -> Callable[[], bool]:
+        return lambda: self.computer.mission.state == state
+
+    def readings(self) -> Readings:
+        """What the OBDH node's dispatch hands its computer this period (the module docstring, 1.)."""
+        now, before = self.result, self.previous
+        fix = None if before is None or self.camera_blocked else before.navigation
+        return Readings(
+            now.joints.position, now.joints.velocity, now.attitude.rotation, now.attitude.rate_body,
+            None if fix is None else fix.pose_in_base, self.previous_latched,
+            None if fix is None or before is None else before.time, None if before is None else before.sun_in_base,
+        )  # fmt: skip
+
+    def step(self) -> None:
+        """One control period: the ground's due telecommands, the OBDH's step on this period's readings,
+        then the dynamics' period."""
+        t = self.time
+        self._send_due_steps(t)
+        started = time.perf_counter()
+        readings = self.readings()
+        self._uplink(t)
+        up = self.link.state.up(t)
+        if up:
+            self.link_down_since = math.inf
+        elif math.isinf(self.link_down_since):
+            self.link_down_since = t
+        self.computer.set_link(up, 0.0 if up else t - self.link_down_since)
+        command, report = self.computer.step(t, readings)
+        self.record.add_controller(report.min_distance_m, report.min_singular_value,
+                                   report.diagnostics.solve_time_ms if report.diagnostics else 0.0)  # fmt: skip
+        self._downlink(t)
+        self.core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
+        self.previous, self.previous_latched = self.result, self.latched
+        self.result, self.latched = self.core.advance_period(), self.core.simulator.attached
+        self._record_period(self.result)
+        self.saturated_periods += int(np.any(self.simulator.applied.saturated))
+        self.wall_s += time.perf_counter() - started
+
+    def run_until(self, done: Callable[[], bool], limit_s: float) -> None:
+        """Step until ``done()`` holds; RunnerTimeoutError if it does not within ``limit_s`` simulated seconds."""
+        end = self.time + limit_s
+        while not done():
+            if self.time >= end:
+                raise RunnerTimeoutError(f"not done within {limit_s} s; the AMM in {self.computer.mission.state}")
+            self.step()
+
+    def run(self, progress: Callable[[float, str], None] | None = None) -> RunResult:
+        """Until the scenario ends (its ``until``, a failure state, ``max_sim_s``), then its summary."""
+        while True:
+            t, ground = self.time, self.ground
+            ended, failure = scenarios.run_end(self.scenario, ground.play, t, ground.state, ground.transitions)
+            self.failure = self.failure or failure
+            if ended or self.failure:
+                break
+            self.step()
+            if progress is not None:
+                progress(t, self.computer.mission.state)
+        summary = summarise(self.record, self.scenario.name, self.core.servicer.torque_limit, self.wall_s)
+        return RunResult(summary, evaluate(summary, self.scenario.success), self.failure, self.start_s, self.wall_s)
+
+    # --- the ground and the link -------------------------------------------------------------------------------
+
+    def _send_due_steps(self, t: float) -> None:
+        ground = self.ground
+        play = ground.play
+        while play.steps and play.due(play.steps[0]["when"], ground.state, t, ground.transitions):
+            if play.steps[0]["when"] == "start" and (self.start_s is None or t < self.start_s - 1e-9):
+                return
+            step = play.steps.pop(0)
+            self.send(step["command"], [str(a) for a in step.get("arguments", [])], t)
+            play.last_sent_at, play.transitions_at_send = t, ground.transitions
+
+    def send(self, command: str, arguments: list[str], t: float) -> int:
+        """A signed telecommand from the ground at simulated time ``t``, onto the uplink; its sequence."""
+        self.ground.sequence += 1
+        sequence, tag_ns = self.ground.sequence, round(t * 1e9)
+        frame = Uplinked(sequence, tag_ns, command, arguments, sign(self.key, sequence, tag_ns, command, arguments))
+        refusal = self.link.uplink.offer(frame, TELECOMMAND_BYTES, "telecommand", t)
+        if refusal is not None:
+            self.failure = self.failure or f"telecommand {sequence} {command!r} refused by the link: {refusal.reason}"
+        return sequence
+
+    def _uplink(self, t: float) -> None:
+        delivered, refused = self.link.uplink.advance(t)
+        for refusal in refused:
+            frame = refusal.payload
+            self.failure = self.failure or f"telecommand {frame.sequence} {frame.command!r} not delivered: " \
+                                           f"{refusal.reason}"  # fmt: skip
+        for frame in delivered:
+            verdict = self.verifier.verify(frame.sequence, frame.time_tag_ns, frame.command, frame.arguments,
+                                           frame.tag, t)  # fmt: skip
+            decision = self.computer.telecommand(frame.command, verdict.arguments, t) if verdict.accepted else None
+            if decision is None or not decision.accepted:
+                reason = verdict.reason if decision is None else decision.reason
+                self.failure = self.failure or f"a script telecommand failed: {frame.command!r}: {reason}"
+
+    def _downlink(self, t: float) -> None:
+        """The AMM's new transitions onto the downlink (status), and what the ground has received by now."""
+        mission = self.computer.mission
+        new = mission.transition_count - self.transitions_sent
+        if new > 0:
+            for number, transition in enumerate(list(mission.history)[-new:], start=self.transitions_sent + 1):
+                # An AMM state's name is the summary's phase name (MissionStatus's phase and sub-state, dotted).
+                self.record.add_phase(transition.target, transition.time, transition.reason, transition.event,
+                                      tuple(transition.arguments))  # fmt: skip
+                self.link.downlink.offer((number, transition.target), STATUS_BYTES, "status", t)
+            self.transitions_sent = mission.transition_count
+        delivered, _ = self.link.downlink.advance(t)
+        for number, state in delivered:
+            self.ground.state, self.ground.transitions = state, number
+        self.record.link_delays.append(self.link.state.delay(t))
+
+    # --- the record ---------------------------------------------------------------------------------------------
+
+    def _record_period(self, result: PeriodResult) -> None:
+        """What the dynamics node publishes of the truth each period (/servicer/state, /target/state,
+        /servicer/collisions), as the summary reads it."""
+        sim, stamp = self.core.simulator, round(result.time, 6)
+        tool = sim.tool_pose()
+        self.record.servicer[stamp] = ServicerSample(
+            tool.translation.copy(), tool.rotation.copy(), np.array(sim.tool_twist_world()[:3]),
+            np.array(sim.applied.joint_torque), sim.joint_velocity.copy(),
+        )  # fmt: skip
+        fixture = sim.capture_point_pose()
+        self.record.target[stamp] = TargetSample(
+            fixture.translation.copy(), fixture.rotation.copy(), np.array(sim.capture_point_twist_world()[:3]),
+            np.array(sim.target_twist_world()[3:]),
+        )  # fmt: skip
+        self.record.min_distance = min(self.record.min_distance, result.collisions.min_distance)
+        self.record.contacts = self.core.contact_events
+        self.record.deepest_contact = self.core.deepest_contact
+
+
+def run_scenario(name_or_path: str, overrides: tuple[str, ...] = (), start_s: float = 0.0) -> RunResult:
+    """A scenario file with ``--set`` overrides, run in process from ``start_s`` (the campaign's unit of work)."""
+    return MissionRunner(scenarios.load(name_or_path, overrides), start_s).run()
