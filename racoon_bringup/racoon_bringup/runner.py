@@ -1,23 +1,22 @@
 """The in-process mission runner: the lab's simulator, onboard computer and link model in one process, no DDS.
 
 Each control period it does what the nodes do over DDS in lockstep (docs/architecture.md §5), in
-their order:
+their order, on racoon_obdh.closed_loop (which hands the OBDH its readings as its node builds them
+and runs the dynamics' period on its command):
 
-1. the OBDH's readings as its node's dispatch builds them: the encoders and IMU of this period,
-   the relative-navigation fix (with its time), the latch and the sun sensor of the period before
-   (the dynamics publishes those after the IMU, whose arrival completes a period on board);
-2. telecommands the uplink's link model delivered by now, verified as on board (HMAC, time tag,
-   replay window: racoon_obdh.telecommands) and executed, then the OBDH's step
-   (racoon_obdh.onboard) with the link's state;
-3. the joint command into the dynamics' period (racoon_dynamics.core): watchdog, grasp, 1 kHz
-   physics with contacts, sensors;
-4. the AMM's transitions back to the ground through the downlink's link model, where the
-   scenario's script (racoon_bringup.scenario) sends the next telecommand when its trigger holds.
+1. the scenario's script (racoon_bringup.scenario) sends what is due from the ground, signed, onto
+   the uplink's link model (racoon_relay.link);
+2. what the uplink delivered by now is verified as on board (HMAC, time tag, replay window:
+   racoon_obdh.telecommands) and executed, then the OBDH steps (racoon_obdh.onboard) with the
+   link's state;
+3. the dynamics' period on its command (racoon_dynamics.core);
+4. the AMM's transitions go back to the ground through the downlink's link model.
 
 The run is kept as a ``RunRecord`` and summarised by the same code as a lab's bag
 (racoon_bringup.summary), its success judged by the scenario's own checks. Deterministic for a
-scenario (its seeds included) and a start time: nothing here reads a clock but for the solve times.
-The lab's configuration files and ``--set`` overrides apply as they do to the nodes.
+scenario (its seeds included) and a start time, but for ProxQP's last-bit roundoff (test_runner.py):
+nothing here reads a clock but for the solve times. The lab's configuration files and ``--set``
+overrides apply as they do to the nodes.
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ import math
 import secrets
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -35,11 +34,11 @@ from racoon_bringup import scenario as scenarios
 from racoon_bringup.summary import RunRecord, ServicerSample, TargetSample, evaluate, summarise
 from racoon_common.parameters import from_parameters, parse_windows, scalar_fields
 from racoon_common.telecommand_auth import sign
-from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
-from racoon_obdh.onboard import OnboardComputer, OnboardConfig, Readings
+from racoon_obdh.closed_loop import ClosedLoop
+from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, Readings
 from racoon_obdh.telecommands import TelecommandVerifier
 from racoon_relay.link import Link, LinkConfig
 
@@ -54,10 +53,6 @@ START_TO_APPROACH_S = 0.29
 
 class RunnerError(ValueError):
     """A scenario the runner cannot fly (it says which part), or bad inputs."""
-
-
-class RunnerTimeoutError(RuntimeError):
-    """``run_until``'s condition did not come within its simulated time."""
 
 
 @dataclass(frozen=True)
@@ -116,7 +111,6 @@ class Ground:
     state: str = ""
     transitions: int = 0
     sequence: int = 0
-    refusals: list[str] = field(default_factory=list)
 
 
 class MissionRunner:
@@ -124,7 +118,7 @@ class MissionRunner:
 
     ``start_s``: when the script's ``start`` trigger fires on the ground (the lab fires it once every
     node is ready: t ≈ 0; None: never). ``config``: the nodes' configurations (default: the scenario's).
-    ``camera_blocked`` (a fault to inject): the relative-navigation camera sees nothing while it is set."""
+    ``loop`` (racoon_obdh.closed_loop) has the periods' results and the faults to inject."""
 
     def __init__(self, scenario: scenarios.Scenario, start_s: float | None = 0.0,
                  config: RunnerConfig | None = None) -> None:  # fmt: skip
@@ -137,24 +131,18 @@ class MissionRunner:
         self.config = config or RunnerConfig.from_scenario(scenario)
         self.core = DynamicsCore(self.config.dynamics)
         self.computer = OnboardComputer(self.core.servicer, self.core.target, self.config.onboard)
+        self.loop = ClosedLoop(self.core, self._on_board, self._record_period)
         self.link = Link(self.config.link)
-        key = secrets.token_bytes(32)  # per run: nothing outside this process signs for it
-        self.key = key
-        self.verifier = TelecommandVerifier(key)
+        self.key = secrets.token_bytes(32)  # per run: nothing outside this process signs for it
+        self.verifier = TelecommandVerifier(self.key)
         self.ground = Ground(scenarios.Playback(list(scenario.script), []))
         self.record = RunRecord()
-        self.result: PeriodResult = self.core.initial_result
-        self.latched = False  # the latch sensor published with ``result``
-        self.previous: PeriodResult | None = None  # the period whose fix, latch and sun the OBDH reads now
-        self.previous_latched = False
         self.transitions_sent = 0
-        self.link_down_since = 0.0
+        self.link_down_since = math.inf
         self.failure: str | None = None
-        self.camera_blocked = False
-        self.saturated_periods = 0  # periods in which the dynamics clipped a joint torque
         self.wall_s = 0.0
         self.record.add_phase(self.computer.mission.state, 0.0, amm.STARTED)  # the node's first MissionStatus
-        self._record_period(self.result)
+        self._record_period(self.loop.result)
 
     @property
     def simulator(self) -> Simulator:
@@ -167,23 +155,17 @@ class MissionRunner:
     def in_state(self, state: str) -> Callable[[], bool]:
         return lambda: self.computer.mission.state == state
 
-    def readings(self) -> Readings:
-        """What the OBDH node's dispatch hands its computer this period (the module docstring, 1.)."""
-        now, before = self.result, self.previous
-        fix = None if before is None or self.camera_blocked else before.navigation
-        return Readings(
-            now.joints.position, now.joints.velocity, now.attitude.rotation, now.attitude.rate_body,
-            None if fix is None else fix.pose_in_base, self.previous_latched,
-            None if fix is None or before is None else before.time, None if before is None else before.sun_in_base,
-        )  # fmt: skip
-
     def step(self) -> None:
-        """One control period: the ground's due telecommands, the OBDH's step on this period's readings,
-        then the dynamics' period."""
-        t = self.time
+        """One control period (the module docstring's 1–4)."""
+        self.loop.step()
+
+    def run_until(self, done: Callable[[], bool], limit_s: float) -> None:
+        """Step until ``done()`` holds; TimeLimitError if it does not within ``limit_s`` simulated seconds."""
+        self.loop.run_until(done, limit_s)
+
+    def _on_board(self, t: float, readings: Readings) -> Command:
+        """The ground's due telecommands, the uplink, the OBDH's step, the downlink (1, 2 and 4)."""
         self._send_due_steps(t)
-        started = time.perf_counter()
-        readings = self.readings()
         self._uplink(t)
         up = self.link.state.up(t)
         if up:
@@ -195,23 +177,11 @@ class MissionRunner:
         self.record.add_controller(report.min_distance_m, report.min_singular_value,
                                    report.diagnostics.solve_time_ms if report.diagnostics else 0.0)  # fmt: skip
         self._downlink(t)
-        self.core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
-        self.previous, self.previous_latched = self.result, self.latched
-        self.result, self.latched = self.core.advance_period(), self.core.simulator.attached
-        self._record_period(self.result)
-        self.saturated_periods += int(np.any(self.simulator.applied.saturated))
-        self.wall_s += time.perf_counter() - started
-
-    def run_until(self, done: Callable[[], bool], limit_s: float) -> None:
-        """Step until ``done()`` holds; RunnerTimeoutError if it does not within ``limit_s`` simulated seconds."""
-        end = self.time + limit_s
-        while not done():
-            if self.time >= end:
-                raise RunnerTimeoutError(f"not done within {limit_s} s; the AMM in {self.computer.mission.state}")
-            self.step()
+        return command
 
     def run(self, progress: Callable[[float, str], None] | None = None) -> RunResult:
         """Until the scenario ends (its ``until``, a failure state, ``max_sim_s``), then its summary."""
+        started = time.perf_counter()
         while True:
             t, ground = self.time, self.ground
             ended, failure = scenarios.run_end(self.scenario, ground.play, t, ground.state, ground.transitions)
@@ -221,6 +191,7 @@ class MissionRunner:
             self.step()
             if progress is not None:
                 progress(t, self.computer.mission.state)
+        self.wall_s += time.perf_counter() - started
         summary = summarise(self.record, self.scenario.name, self.core.servicer.torque_limit, self.wall_s)
         return RunResult(summary, evaluate(summary, self.scenario.success), self.failure, self.start_s, self.wall_s)
 

@@ -44,15 +44,15 @@ def test_two_runs_of_one_scenario_agree_to_proxqps_roundoff(default_capture: Run
 
 
 def test_the_obdh_reads_the_fix_latch_and_sun_of_the_period_before_as_its_node_does() -> None:
-    runner = MissionRunner(load("capture"), None)
-    runner.run_until(lambda: runner.previous is not None and runner.previous.navigation is not None, 0.2)
-    readings = runner.readings()
-    assert readings.target_fix_time == runner.previous.time < runner.result.time
-    assert readings.target_in_base == runner.previous.navigation.pose_in_base
-    assert readings.holding is False and (readings.sun_in_base == runner.previous.sun_in_base).all()
-    assert (readings.joint_position == runner.result.joints.position).all()
-    runner.camera_blocked = True
-    assert runner.readings().target_in_base is None
+    loop = MissionRunner(load("capture"), None).loop  # racoon_obdh.closed_loop, as the runner flies it
+    loop.run_until(lambda: loop.previous is not None and loop.previous.navigation is not None, 0.2)
+    readings = loop.readings()
+    assert readings.target_fix_time == loop.previous.time < loop.result.time
+    assert readings.target_in_base == loop.previous.navigation.pose_in_base
+    assert readings.holding is False and (readings.sun_in_base == loop.previous.sun_in_base).all()
+    assert (readings.joint_position == loop.result.joints.position).all()
+    loop.camera_blocked = True
+    assert loop.readings().target_in_base is None
 
 
 def test_an_outage_holds_the_start_on_the_ground_side_of_the_link() -> None:

@@ -6,35 +6,28 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racoon_dynamics.commands import ValidCommand
+from racoon_bringup.runner import MissionRunner
+from racoon_bringup.scenario import load
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_mcc.prediction import DelayedState, PredictiveDisplay
 from racoon_obdh import amm
-from racoon_obdh.onboard import OnboardComputer, Readings
 
 DEFAULT_DOWNLINK_S = 0.27  # the relay's fixed mode, one way
 
 
 @pytest.fixture(scope="module")
 def recording() -> list[tuple[float, DelayedState, np.ndarray]]:
-    """Every period of the approach and the tracking: the state, the torque commanded for it, the tool."""
-    core = DynamicsCore(DynamicsConfig(flying_mode="free_flying"))
-    sim = core.simulator
-    computer = OnboardComputer(core.servicer, core.target)
-    result = core.advance_period()
-    computer.start(sim.time)
+    """Every period of the approach and the tracking (the in-process runner, racoon_bringup.runner): the state,
+    the torque applied from it, the tool."""
+    run = MissionRunner(load("capture"), 0.0)
+    sim = run.simulator
     frames = []
-    while sim.time < 7.0 and computer.mission.state != amm.CAPTURE:
-        readings = Readings(result.joints.position, result.joints.velocity, result.attitude.rotation,
-                            result.attitude.rate_body, None if result.navigation is None else
-                            result.navigation.pose_in_base, sim.attached)  # fmt: skip
-        command, _ = computer.step(sim.time, readings)
-        torque = np.clip(command.joint_torque, -core.servicer.torque_limit, core.servicer.torque_limit)
-        state = DelayedState(sim.base_pose().copy(), sim.joint_position.copy(), sim.joint_velocity.copy(), torque,
-                             sim.target_pose().copy(), sim.target_twist_world().copy())  # fmt: skip
-        frames.append((sim.time, state, sim.tool_pose().translation.copy()))
-        core.receive_command(ValidCommand(command.joint_torque, command.gripper, command.base_wrench))
-        result = core.advance_period()
+    while sim.time < 7.0 and run.computer.mission.state != amm.CAPTURE:
+        t, tool = sim.time, sim.tool_pose().translation.copy()
+        moving = (sim.base_pose().copy(), sim.joint_position.copy(), sim.joint_velocity.copy())
+        target = (sim.target_pose().copy(), sim.target_twist_world().copy())
+        run.step()
+        frames.append((t, DelayedState(*moving, sim.applied.joint_torque.copy(), *target), tool))
     return frames
 
 

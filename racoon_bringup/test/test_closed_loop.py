@@ -1,0 +1,237 @@
+"""The OBDH in closed loop with the simulator, in process (racoon_bringup.runner): from the folded arm to the
+grasp and the detumble, and what the operator and the guards do to it (manual mode, a lost track, failed grasps)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from racoon_bringup.runner import START_TO_APPROACH_S, MissionRunner, RunnerConfig
+from racoon_bringup.scenario import load
+from racoon_obdh import amm
+from racoon_obdh.onboard import OnboardConfig
+from racoon_obdh.teleop import TeleopTwist
+
+
+def capture_run(*overrides: str, start_s: float | None = 0.0) -> MissionRunner:
+    """The capture scenario in process (racoon_bringup.runner), with ``--set`` overrides; the start sent at
+    ``start_s`` executes on board START_TO_APPROACH_S later."""
+    return MissionRunner(load("capture", overrides), start_s)
+
+
+def target_rate_deg_s(run: MissionRunner) -> float:
+    return math.degrees(float(np.linalg.norm(run.simulator.target_twist_world()[3:])))
+
+
+@pytest.fixture(scope="module")
+def mission() -> MissionRunner:
+    run = capture_run()
+    run.run_until(run.in_state(amm.STABILISATION), 40.0)
+    run.capture_time = run.time
+    run.run_until(lambda: run.time > run.capture_time + 60.0 or target_rate_deg_s(run) < 0.05, 60.0)
+    run.stabilised_after = run.time - run.capture_time
+    run.run_until(run.in_state(amm.COMPLETE), 60.0)
+    return run
+
+
+def test_the_mission_runs_approach_align_close_in_capture_stabilisation_complete(mission: MissionRunner) -> None:
+    states = [t.target for t in mission.computer.mission.history]
+    assert states == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE, amm.STABILISATION, amm.COMPLETE]
+    assert all(t.reason for t in mission.computer.mission.history)
+    assert mission.simulator.attached and mission.core.last_grasp.captured
+
+
+def test_the_grasp_meets_the_capture_tolerances_from_estimated_state(mission: MissionRunner) -> None:
+    # Measured by the simulator (ground truth) while the OBDH saw only noisy, dropping sensors.
+    assert mission.core.last_grasp.position_error_m <= 0.005
+    assert mission.core.last_grasp.orientation_error_deg <= 1.0
+    assert mission.core.last_grasp.relative_speed_mps <= 0.005
+
+
+def test_no_torque_saturation_and_no_contact(mission: MissionRunner) -> None:
+    assert mission.loop.saturated_periods == 0  # the NMPC (and the compound hold) kept every request in the limits
+    assert mission.record.min_distance >= 0.02  # d_uf: links, servicer bus, target bus and panels never closer
+
+
+def test_the_compound_is_detumbled_within_60_s_of_the_capture(mission: MissionRunner) -> None:
+    assert mission.stabilised_after < 60.0
+    assert target_rate_deg_s(mission) < 0.05
+    assert np.abs(mission.simulator.joint_velocity).max() < 1e-3  # held as one body
+
+
+def test_the_compound_hold_without_the_target_model_would_not_detumble() -> None:
+    """The hold's feedback linearisation must know the target is on the wrist: give it the bare arm instead."""
+    run = capture_run()
+    run.run_until(run.in_state(amm.STABILISATION), 40.0)
+    run.computer.compound = run.computer.servicer.model
+    run.computer.compound_data = run.computer.servicer.model.createData()
+    start = run.time
+    run.run_until(lambda: run.time > start + 15.0, 20.0)
+    assert target_rate_deg_s(run) > 0.05 or run.loop.saturated_periods > 0
+
+
+@pytest.fixture(scope="module")
+def tracking() -> MissionRunner:
+    run = capture_run()
+    run.run_until(run.in_state(amm.ALIGN), 10.0)
+    return run
+
+
+def test_manual_mode_moves_the_tool_by_the_operators_twist_then_stops(tracking: MissionRunner) -> None:
+    run, computer = tracking, tracking.computer
+    assert computer.telecommand("set_mode", {"mode": "manual"}, run.time).accepted
+    refused = computer.telecommand("teleop", {"linear": "0.2,0,0"}, run.time)
+    assert not refused.accepted and refused.refusal == "arguments" and "exceeds the manual-mode limit" in refused.reason
+    start = run.simulator.tool_pose().translation.copy()
+    backward = TeleopTwist(np.array([0.0, 0.0, -0.03]), np.zeros(3), "tool", 1.0)
+    assert computer.telecommand("teleop", dict(a.split("=") for a in backward.arguments()), run.time).accepted
+    axis = run.simulator.tool_pose().rotation[:, 2]
+    run.run_until(lambda: run.time > computer.teleop_until + 1.0, 5.0)
+    moved = run.simulator.tool_pose().translation - start
+    assert moved @ axis == pytest.approx(-0.03, abs=0.008)  # 3 cm/s for 1 s, back along the approach axis
+    assert np.linalg.norm(moved - (moved @ axis) * axis) < 0.01  # and little else
+    assert np.linalg.norm(run.simulator.tool_twist_world()[:3]) < 0.002  # the dead man: no twist, no motion
+    assert computer.mission.state == amm.ALIGN  # autonomous progress no longer moves the sub-states
+
+
+def test_a_manual_stroke_with_a_joint_at_its_limit_goes_where_the_operator_pushed() -> None:
+    """Issue 17: backing the tool along its z from where that drives joint 6 into its limit (+120°) after
+    0.3 s. The NMPC's joint limits hold joint 6 and the other joints kept their shares of the twist: the
+    stroke went sideways by a third of its travel (0.34 measured; 0.5–0.6 in the console test's close-in
+    pose). The planner now leaves joint 6's share to the other joints: ≤ 10 % sideways, ±15 % travel."""
+    pose = tuple(np.radians([-20.0, 50.0, 20.0, 80.0, -15.0, 119.0, 0.0]))
+    scenario = load("capture")
+    configured = RunnerConfig.from_scenario(scenario)
+    run = MissionRunner(scenario, 0.0, dataclasses.replace(configured, onboard=OnboardConfig(unfolded_pose=pose)))
+    run.run_until(run.in_state(amm.ALIGN), 10.0)
+    computer = run.computer
+    assert computer.telecommand("set_mode", {"mode": "manual"}, run.time).accepted
+    start = run.simulator.tool_pose().copy()
+    back = TeleopTwist(np.array([0.0, 0.0, -0.03]), np.zeros(3), "tool", 1.0)
+    assert computer.telecommand("teleop", dict(a.split("=") for a in back.arguments()), run.time).accepted
+    run.run_until(lambda: run.time > computer.teleop_until + 1.0, 5.0)
+    upper = run.core.servicer.position_upper[5]
+    assert math.degrees(upper - run.simulator.joint_position[5]) < 0.1  # the premise: joint 6 ran into its limit
+    moved = run.simulator.tool_pose().translation - start.translation
+    along = float(moved @ start.rotation[:, 2])
+    assert -0.03 * 1.15 <= along <= -0.03 * 0.85  # the commanded travel: 0.03 m/s for the twist's 1 s
+    assert np.linalg.norm(moved - along * start.rotation[:, 2]) <= 0.1 * abs(along)
+    assert np.linalg.norm(run.simulator.tool_twist_world()[:3]) < 0.002
+
+
+def test_manual_mode_keeps_the_anti_collision_constraints(tracking: MissionRunner) -> None:
+    run, computer = tracking, tracking.computer
+    computer.telecommand("set_mode", {"mode": "manual"}, run.time)
+    forward = {"linear": "0,0,0.05", "frame": "tool", "duration": "2"}  # straight at the target's bus
+    for _ in range(3):
+        assert computer.telecommand("teleop", forward, run.time).accepted
+        run.run_until(lambda: run.time > computer.teleop_until - 0.01, 3.0)
+    assert run.record.min_distance >= 0.02  # 30 cm asked for; the dampers stopped the arm short of d_uf
+    assert not run.simulator.attached
+
+
+def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() -> None:
+    # Started 3 s late, the default tumble carries the fixture towards joint 1's limit during close-in.
+    run = capture_run(start_s=3.04 - START_TO_APPROACH_S)
+    run.run_until(run.in_state(amm.ABORTING), 25.0)
+    computer = run.computer
+    last = computer.mission.history[-1]
+    assert last.event == "out_of_reach" and last.source == amm.CLOSE_IN
+    assert "capture point out of reach: joint 1 within" in last.reason
+    # First straight back from the fixture, by the whole back-off distance (speed × duration: 0.2 m) even with
+    # joint 1 near its limit, then the retreat to the stowed pose, then safe hold.
+    start = run.simulator.tool_pose().copy()
+    away = -start.rotation[:, computer.config.capture_gains.approach_axis]
+    run.run_until(lambda: computer.backoff_until == -math.inf, 2 * computer.config.backoff_duration + 0.1)
+    backed = float((run.simulator.tool_pose().translation - start.translation) @ away)
+    assert backed >= computer.config.backoff_speed_mps * computer.config.backoff_duration, backed
+    run.run_until(run.in_state(amm.SAFE_HOLD), 15.0)
+    assert run.record.min_distance > 0.02
+
+
+def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
+    run = capture_run()
+    run.run_until(run.in_state(amm.ALIGN), 10.0)
+    run.loop.camera_blocked = True
+    run.run_until(run.in_state(amm.HOLD), 3.0)
+    assert run.computer.mission.history[-1].reason == "target track lost"
+    run.loop.camera_blocked = False
+    run.run_until(lambda: run.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 2.0)
+    assert run.computer.mission.history[-1].event == "guards_clear"
+
+
+def test_an_eclipse_while_tracking_holds_with_the_reason_and_sunlight_resumes() -> None:
+    # Align starts at 4 s (the unfolding's end); the Earth's shadow from 4.5 to 6.5 s.
+    run = capture_run("dynamics.eclipses='4.5:6.5'")
+    run.run_until(run.in_state(amm.HOLD), 6.0)
+    hold = run.computer.mission.history[-1]
+    assert hold.source == amm.ALIGN and hold.reason == "target not lit: the servicer is in the Earth's shadow"
+    assert 4.5 <= hold.time < 4.6  # the first dark period, not the track timeout 2 s later
+    run.run_until(lambda: run.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 3.0)
+    resumed = run.computer.mission.history[-1]
+    assert resumed.event == "guards_clear" and 6.5 <= resumed.time < 6.7
+
+
+def test_the_sun_behind_the_target_is_a_lighting_problem_only_while_tracking(tracking: MissionRunner) -> None:
+    run, computer = tracking, tracking.computer
+    base = pin.XYZQUATToSE3(computer.last_q[:7])
+    target = computer.target_estimate(run.time)[0].translation
+    behind = base.rotation.T @ (target - base.translation) / np.linalg.norm(target - base.translation)
+    problem = computer.lighting_problem(run.time, base, behind)  # the camera would look into the sun
+    assert problem is not None and problem.startswith("the sun at a phase angle of 180 deg (> 90)")
+    assert computer.lighting_problem(run.time, base, -behind) is None  # the sun behind the camera
+    assert computer.lighting_problem(run.time, base, None) is None  # no sun sensor: not judged
+
+
+def test_a_link_lost_past_its_timeout_holds_until_it_is_back() -> None:
+    """An outage of the relay's link from 5 s (close-in) to 12 s: within the 5-s timeout the mission carries on,
+    past it the AMM holds, and the link coming back resumes it."""
+    run = capture_run("relay.outages='5.0:12.0'")
+    computer = run.computer
+    run.run_until(lambda: run.time >= 9.9, 10.0)
+    assert computer.mission.state in (amm.ALIGN, amm.CLOSE_IN)
+    run.run_until(run.in_state(amm.HOLD), 1.0)
+    assert "link lost for 5.0" in computer.mission.history[-1].reason
+    run.run_until(lambda: computer.mission.state != amm.HOLD, 3.0)
+    assert computer.mission.state in (amm.ALIGN, amm.CLOSE_IN) and run.time == pytest.approx(12.0, abs=0.011)
+
+
+def test_failed_grasps_are_retried_then_the_mission_ends_in_safe_hold() -> None:
+    # A simulator whose fixture can never latch (tolerance 1 µm): every closing is a miss.
+    run = capture_run("dynamics.capture_position_m=1e-6")
+    run.run_until(run.in_state(amm.SAFE_HOLD), 60.0)
+    events = [t.event for t in run.computer.mission.history]
+    assert events.count("grasp_failed") == 3  # the first try and two retries
+    assert "3 failed grasps (> 2 retries)" in run.computer.mission.history[-1].reason
+    assert run.core.grasp_attempts == 3 and not run.simulator.attached
+    assert run.record.min_distance >= 0.02
+
+
+def test_configuration_values_are_checked() -> None:
+    with pytest.raises(ValueError, match="track_timeout_s must be a finite number > 0"):
+        OnboardConfig(track_timeout_s=0.0)
+    with pytest.raises(ValueError, match="unfolded_pose must be 7 finite joint angles"):
+        OnboardConfig(unfolded_pose=(0.0, 1.0))
+    with pytest.raises(ValueError, match="max_grasp_retries must be ≥ 0"):
+        OnboardConfig(max_grasp_retries=-1)
+
+
+def test_in_flight_parameters_are_checked_then_applied(tracking: MissionRunner) -> None:
+    computer, now = tracking.computer, tracking.time
+    accepted = computer.telecommand("set_parameter", {"capture_speed_mps": "0.004", "max_grasp_retries": "3"}, now)
+    assert accepted.accepted and computer.config.capture_speed_mps == 0.004
+    assert computer.mission.max_grasp_retries == 3
+    for arguments, message in (
+        ({"unfold_duration": "1"}, "cannot be set in flight"),
+        ({"capture_speed_mps": "0.5"}, "outside"),
+        ({"max_grasp_retries": "1.5"}, "whole number"),
+        ({"detumble_gain": "lots"}, "is not a number"),
+        ({}, "needs name=value"),
+    ):
+        refused = computer.telecommand("set_parameter", arguments, now)
+        assert not refused.accepted and refused.refusal == "arguments" and message in refused.reason
+    assert computer.config.capture_speed_mps == 0.004  # a refused command changes nothing
