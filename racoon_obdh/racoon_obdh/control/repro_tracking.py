@@ -26,12 +26,13 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
-from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
+from racoon_obdh.closed_loop import ClosedLoop
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
 from racoon_obdh.control.controllers import NMPC, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator
 from racoon_obdh.control.observer import JointKalmanFilter
+from racoon_obdh.onboard import Command, Readings
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.collision_avoidance import Obstacle
 from racoon_obdh.planning.servicer_ik import ServicerIK
@@ -62,10 +63,11 @@ def closed_loop(reference: manoeuvres.Reference, obstacles: list[Obstacle], coll
     probe = ServicerKinematics(servicer)
     record = {k: [] for k in ("min_distance", "sigma", "tool_error", "requested", "collision_active",
                               "singularity_active", "solve_ms")}  # fmt: skip
-    measurement = core.sensors.joints(sim.joint_position, sim.joint_velocity)
-    for k in range(len(reference.t) - 1):
-        estimate = observer.update(measurement.position, measurement.velocity, nmpc.last_input)
-        q, v = sim.q.copy(), sim.v.copy()
+
+    def control(t: float, readings: Readings) -> Command:
+        k = round(t / TS)
+        estimate = observer.update(readings.joint_position, readings.joint_velocity, nmpc.last_input)
+        q, v = sim.q.copy(), sim.v.copy()  # the base's pose and rate as the thesis's simulations have them
         q[7:], v[6:] = estimate[:7], estimate[7:]
         kinematics.update(q)
         dampers: list[VelocityDamper] = []
@@ -87,16 +89,18 @@ def closed_loop(reference: manoeuvres.Reference, obstacles: list[Obstacle], coll
         if singularity and low.size:  # every singular value in the influence zone gets its damper (§5.3.2)
             dampers += singularity_dampers(singular_value_gradients(probe, q, low), s[low], DAMPERS)
         torque, diagnostics = nmpc.step(q, v, reference.window(k, HORIZON), dampers)
-        core.receive_command(ValidCommand(torque, 0, None))
-        result = core.advance_period()
-        measurement = result.joints
         record["min_distance"].append(distance)
         record["sigma"].append(float(s[-1]))
-        record["tool_error"].append(float(np.linalg.norm(sim.tool_pose().translation - reference.tool[k + 1])))
         record["requested"].append(np.max(np.abs(diagnostics.requested_torque) / servicer.torque_limit))
         record["collision_active"].append(any(d.kind == "collision" for d in dampers))
         record["singularity_active"].append(any(d.kind == "singularity" for d in dampers))
         record["solve_ms"].append(diagnostics.solve_time_ms)
+        return Command(torque)
+
+    loop = ClosedLoop(core, control)
+    for k in range(len(reference.t) - 1):
+        loop.step()
+        record["tool_error"].append(float(np.linalg.norm(sim.tool_pose().translation - reference.tool[k + 1])))
     return {key: np.array(values) for key, values in record.items()}
 
 

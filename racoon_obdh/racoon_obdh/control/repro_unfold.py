@@ -21,11 +21,12 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
-from racoon_dynamics.commands import ValidCommand
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
+from racoon_obdh.closed_loop import ClosedLoop
 from racoon_obdh.control.controllers import NMPC, RMAC, NMPCConfig, TaskRMAC
 from racoon_obdh.control.model import DoubleIntegrator
 from racoon_obdh.control.observer import JointKalmanFilter
+from racoon_obdh.onboard import Command, Readings
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import Quintic
 
@@ -78,11 +79,12 @@ def run(controller_name: str, torque_form: str = "exact") -> dict[str, np.ndarra
         controller = RMAC(servicer.model)
     sim = core.simulator
     record: dict[str, list] = {k: [] for k in ("t", "theta", "rate", "requested", "applied", "solve_ms")}
-    measurement = core.sensors.joints(sim.joint_position, sim.joint_velocity)
     last_input = np.zeros(7)
-    for k in range(round(RUN_S / sample_time)):
-        t = k * sample_time
-        estimate = observer.update(measurement.position, measurement.velocity, last_input)
+
+    def control(t: float, readings: Readings) -> Command:
+        nonlocal last_input
+        k = round(t / sample_time)
+        estimate = observer.update(readings.joint_position, readings.joint_velocity, last_input)
         q, v = sim.q.copy(), sim.v.copy()  # base pose and rate from the attitude sensors; joints estimated
         q[7:], v[6:] = estimate[:7], estimate[7:]
         if controller_name == "nmpc":
@@ -98,15 +100,17 @@ def run(controller_name: str, torque_form: str = "exact") -> dict[str, np.ndarra
             position, rate, acceleration = path(t)
             torque, diagnostics = controller.step(q, v, position, rate, acceleration)
             last_input = acceleration
-        core.receive_command(ValidCommand(torque, 0, None))
-        result = core.advance_period()
-        measurement = result.joints
         record["t"].append(t)
+        record["requested"].append(diagnostics.requested_torque)
+        record["solve_ms"].append(diagnostics.solve_time_ms)
+        return Command(torque)
+
+    loop = ClosedLoop(core, control)
+    for _ in range(round(RUN_S / sample_time)):
+        loop.step()
         record["theta"].append(sim.joint_position.copy())
         record["rate"].append(sim.joint_velocity.copy())
-        record["requested"].append(diagnostics.requested_torque)
         record["applied"].append(sim.applied.joint_torque.copy())
-        record["solve_ms"].append(diagnostics.solve_time_ms)
     return {key: np.array(value) for key, value in record.items()}
 
 
