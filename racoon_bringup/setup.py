@@ -26,6 +26,7 @@ setup(
             "node = racoon_bringup.introspection:node_main",
             "record = racoon_bringup.recorder:main",
             "lab = racoon_bringup.lab:main",
+            "campaign = racoon_bringup.campaign:main",
             "replay = racoon_bringup.replay:main",
             "space_agent = racoon_bringup.space_agent:main",
         ]

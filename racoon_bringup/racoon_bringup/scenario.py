@@ -27,7 +27,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent
 NODE_SECTIONS = ("dynamics", "obdh", "relay", "dashboard")
 TARGET_KEYS = ("position", "orientation_rpy_deg", "velocity", "omega_deg_s")  # → dynamics target_<key>
 TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "max_sim_s", "record", "dashboard",
-             "target", "script", "joy", "until", "success", *NODE_SECTIONS}  # fmt: skip
+             "target", "script", "joy", "until", "success", "campaign", *NODE_SECTIONS}  # fmt: skip
 TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as true: steps use "when"
 UNTIL = ("state", "time", "joy_done")
 SUCCESS_CHECKS = tuple(CHECKS)
@@ -92,6 +92,7 @@ class Scenario:
     success: dict[str, Any] = field(default_factory=dict)
     parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node → dotted name → value
     source: dict[str, Any] = field(default_factory=dict)  # the document after overrides
+    campaign: dict[str, dict[str, Any]] = field(default_factory=dict)  # envelope name → its distributions
 
     def node_parameters(self, node: str) -> dict[str, Any]:
         return dict(self.parameters.get(node, {}))
@@ -169,7 +170,7 @@ def dashboard_section(entry: Any) -> dict[str, Any]:
 TYPES: dict[str, tuple[type, ...]] = {  # what each top-level entry must be (None: absent)
     "name": (str,), "description": (str,), "pacing": (str,), "until": (str,), "record": (bool,),
     "dashboard": (bool, dict), "target": (dict,), "success": (dict,), "script": (list,), "joy": (list,),
-    "real_time_factor": (int, float), "timeout_s": (int, float), "max_sim_s": (int, float),
+    "real_time_factor": (int, float), "timeout_s": (int, float), "max_sim_s": (int, float), "campaign": (dict,),
     **{node: (dict,) for node in ("dynamics", "obdh", "relay")},
 }  # fmt: skip
 
@@ -229,6 +230,10 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
                 isinstance(a, int | float) and not isinstance(a, bool) and -1 <= a <= 1 for a in axes):  # fmt: skip
             raise ScenarioError(f"{origin}: a Joy stroke is {{at: s >= 0, axes: [-1..1, ...], for: s > 0, "
                                 f"then: zero|silence}}, not {stroke!r}")  # fmt: skip
+    campaign = document.get("campaign", {}) or {}
+    for envelope, spec in campaign.items():
+        if not isinstance(spec, dict):
+            raise ScenarioError(f"{origin}: campaign envelope {envelope!r} must map inputs to distributions")
     pacing = document.get("pacing", "lockstep")
     if pacing not in ("lockstep", "realtime"):
         raise ScenarioError(f"{origin}: pacing must be lockstep or realtime, not {pacing!r}")
@@ -244,7 +249,7 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     return Scenario(
         name=document["name"], description=document["description"], pacing=pacing, record=bool(document.get(
             "record", True)), dashboard=enabled, script=script, joy=list(document.get("joy", []) or []),
-        until=until, success=success, parameters=parameters,
+        until=until, success=success, parameters=parameters, campaign=copy.deepcopy(campaign),
         source=copy.deepcopy(document), **numbers,
     )  # fmt: skip
 

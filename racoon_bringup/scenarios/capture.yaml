@@ -23,3 +23,18 @@ success:
   min_distance_m: 0.02          # the planner's inner distance d_uf: nothing closer before the grasp
   max_unplanned_contacts: 0     # no contact but the grasp (contact physics: racoon_dynamics.contact)
   max_torque_ratio: 1.0
+campaign:                       # ./racoon campaign capture --envelope near|any (racoon_bringup/campaign.py)
+  near:
+    description: the tumbles the mission expects, from about the default attitude
+    tumble_rate_deg_s: [0.0, 3.0]   # uniform, about an axis uniform on the sphere (body frame)
+    attitude_within_deg: 30.0       # the initial attitude: uniform on SO(3) within 30 deg of the default
+    start_s: [0.0, 20.0]            # the operator's start telecommand, uniform
+    sensor_seed: per_run            # the sensors' noise: a seed per run
+    max_sim_s: 120
+  any:
+    description: the same tumbles from any attitude
+    tumble_rate_deg_s: [0.0, 3.0]
+    attitude_within_deg: 180.0      # uniform on SO(3)
+    start_s: [0.0, 20.0]
+    sensor_seed: per_run
+    max_sim_s: 300

@@ -1,0 +1,128 @@
+"""Monte Carlo campaigns (racoon_bringup.campaign): the draws, the statistics, and campaigns on a local
+process pool and on a local Ray cluster."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from racoon_bringup import campaign
+from racoon_bringup.scenario import load, scenarios_dir
+
+
+def quick_scenario(tmp_path: Path, max_sim_s: float = 1.0) -> str:
+    """The capture scenario with a `quick` envelope: the `near` draws, each run cut at ``max_sim_s``."""
+    document = yaml.safe_load((scenarios_dir() / "capture.yaml").read_text())
+    document["campaign"]["quick"] = {**document["campaign"]["near"], "start_s": [0.0, 0.5], "max_sim_s": max_sim_s}
+    path = tmp_path / "quick.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return str(path)
+
+
+def test_each_run_draws_from_its_own_seed_inside_the_envelope() -> None:
+    scenario = load("capture")
+    near = campaign.Envelope.of(scenario, "near")
+    few, many = campaign.samples(scenario, near, 4, seed=5), campaign.samples(scenario, near, 50, seed=5)
+    assert [s.inputs for s in few] == [s.inputs for s in many[:4]]  # run k is run k, whatever N
+    assert campaign.samples(scenario, near, 4, seed=6)[0].inputs != few[0].inputs
+    default = np.radians(campaign.scenarios_target_rpy(scenario))
+    for sample in many:
+        inputs = sample.inputs
+        assert 0.0 <= inputs["tumble_rate_deg_s"] <= 3.0 and np.linalg.norm(inputs["tumble_axis"]) == pytest.approx(1)
+        assert np.allclose(inputs["omega_deg_s"], inputs["tumble_rate_deg_s"] * np.array(inputs["tumble_axis"]))
+        assert 0.0 <= inputs["start_s"] <= 20.0 and sample.start_s == inputs["start_s"]
+        assert inputs["attitude_offset_deg"] <= 30.0 + 1e-9
+        # The attitude the run flies (its override) is that far from the default.
+        flown = pin.rpy.rpyToMatrix(*np.radians(inputs["orientation_rpy_deg"]))
+        offset = flown @ pin.rpy.rpyToMatrix(*default).T
+        assert math.degrees(np.linalg.norm(pin.log3(offset))) == pytest.approx(inputs["attitude_offset_deg"], abs=1e-6)
+        assert f"dynamics.sensor_seed={inputs['sensor_seed']}" in sample.overrides
+        assert "max_sim_s=120" in sample.overrides
+    assert len({s.inputs["sensor_seed"] for s in many}) == 50
+
+
+def test_any_attitude_is_uniform_on_so3() -> None:
+    """Haar measure: the rotation angle θ has density (1 − cos θ)/π, mean π/2 + 2/π ≈ 126.5°."""
+    rng = np.random.default_rng(0)
+    angles = [math.degrees(np.linalg.norm(pin.log3(campaign.rotation_within(rng, 180.0))))
+              for _ in range(4000)]  # fmt: skip
+    assert np.mean(angles) == pytest.approx(math.degrees(math.pi / 2 + 2 / math.pi), abs=2.0)
+    assert max(math.degrees(np.linalg.norm(pin.log3(campaign.rotation_within(rng, 30.0))))
+               for _ in range(200)) <= 30.0 + 1e-9  # fmt: skip
+
+
+def test_the_wilson_interval() -> None:
+    assert campaign.wilson_interval(0, 4) == pytest.approx((0.0, 0.4899), abs=1e-4)
+    assert campaign.wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    assert campaign.wilson_interval(200, 200)[1] == 1.0 and campaign.wilson_interval(190, 200)[0] > 0.90
+
+
+def test_what_makes_a_run_unsafe() -> None:
+    assert campaign.unsafe_reasons({"unplanned_contacts": 0, "min_distance_m": 0.02, "max_torque_ratio": 1.0}) == []
+    reasons = campaign.unsafe_reasons({"unplanned_contacts": 2, "deepest_contact_m": 0.003, "min_distance_m": 0.0199,
+                                       "max_torque_ratio": 1.01})  # fmt: skip
+    assert reasons == ["2 unplanned contact(s), 3.0 mm deep", "clearance 19.9 mm < d_uf 20 mm",
+                       "torque 1.010 × its limit"]  # fmt: skip
+
+
+def test_bad_envelopes_and_usage_are_refused_with_the_reason(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert campaign.main(["--envelope", "nowhere", "--runs", "2", "--out", str(tmp_path)]) == 2
+    assert "scenario capture has no envelope 'nowhere' (its envelopes: any, near)" in capsys.readouterr().err
+    assert campaign.main(["--envelope", "near", "--runs", "0", "--out", str(tmp_path)]) == 2
+    scenario = load("capture")
+    scenario.campaign["odd"] = {"tumble_rate_deg_s": [3.0, 1.0]}
+    with pytest.raises(campaign.CampaignError, match="tumble_rate_deg_s must be"):
+        campaign.Envelope.of(scenario, "odd")
+    scenario.campaign["odd"] = {"spin": 1}
+    with pytest.raises(campaign.CampaignError, match="unknown inputs"):
+        campaign.Envelope.of(scenario, "odd")
+
+
+@pytest.fixture(scope="module")
+def local_campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
+    folder = tmp_path_factory.mktemp("campaign")
+    scenario = quick_scenario(folder)
+    out = folder / "local"
+    assert campaign.main([scenario, "--envelope", "quick", "--runs", "4", "--seed", "11", "--workers", "2",
+                          "--out", str(out)]) == 0  # fmt: skip
+    return scenario, out
+
+
+def test_a_four_run_campaign_on_the_local_pool_writes_its_record(local_campaign: tuple[str, Path]) -> None:
+    scenario, out = local_campaign
+    document = json.loads((out / "campaign.json").read_text())
+    summary, runs = document["summary"], document["runs"]
+    assert summary["runs"] == 4 and [r["index"] for r in runs] == [0, 1, 2, 3]
+    drawn = campaign.samples(load(scenario), campaign.Envelope.of(load(scenario), "quick"), 4, 11)
+    assert [r["inputs"] for r in runs] == [json.loads(json.dumps(s.inputs)) for s in drawn]
+    for run in runs:  # each cut at 1 simulated second: in approach or not yet started, never captured
+        assert not run["success"] and run["reason"] == "max_sim_s: 1 simulated seconds"
+        assert run["final_state"] in ("station_keeping", "robotic_operations.approach")
+        assert {"seed", "inputs", "success", "final_state", "reason", "capture", "min_distance_m",
+                "unplanned_contacts", "max_torque_ratio"} <= set(run)  # fmt: skip
+    assert summary["captured"] == 0 and summary["captured_ci95"] == pytest.approx([0.0, 0.4899], abs=1e-4)
+    assert summary["unsafe"] == sum(bool(r["unsafe"]) for r in runs) and summary["declined"] == 0
+    markdown = (out / "campaign.md").read_text()
+    assert "| 4 | 0 (0.0 %) | [0.0 %, 49.0 %] |" in markdown and markdown.count("| not captured") == 4
+    for figure in document["figures"]:
+        assert (out / figure).stat().st_size > 10_000
+
+
+def test_a_campaign_on_a_local_ray_cluster_flies_the_same_runs(local_campaign: tuple[str, Path], tmp_path: Path
+                                                                ) -> None:  # fmt: skip
+    scenario, local = local_campaign
+    out = tmp_path / "ray"
+    assert campaign.main([scenario, "--envelope", "quick", "--runs", "2", "--seed", "11", "--workers", "2",
+                          "--ray", "local", "--out", str(out)]) == 0  # fmt: skip
+    on_ray = json.loads((out / "campaign.json").read_text())
+    assert on_ray["engine"] == "Ray (local), 2 workers"
+    here = json.loads((local / "campaign.json").read_text())["runs"][:2]
+    for a, b in zip(on_ray["runs"], here, strict=True):
+        assert (a["inputs"], a["final_state"], a["reason"]) == (b["inputs"], b["final_state"], b["reason"])
+        assert a["min_distance_m"] == pytest.approx(b["min_distance_m"], abs=1e-6)
