@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LinkStatus.msg"
   "msg/CollisionStatus.msg"
   "msg/GripperState.msg"
+  "msg/ContactSensing.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

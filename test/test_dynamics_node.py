@@ -90,8 +90,10 @@ def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -
     assert len(ticks) == 300, sampler.output  # it stopped at its count, not at a timeout
     ratio = (ticks[-1]["sim"] - ticks[0]["sim"]) / (ticks[-1]["wall"] - ticks[0]["wall"])
     assert 1.3 < ratio < 2.5, ratio  # loose: pacing, not a timing claim
-    steps = {round(b["sim"] - a["sim"], 6) for a, b in itertools.pairwise(ticks)}
-    assert steps <= {0.01, 0.02, 0.03}  # /clock moves by whole control periods
+    # /clock moves by whole control periods. (Which ones the sampler sees is up to the load: a CI run, the
+    # machine busy, saw a 0.06-s step when 0.01–0.03 was asserted; the claim is the whole periods.)
+    steps = [(b["sim"] - a["sim"]) / PERIOD for a, b in itertools.pairwise(ticks)]
+    assert all(step > 0.5 and abs(step - round(step)) < 1e-6 for step in steps), sorted(set(steps))
 
 
 def test_a_target_drifting_into_the_arm_is_pushed_off_and_the_contact_is_published(processes: ProcessGroup) -> None:

@@ -28,7 +28,7 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     key = tmp_path / "telecommand.key"
     write_key(key)
     # The console starts the mission after discovery, seconds into the run: the fixture then tumbles out of
-    # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_onboard.py covers it).
+    # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_closed_loop.py covers it).
     # This test is about the console's commands, so the arm is left to trail the fixture.
     start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",))
     wait_for_uplink(start_relay(processes))
@@ -213,7 +213,7 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     context = {"moved": moved, "direction": direction, "expected": expected, "axis": (axis, sign),
                "configuration": before["configuration"]}  # fmt: skip
     # What the operator expects: the commanded travel within ±15 %, at most 10 % of it sideways. (A joint running
-    # into its limit during the stroke bent it by up to 0.6 of its travel, issue 17: test_onboard.py.)
+    # into its limit during the stroke bent it by up to 0.6 of its travel, issue 17: test_closed_loop.py.)
     assert 0.85 * expected <= along <= 1.15 * expected, context
     assert sideways <= 0.1 * abs(along), context
     assert speed_around(end + 1.5) < 0.003  # the stick sprang back: the arm stopped

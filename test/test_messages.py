@@ -33,7 +33,7 @@ def test_the_design_set_exists() -> None:
     names = {p.stem for p in MESSAGE_FILES}
     assert names == {
         "ServicerState", "TargetState", "JointCommand", "Telecommand", "TelecommandAck", "Telemetry",
-        "MissionStatus", "ControllerStatus", "LinkStatus", "CollisionStatus", "GripperState",
+        "MissionStatus", "ControllerStatus", "LinkStatus", "CollisionStatus", "GripperState", "ContactSensing",
     }  # fmt: skip
     cmake = (ROOT / "racoon_msgs" / "CMakeLists.txt").read_text()
     for name in names:

@@ -24,6 +24,7 @@ pytestmark = pytest.mark.system
 OBDH = executable("racoon_obdh", "obdh")
 ACCEPTED, NACK_MALFORMED, NACK_AUTH, NACK_REPLAY, NACK_EXPIRED, NACK_STATE, NACK_UNKNOWN = range(7)
 STOWED = [0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0]
+UNFOLDED = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])  # the approach's end, θ1
 D_UF = 0.02  # [m] the unconditional-safety distance
 
 
@@ -151,15 +152,21 @@ def test_abort_mid_track_opens_the_gripper_and_retreats_to_the_stowed_pose(proce
     script = [START, {"on": "state:close_in", "command": "abort"}]
     mission = run_mission(processes, tmp_path, script, until="state:safe_hold", linger=0.5)
     assert mission.acks()[2]["status"] == ACCEPTED
-    assert mission.states[-3:] == ["robotic_operations.tracking.close_in", "aborting", "safe_hold"]
+    entered = [state for k, state in enumerate(mission.states) if k == 0 or state != mission.states[k - 1]]
+    assert entered[-3:] == ["robotic_operations.tracking.close_in", "aborting", "safe_hold"]  # a retreat held: said
     assert "open the gripper, retreat" in mission.status_entering("aborting")["reason"]
     last = mission.of("sample")[-1]
     assert not last["attached"] and last["gripper"] == 0  # open, nothing held
-    # Stowed: joint 2 at -90 deg puts the axes of joints 1 and 3 in line, so only their sum is the pose.
     joints = np.array(last["joint_position"])
-    coaxial = joints[0] + joints[2]
-    assert np.abs(np.delete(joints, [0, 2]) - np.delete(STOWED, [0, 2])).max() < math.radians(2.0)
-    assert abs(coaxial) < math.radians(2.0)
+    retreated = mission.status_entering("safe_hold")["reason"]
+    if "from the stowed pose" in retreated:
+        # Stowed: joint 2 at -90 deg puts the axes of joints 1 and 3 in line, so only their sum is the pose.
+        assert np.abs(np.delete(joints, [0, 2]) - np.delete(STOWED, [0, 2])).max() < math.radians(2.0)
+        assert abs(joints[0] + joints[2]) < math.radians(2.0)
+    else:  # the stowed pose's path, checked against the predicted target, came too close (issue 18): said so
+        instead = next(e["reason"] for e in mission.of("status") if e["reason"].startswith("retreat to the "))
+        assert instead.startswith("retreat to the unfolded pose instead: the path to the stowed pose: the "), instead
+        assert "from the unfolded pose" in retreated and np.abs(joints - UNFOLDED).max() < math.radians(2.0)
     assert last["min_distance"] >= D_UF and last["contacts"] == 0
 
 

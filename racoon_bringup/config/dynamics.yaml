@@ -31,6 +31,7 @@ dynamics:
     contact_friction: 0.3         # Coulomb μ
     contact_slip_speed: 0.001     # [m/s] friction regularised below this slip speed
     contact_gate_distance: 0.02   # [m] a period starting with every pair farther apart skips the checks
+    contact_sensor_threshold_n: 0.2  # [N] the servicer's contact skin (links, gripper, bus) feels a touch above this
     sensor_seed: 7
     navigation_rate_hz: 20.0
     navigation_position_noise_m: 0.005

@@ -13,6 +13,8 @@ obdh:
     sample_time: 0.01               # [s] control period, the dynamics' control_rate_hz
     unfold_duration: 4.0            # [s] approach: the thesis's 4-s quintic unfolding
     retreat_duration: 4.0           # [s] abort: back to the stowed pose
+    contact_stop_s: 0.5             # [s] an unplanned contact: the arm held where it felt it, then the retreat
+    retreat_clearance_m: 0.03       # [m] a retreat is flown only if its path keeps this far from the predicted target
     capture_position_m: 0.005       # close the gripper within 5 mm …
     capture_angle_deg: 1.0          # … 1° …
     capture_speed_mps: 0.005        # … and 5 mm/s of the capture point

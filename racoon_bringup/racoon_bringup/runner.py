@@ -38,7 +38,7 @@ from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
 from racoon_obdh.closed_loop import ClosedLoop
-from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, Readings
+from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings
 from racoon_obdh.telecommands import TelecommandVerifier
 from racoon_relay.link import Link, LinkConfig
 
@@ -140,6 +140,7 @@ class MissionRunner:
         self.transitions_sent = 0
         self.link_down_since = math.inf
         self.failure: str | None = None
+        self.report: PeriodReport | None = None  # the OBDH's report of the last period flown
         self.wall_s = 0.0
         self.record.add_phase(self.computer.mission.state, 0.0, amm.STARTED)  # the node's first MissionStatus
         self._record_period(self.loop.result)
@@ -174,6 +175,7 @@ class MissionRunner:
             self.link_down_since = t
         self.computer.set_link(up, 0.0 if up else t - self.link_down_since)
         command, report = self.computer.step(t, readings)
+        self.report = report
         self.record.add_controller(report.min_distance_m, report.min_singular_value,
                                    report.diagnostics.solve_time_ms if report.diagnostics else 0.0)  # fmt: skip
         self._downlink(t)

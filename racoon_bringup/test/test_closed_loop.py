@@ -235,3 +235,18 @@ def test_in_flight_parameters_are_checked_then_applied(tracking: MissionRunner) 
         refused = computer.telecommand("set_parameter", arguments, now)
         assert not refused.accepted and refused.refusal == "arguments" and message in refused.reason
     assert computer.config.capture_speed_mps == 0.004  # a refused command changes nothing
+
+
+def test_an_unplanned_contact_stops_the_arm_within_two_periods_and_says_what_touched() -> None:
+    """Issue 18: the target drifting at 0.1 m/s into the unfolding arm (more than the dampers, which see the
+    target as it is each period, can flee). The contact skin feels it; the AMM aborts on it from whatever it
+    was doing, within two control periods, and the arm is held where it felt it before any retreat."""
+    run = capture_run("target.velocity=[0.0,-0.1,0.0]")
+    run.run_until(lambda: run.core.contact_events > 0, 10.0)
+    touched = run.time  # the end of the period in which the simulator's bodies first touched
+    period = run.computer.config.sample_time
+    run.run_until(lambda: run.computer.mission.state == amm.ABORTING, 2 * period + 1e-9)
+    fault = next(t for t in run.computer.mission.history if t.event == "unplanned_contact")
+    assert fault.time <= touched + 2 * period + 1e-9 and fault.target == amm.ABORTING
+    assert fault.reason.startswith("unplanned contact: the link_4 touched the target; stop")
+    assert run.computer.contact_stop_until > run.time  # held where it was felt, the retreat after

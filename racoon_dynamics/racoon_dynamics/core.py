@@ -26,6 +26,7 @@ from racoon_dynamics.sensors import (
     NavigationMeasurement,
     SensorConfig,
     SensorSuite,
+    contact_sensors,
 )
 from racoon_dynamics.simulator import CaptureTolerance, FlyingMode, GraspResult, Simulator, SimulatorConfig
 
@@ -67,6 +68,7 @@ class DynamicsConfig:
     contact_friction: float = 0.3  # Coulomb μ
     contact_slip_speed: float = 1e-3  # [m/s] Coulomb's law regularised below it
     contact_gate_distance: float = 0.02  # [m] a period starting farther apart than this skips the checks
+    contact_sensor_threshold_n: float = 0.2  # [N] the servicer's contact skin feels a touch above this
     sensor_seed: int = 7
     navigation_rate_hz: float = 20.0
     navigation_position_noise_m: float = 0.005
@@ -120,7 +122,8 @@ class DynamicsConfig:
             values = getattr(self, name)
             if len(values) != size or not all(math.isfinite(float(x)) for x in values):
                 raise ValueError(f"parameter {name} must be {size} finite numbers, got {list(values)!r}")
-        for name in ("safe_damping", "contact_margin", "base_force_limit", "base_torque_limit"):
+        for name in ("safe_damping", "contact_margin", "base_force_limit", "base_torque_limit",
+                     "contact_sensor_threshold_n"):  # fmt: skip
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"parameter {name} must be finite and ≥ 0, got {value!r}")
@@ -156,6 +159,7 @@ class PeriodResult:
     navigation: NavigationMeasurement | None  # None: none due, lost, or the target not lit
     sun_in_base: np.ndarray | None = None  # the sun sensor: unit direction in the base frame; zero in eclipse
     contacts: tuple[Contact, ...] = ()  # the pairs that touched during the period, each at its deepest
+    felt: tuple[tuple[str, float], ...] = ()  # the contact skin: servicer bodies that felt a touch, force [N]
 
 
 class DynamicsCore:
@@ -293,6 +297,7 @@ class DynamicsCore:
             navigation=fix,
             sun_in_base=self.lighting.sun_in_base(sim.time, base.rotation),
             contacts=tuple(sim.period_contacts.values()),
+            felt=contact_sensors(sim.period_contacts.values(), self.config.contact_sensor_threshold_n),
         )
 
     def check_collisions(self) -> CollisionReport:

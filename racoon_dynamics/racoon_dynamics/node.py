@@ -44,7 +44,7 @@ from racoon_common.parameters import check_known
 from racoon_common.rotations import quaternion_of
 from racoon_dynamics.commands import CommandError, validate_command
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
-from racoon_msgs.msg import CollisionStatus, GripperState, JointCommand, ServicerState, TargetState
+from racoon_msgs.msg import CollisionStatus, ContactSensing, GripperState, JointCommand, ServicerState, TargetState
 
 NODE_PARAMETERS = ("pacing", "real_time_factor", "lockstep_timeout_s")
 
@@ -84,6 +84,7 @@ class DynamicsNode(Node):
         self.encoder_pub = self.create_publisher(JointState, "/sensors/joint_encoders", qos.state(period))
         self.imu_pub = self.create_publisher(Imu, "/sensors/base_imu", qos.state(period))
         self.gripper_pub = self.create_publisher(GripperState, "/sensors/gripper", qos.state(period))
+        self.contact_pub = self.create_publisher(ContactSensing, "/sensors/contact", qos.state(period))
         self.sun_pub = self.create_publisher(Vector3Stamped, "/sensors/sun", qos.state(period))
         nav_period = 1.0 / self.config.navigation_rate_hz
         self.nav_pub = self.create_publisher(
@@ -289,6 +290,11 @@ class DynamicsNode(Node):
         gripper.fingers = int(sim.gripper)
         gripper.latched = bool(sim.attached)  # the latch switch closes on the fixture only
         self.gripper_pub.publish(gripper)
+        felt = ContactSensing()
+        felt.header.stamp = stamp
+        felt.bodies = [body for body, _ in result.felt]
+        felt.force = [float(force) for _, force in result.felt]
+        self.contact_pub.publish(felt)
         sun = Vector3Stamped()
         sun.header.stamp = stamp
         sun.header.frame_id = "base"

@@ -10,10 +10,13 @@ in bursts (a two-state Gilbert–Elliott chain: good ↔ lost).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
+from racoon_dynamics.contact import Contact
 
 
 @dataclass
@@ -91,3 +94,18 @@ class SensorSuite:
         measured = pin.SE3(true.rotation @ pin.exp3(attitude_noise), true.translation + position_noise)
         covariance = np.diag([c.navigation_position_noise_m**2] * 3 + [c.navigation_attitude_noise_rad**2] * 3)
         return NavigationMeasurement(measured, covariance)
+
+
+def contact_sensors(contacts: Iterable[Contact], threshold_n: float) -> tuple[tuple[str, float], ...]:
+    """The servicer's contact skin (every arm link, the gripper, the bus): each body that felt more than
+    ``threshold_n`` this period, with the force [N], the largest first. No noise: a skin's threshold is
+    what it is; below it a touch goes unfelt (0.2 N is 4 µm into the default contact spring)."""
+    felt: dict[str, float] = {}
+    for contact in contacts:
+        force = contact.force_magnitude
+        if force <= threshold_n:
+            continue
+        for body in (contact.name_a, contact.name_b):
+            if not body.startswith("target"):
+                felt[body] = max(felt.get(body, 0.0), force)
+    return tuple(sorted(felt.items(), key=lambda item: -item[1]))

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from unfolding import THETA_1
 
-from racoon_dynamics.contact import ContactParameters, contact_force, limit_friction
+from racoon_dynamics.contact import Contact, ContactParameters, contact_force, limit_friction
+from racoon_dynamics.sensors import contact_sensors
 from racoon_dynamics.simulator import Simulator, SimulatorConfig
 
 PARAMETERS = ContactParameters()
@@ -133,3 +134,14 @@ def test_far_from_every_pair_contact_physics_changes_nothing(servicer, target) -
     (q, v, rotation), (q_contact, v_contact, rotation_contact) = runs
     assert np.array_equal(q, q_contact) and np.array_equal(v, v_contact)
     assert np.abs(rotation - rotation_contact).max() < 1e-12
+
+
+def test_the_contact_skin_feels_each_servicer_body_above_its_threshold_the_largest_first() -> None:
+    def touch(a: str, b: str, newtons: float) -> Contact:
+        return Contact(a, b, 1e-4, np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([newtons, 0.0, 0.0]))
+
+    felt = contact_sensors([touch("gripper", "target_bus", 3.0), touch("link_2", "target_panel_left", 0.1),
+                            touch("link_4", "target_bus", 8.0), touch("gripper", "target_panel_left", 5.0),
+                            touch("link_1", "link_6", 1.0)], threshold_n=0.2)  # fmt: skip
+    assert felt == (("link_4", 8.0), ("gripper", 5.0), ("link_1", 1.0), ("link_6", 1.0))  # link_2's 0.1 N: unfelt
+    assert contact_sensors([], 0.2) == ()

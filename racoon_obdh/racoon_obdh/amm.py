@@ -106,6 +106,10 @@ RULES: tuple[Rule, ...] = (
     Rule(HOLD, "abort", ABORTING, telecommand=True),
     Rule(STATION_KEEPING, "abort", ABORTING, telecommand=True),
     Rule(ABORTING, "retreated", SAFE_HOLD),
+    # A contact other than the grasp is a fault (issue 18): stop, report, retreat along a checked path.
+    *(Rule(source, "unplanned_contact", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
+    Rule(ABORTING, "unplanned_contact", "same"),  # again while aborting: stop anew, then retreat from there
+    Rule(ABORTING, "retreat_blocked", "same"),  # the retreat's path comes too close to the predicted target: wait
     Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),
     # In-flight parameters (racoon_obdh.onboard.IN_FLIGHT_PARAMETERS): not while aborting, nor once complete.
     *(
@@ -256,7 +260,7 @@ class MissionManager:
             self.holding_target = True
         if event == "start":
             self.grasp_failures = 0
-        if target == ABORTING:
+        if target == ABORTING and source != ABORTING:
             reason = f"{reason}; {'keep holding the target' if self.holding_target else 'open the gripper'}, retreat"
         self.state = target
         transition = Transition(now, source, target, event, reason, arguments)

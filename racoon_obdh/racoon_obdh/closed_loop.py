@@ -2,8 +2,8 @@
 
 What the dynamics and obdh nodes do over DDS in lockstep (docs/architecture.md §5). The controller
 gets each period's readings as the obdh node's dispatch builds them: the encoders and the IMU of this
-period, and the relative-navigation fix (with its time), the latch and the sun sensor of the period
-before, which the dynamics publishes after the IMU, whose arrival completes a period on board. Its
+period, and the relative-navigation fix (with its time), the latch, the sun sensor and the contact skin
+of the period before, which the dynamics publishes after the IMU, whose arrival completes a period on board. Its
 command drives the dynamics' next period (racoon_dynamics.core: watchdog, grasp, 1-kHz physics with
 contacts, sensors). The mission runner (racoon_bringup.runner) flies the whole OBDH on it; the
 reproductions fly the thesis's controllers on references.
@@ -59,6 +59,7 @@ class ClosedLoop:
             now.joints.position, now.joints.velocity, now.attitude.rotation, now.attitude.rate_body,
             None if fix is None else fix.pose_in_base, self.previous_latched,
             None if fix is None or before is None else before.time, None if before is None else before.sun_in_base,
+            () if before is None else tuple(body for body, _ in before.felt),
         )  # fmt: skip
 
     def step(self) -> None:

@@ -59,6 +59,7 @@ from racoon_common.parameters import check_known, from_parameters, scalar_fields
 from racoon_common.telecommand_auth import load_key
 from racoon_dynamics.models import load_servicer, load_target
 from racoon_msgs.msg import (
+    ContactSensing,
     ControllerStatus,
     GripperState,
     JointCommand,
@@ -201,6 +202,7 @@ class ObdhNode(Node):
         sensor(JointState, "/sensors/joint_encoders", self.on_encoders, period)
         sensor(Imu, "/sensors/base_imu", self.on_imu, period)
         sensor(GripperState, "/sensors/gripper", self.on_gripper, period)
+        sensor(ContactSensing, "/sensors/contact", self.on_contact, period)
         sensor(PoseWithCovarianceStamped, "/sensors/target_relative_pose", self.on_navigation, 0.05)
         sensor(Vector3Stamped, "/sensors/sun", self.on_sun, period)
         self.create_subscription(Telecommand, "/obdh/telecommand", self.inbox.put, qos.telecommand())
@@ -216,6 +218,7 @@ class ObdhNode(Node):
         self.navigation: tuple[float, pin.SE3] | None = None
         self.sun: np.ndarray | None = None  # the latest sun-sensor reading (None: none yet, lighting not judged)
         self.latched = False
+        self.felt: tuple[str, ...] = ()  # the contact skin's latest reading: bodies touching
         self.stepped_until = -math.inf
         self.onboard_time: float | None = None
         self.link_up, self.link_down_since = True, 0.0
@@ -286,6 +289,9 @@ class ObdhNode(Node):
     def on_gripper(self, msg: GripperState) -> None:
         self.latched = bool(msg.latched)
 
+    def on_contact(self, msg: ContactSensing) -> None:
+        self.felt = tuple(str(body) for body in msg.bodies)
+
     def on_navigation(self, msg: PoseWithCovarianceStamped) -> None:
         try:
             self.navigation = (seconds_of(msg.header.stamp), placement_of(msg.pose.pose))
@@ -318,7 +324,7 @@ class ObdhNode(Node):
         self.navigation = None
         readings = Readings(
             self.encoders[1], self.encoders[2], self.imu[1], self.imu[2],
-            None if fix is None else fix[1], self.latched, None if fix is None else fix[0], self.sun,
+            None if fix is None else fix[1], self.latched, None if fix is None else fix[0], self.sun, self.felt,
         )  # fmt: skip
         period = Period(stamp, readings)
         try:

@@ -62,7 +62,7 @@ from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
-from racoon_obdh.planning.collision_avoidance import Obstacle
+from racoon_obdh.planning.collision_avoidance import Obstacle, distance_pair
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
@@ -155,6 +155,9 @@ class OnboardConfig:
     base_torque_limit: float = 2.0
     hold_bandwidth: float = 2.0  # [rad/s] joints held, critically damped, on the compound's inertia
     planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
+    contact_stop_s: float = 0.5  # an unplanned contact: the arm held where it felt it this long, then the retreat
+    retreat_clearance_m: float = 0.03  # a retreat path is flown only if it keeps this far from the predicted target
+    retreat_check_samples: int = 11  # … checked at this many instants along it
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -164,12 +167,16 @@ class OnboardConfig:
                     raise ValueError(f"parameter {name} must be 7 finite joint angles [rad], got {list(value)!r}")
             elif (
                 isinstance(value, (int, float))
-                and name not in ("max_grasp_retries", "planning_steps_per_period")
+                and name not in ("max_grasp_retries", "planning_steps_per_period", "retreat_check_samples")
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
+        if not (isinstance(self.retreat_check_samples, int) and self.retreat_check_samples >= 2):
+            raise ValueError(
+                f"parameter retreat_check_samples must be an integer ≥ 2, got {self.retreat_check_samples!r}"
+            )
         if not (isinstance(self.planning_steps_per_period, int) and self.planning_steps_per_period >= 1):
             raise ValueError(f"parameter planning_steps_per_period must be an integer ≥ 1, got "
                              f"{self.planning_steps_per_period!r}")  # fmt: skip
@@ -185,6 +192,7 @@ class Readings:
     holding: bool = False  # gripper latch sensor: the fixture is held
     target_fix_time: float | None = None  # when the relative-navigation fix was taken (None: this period)
     sun_in_base: np.ndarray | None = None  # sun sensor, base frame: a unit vector; zero in eclipse; None: no sensor
+    touching: tuple[str, ...] = ()  # the contact skin: the servicer's bodies that felt a touch
 
 
 @dataclass
@@ -243,6 +251,9 @@ class OnboardComputer:
         self.first_period = True
         self.backoff_until = -math.inf  # aborting from tracking: backing away from the fixture, at most until then
         self.backoff_from: tuple[np.ndarray, np.ndarray] | None = None  # where the back-off began, and away from what
+        self.contact_stop_until = -math.inf  # an unplanned contact: held where it was felt until then
+        self.retreat_pending = False  # the retreat is still to be planned and checked (after a stop, a block)
+        self.retreat_goal = "stowed"  # the pose the retreat flies to: the stowed one, else the unfolded one
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -250,10 +261,13 @@ class OnboardComputer:
         self.last_q = pin.neutral(servicer.model)
         # The target's bus and panels, placed each period from the estimate: passive constraints.
         self.target_shapes = target.obstacles
+        self.gripper_geometry = servicer.geometry.geometryObjects[servicer.link_geometry_ids["gripper"]]
         self.dampers = DamperParameters()
-        self.ik.set_obstacles([
+        target_obstacles = [
             Obstacle(f"target_{o.name}", o.shape, coal.Transform3s(np.eye(3), np.zeros(3))) for o in target.obstacles
-        ])  # fmt: skip
+        ]
+        self.ik.set_obstacles(target_obstacles)
+        self.path_guard = ServicerIK(self.planner_kinematics, target_obstacles)  # a retreat's path, checked ahead
         self.data = servicer.model.createData()
         self.target_model = target
         self.compound: pin.Model | None = None  # servicer + held target, built at the grasp
@@ -347,6 +361,8 @@ class OnboardComputer:
         fix_time = time if readings.target_fix_time is None else readings.target_fix_time
         self.estimator.step(fix_time, base, readings.target_in_base)
         self._watch_guards(time, base, readings.sun_in_base)
+        if readings.touching and not self.mission.holding_target:
+            self._unplanned_contact(time, q, readings.touching)
         if self.first_period:
             self.first_period = False
             if time > self.config.fresh_start_max_s:  # a restart: whatever the arm was doing, nobody commands it now
@@ -416,11 +432,15 @@ class OnboardComputer:
             self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
-            near_the_target = bool(self.mission.history) and self.mission.history[-1].source in TRACKING
-            self.backoff_until = time + 2.0 * c.backoff_duration if near_the_target else -math.inf
+            cause = self.mission.history[-1] if self.mission.history else None
+            contact = cause is not None and cause.event == "unplanned_contact"
+            near_the_target = cause is not None and cause.source in TRACKING
+            self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
+            moving_from = max(time, self.contact_stop_until)
+            self.backoff_until = moving_from + 2.0 * c.backoff_duration if near_the_target else -math.inf
             self.backoff_from = None
-            if not near_the_target:
-                self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)  # else after the back-off
+            self.retreat_pending = not near_the_target  # else after the back-off
+            self.retreat_goal = "stowed"
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
         elif state == amm.MANOEUVRE:
@@ -460,7 +480,78 @@ class OnboardComputer:
                 damper = collision_damper(point.normal, jacobian, gap, self.dampers)
                 if damper is not None:
                     dampers.append(damper)
+        if self.estimator.initialised and not self.mission.holding_target:
+            for gap, on_gripper, normal in self.gripper_clearances(target):
+                self.closest_distance = min(self.closest_distance, gap)
+                jacobian = self.kinematics.point_jacobian(self.gripper_geometry.parentJoint, on_gripper)
+                damper = collision_damper(normal, jacobian, gap, self.dampers)
+                if damper is not None:
+                    dampers.append(damper)
         return dampers
+
+    def gripper_clearances(self, target: pin.SE3, kinematics: ServicerKinematics | None = None
+                           ) -> list[tuple[float, np.ndarray, np.ndarray]]:  # fmt: skip
+        """The gripper against each of the estimated target's bus and panels (the fixture is no obstacle):
+        (distance, the nearest point on the gripper, the unit normal away from the shape).
+
+        The tool task's avoidance (ServicerIK) leaves the gripper out, since its motion is the task itself;
+        only a hard damper (eq. 5.41) keeps it off the target, at the tool task's expense. Without it the
+        gripper rubbed along the bus for seconds in align (issue 18's campaigns); at the default grasp it is
+        farther from the bus than the influence distance, so the capture itself is left alone."""
+        gripper = self.gripper_geometry
+        placement = (kinematics or self.kinematics).data.oMi[gripper.parentJoint] * gripper.placement
+        where = coal.Transform3s(placement.rotation, placement.translation)
+        clearances = []
+        for shape in self.target_shapes:
+            world = target * shape.placement
+            obstacle = Obstacle(shape.name, shape.shape, coal.Transform3s(world.rotation, world.translation))
+            gap, on_gripper, on_target = distance_pair(gripper.geometry, where, obstacle)
+            away = on_gripper - on_target
+            if float(np.linalg.norm(away)) < 1e-9:  # touching: away from the shape's centre
+                away = placement.translation - world.translation
+            clearances.append((gap, on_gripper, away / max(float(np.linalg.norm(away)), 1e-12)))
+        return clearances
+
+    def _unplanned_contact(self, time: float, q: np.ndarray, bodies: tuple[str, ...]) -> None:
+        """A contact the grasp did not make is a fault (issue 18): stop where the arm is, say what touched, and
+        retreat once stopped, along a path checked against the predicted target (``retreat_obstruction``)."""
+        what = ", ".join(bodies)
+        if self.mission.state != amm.ABORTING:
+            self.mission.event("unplanned_contact", time, f"unplanned contact: the {what} touched the target; stop")
+        elif time >= self.contact_stop_until:  # touched again while retreating: stop anew, retreat from there
+            self.mission.event("unplanned_contact", time, f"unplanned contact again: the {what}; stop, retreat anew")
+            self.contact_stop_until = time + self.config.contact_stop_s
+            self.hold_position = q[7:].copy()
+            self.backoff_until, self.backoff_from = -math.inf, None
+            self.retreat_pending = True
+
+    def retreat_obstruction(self, time: float, q: np.ndarray) -> str | None:
+        """Why the planned retreat (``self.trajectory`` from ``time``) must not be flown, or None: at
+        ``retreat_check_samples`` instants along it, each link and the gripper against the target's bus and panels
+        where the estimator predicts them then (its tumble propagated), the base where it is now."""
+        if not self.estimator.initialised or self.trajectory is None:
+            return None
+        c = self.config
+        guard = self.path_guard
+        trajectory = self.trajectory
+        closest = (math.inf, 0.0, "")
+        for fraction in np.linspace(0.0, 1.0, c.retreat_check_samples):
+            elapsed = fraction * trajectory.duration
+            sample = q.copy()
+            sample[7:] = trajectory(elapsed)[0]
+            self.planner_kinematics.update(sample)
+            target, _, _, _ = self.estimator.predict(time + elapsed)
+            guard.move_obstacles([target * shape.placement for shape in self.target_shapes])
+            gaps = [(p.distance, guard.link_names[p.link]) for p in guard.control_points()]
+            gaps += [(gap, "gripper") for gap, _, _ in self.gripper_clearances(target, self.planner_kinematics)]
+            gap, link = min(gaps)
+            if gap < closest[0]:
+                closest = (gap, elapsed, link)
+        gap, elapsed, link = closest
+        if gap >= c.retreat_clearance_m:
+            return None
+        return (f"the {link} would pass {gap * 1000:.0f} mm from the target {elapsed:.1f} s into it "
+                f"(< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
 
     def _reference_hold(self, position: np.ndarray) -> np.ndarray:
         return np.tile(np.concatenate([position, np.zeros(7)]), (self.nmpc.config.horizon, 1))
@@ -471,8 +562,8 @@ class OnboardComputer:
         return Command(self._nmpc(q, v, self._reference_hold(self.hold_position), self.collision_dampers(self.time),
                                   report))  # fmt: skip
 
-    def _follow_trajectory(self, time: float, q: np.ndarray, v: np.ndarray, report: PeriodReport, done: str
-                           ) -> Command:  # fmt: skip
+    def _follow_trajectory(self, time: float, q: np.ndarray, v: np.ndarray, report: PeriodReport, done: str,
+                           goal: str = "planned") -> Command:  # fmt: skip
         """Track the planned quintic; fire ``done`` once the arm is at rest after it."""
         assert self.trajectory is not None
         elapsed = time - self.trajectory_start
@@ -483,7 +574,7 @@ class OnboardComputer:
         # Done at rest after the path: at the goal, or where the dampers stopped it short of the target.
         if elapsed > self.trajectory.duration and np.abs(v[6:]).max() < 0.01:
             error = np.degrees(np.abs(q[7:] - self.trajectory(self.trajectory.duration)[0]).max())
-            self.mission.event(done, time, f"{done.replace('_', ' ')}: {error:.1f} deg from the planned pose")
+            self.mission.event(done, time, f"{done.replace('_', ' ')}: {error:.1f} deg from the {goal} pose")
         return Command(torque, GRIPPER_OPEN if elapsed < ts else GRIPPER_KEEP)
 
     def _fly_manoeuvre(self, time: float, q: np.ndarray, v: np.ndarray, report: PeriodReport) -> Command:
@@ -516,22 +607,47 @@ class OnboardComputer:
             self.mission.event("retreated", time, "target held: the compound is held, no retreat")
             return self._compound_hold(q, v, readings)
         c = self.config
+        if time < self.contact_stop_until:  # stopped where it felt the contact
+            command = self._hold(q, v, readings, report)
+            command.gripper = GRIPPER_OPEN
+            return command
         if time < self.backoff_until:  # straight back from the fixture first: a joint-space path could sweep past it
             tool = self.kinematics.tool_pose()
             if self.backoff_from is None:
-                self.backoff_from = (tool.translation.copy(), tool.rotation[:, c.capture_gains.approach_axis].copy())
-            origin, approach = self.backoff_from
+                self.backoff_from = (tool.translation.copy(), -tool.rotation[:, c.capture_gains.approach_axis].copy())
+            origin, away = self.backoff_from
             # By distance, not by time: the joint limits (SNS) may slow the back-off; twice its time at the latest.
-            if float((origin - tool.translation) @ approach) < c.backoff_speed_mps * c.backoff_duration:
-                back = np.concatenate([-c.backoff_speed_mps * tool.rotation[:, c.capture_gains.approach_axis],
-                                       np.zeros(3)])  # fmt: skip
+            if float((tool.translation - origin) @ away) < c.backoff_speed_mps * c.backoff_duration:
+                back = np.concatenate([c.backoff_speed_mps * away, np.zeros(3)])
                 rate = self.ik.step(q, back, self.limit_horizon_s).joint_rate
                 return Command(self._rate_command(time, q, v, rate, report), GRIPPER_OPEN)
             self.backoff_until = -math.inf
         if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
             self.backoff_from = None
-            self._plan(time, q, np.array(c.stowed_pose), c.retreat_duration)
-        command = self._follow_trajectory(time, q, v, report, "retreated")
+            self.retreat_pending = True
+        if self.retreat_pending:
+            blocked = []
+            for name, goal in (("stowed", c.stowed_pose), ("unfolded", c.unfolded_pose)):
+                self._plan(time, q, np.array(goal), c.retreat_duration)
+                obstruction = self.retreat_obstruction(time, q)
+                if obstruction is None:
+                    self.retreat_goal = name
+                    if blocked:  # said: the path to the stowed pose was refused, and why
+                        self.mission.event("retreat_blocked", time, f"retreat to the {name} pose instead: the path "
+                                           f"{'; '.join(blocked)}")  # fmt: skip
+                    break
+                blocked.append(f"to the {name} pose: {obstruction}")
+            else:  # no joint path clears the predicted target: the tool backs straight away from it, then again
+                tool = self.kinematics.tool_pose().translation
+                target, _, _, _ = self.estimator.predict(time)
+                away = tool - target.translation
+                self.backoff_from = (tool.copy(), away / max(float(np.linalg.norm(away)), 1e-9))
+                self.backoff_until = time + 2.0 * c.backoff_duration
+                self.mission.event("retreat_blocked", time, f"retreat held: {'; '.join(blocked)}; the tool backs "
+                                   "away from the target, then the paths are checked again")  # fmt: skip
+                return self._abort(time, q, v, readings, report)
+            self.retreat_pending = False
+        command = self._follow_trajectory(time, q, v, report, "retreated", self.retreat_goal)
         command.gripper = GRIPPER_OPEN
         return command
 

@@ -74,7 +74,8 @@ class ServicerIK:
         self.two_points = two_points
         geometry = kinematics.servicer.geometry
         ids = kinematics.servicer.link_geometry_ids
-        self.link_objects = [geometry.geometryObjects[ids[name]] for name in ARM_LINKS if name != "gripper"]
+        self.link_names = [name for name in ARM_LINKS if name != "gripper"]  # the gripper's motion is the task
+        self.link_objects = [geometry.geometryObjects[ids[name]] for name in self.link_names]
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:

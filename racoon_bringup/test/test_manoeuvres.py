@@ -1,4 +1,5 @@
-"""The arm's test manoeuvres flown by the OBDH's period loop on the simulator (thesis §5.5.2–5.5.3), no ROS:
+"""The arm's test manoeuvres flown by the OBDH on the simulator, in process (racoon_bringup.runner; thesis
+§5.5.2–5.5.3):
 the unfold from the folded arm, the ring past its keep-out volumes, the line into the singularity, and
 what a pause does to them. The reproductions (test_control_core) show the same paths fail without
 the dampers; here they run inside the AMM, from the estimated state."""
@@ -12,9 +13,9 @@ import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_onboard import Loop
 
-from racoon_dynamics.core import DynamicsConfig
+from racoon_bringup.runner import MissionRunner
+from racoon_bringup.scenario import load
 from racoon_obdh import amm
 from racoon_obdh.control.constraints import DamperParameters
 from racoon_obdh.onboard import THETA_1
@@ -26,27 +27,27 @@ FAR_TARGET = (-0.2, 8.0, 1.8)  # a checkout before the rendezvous: the target is
 DAMPERS = DamperParameters()
 
 
-def loop_at(joints: np.ndarray | None = None) -> Loop:
-    config = DynamicsConfig(flying_mode="free_flying", target_position=FAR_TARGET)
+def loop_at(joints: np.ndarray | None = None) -> MissionRunner:
+    """The target far off, the mission never started (a checkout), the arm folded or at ``joints``."""
+    overrides = [f"target.position={list(FAR_TARGET)}"]
     if joints is not None:
-        config = DynamicsConfig(flying_mode="free_flying", target_position=FAR_TARGET,
-                                initial_joint_position=tuple(joints))  # fmt: skip
-    loop = Loop(config, start_at=None)
+        overrides.append(f"dynamics.initial_joint_position={[float(x) for x in joints]}")
+    loop = MissionRunner(load("capture", tuple(overrides)), None)
     loop.step()  # the OBDH knows the arm's pose from its first sensor frame
     return loop
 
 
-def true_keep_out_distance(loop: Loop, ik: ServicerIK, kinematics: ServicerKinematics) -> float:
+def true_keep_out_distance(loop: MissionRunner, ik: ServicerIK, kinematics: ServicerKinematics) -> float:
     """The simulated arm's distance to the manoeuvre's keep-out volumes, which live in the OBDH's frame
     (the inertial frame at the system's centre of mass): the simulator's state shifted by its CoM."""
-    q = loop.sim.q.copy()
-    q[:3] -= pin.centerOfMass(kinematics.model, kinematics.model.createData(), loop.sim.q)
+    q = loop.simulator.q.copy()
+    q[:3] -= pin.centerOfMass(kinematics.model, kinematics.model.createData(), loop.simulator.q)
     kinematics.update(q)
     return min(point.distance for point in ik.control_points())
 
 
-def fly(loop: Loop, path: str, limit_s: float = 25.0) -> dict[str, list[float]]:
-    decision = loop.computer.telecommand("manoeuvre", {"path": path}, loop.sim.time)
+def fly(loop: MissionRunner, path: str, limit_s: float = 25.0) -> dict[str, list[float]]:
+    decision = loop.computer.telecommand("manoeuvre", {"path": path}, loop.time)
     assert decision.accepted, decision.reason
     assert loop.computer.mission.state == amm.MANOEUVRE
     while loop.computer.manoeuvre is None:  # planned a few steps a period, the arm held
@@ -55,9 +56,9 @@ def fly(loop: Loop, path: str, limit_s: float = 25.0) -> dict[str, list[float]]:
     seen: dict[str, list[float]] = {"distance": [], "sigma": [], "error": [], "true_distance": []}
     kinematics = ServicerKinematics(loop.core.servicer)
     truth = ServicerIK(kinematics, loop.computer.manoeuvre.keep_out)
-    end = loop.sim.time + limit_s
+    end = loop.time + limit_s
     while loop.computer.mission.state == amm.MANOEUVRE:
-        assert loop.sim.time < end, f"the {path} manoeuvre did not end within {limit_s} s"
+        assert loop.time < end, f"the {path} manoeuvre did not end within {limit_s} s"
         loop.step()
         assert loop.report is not None
         seen["distance"].append(loop.report.min_distance_m)
@@ -74,9 +75,9 @@ def test_unfold_from_the_folded_arm_ends_at_rest_at_the_unfolded_pose_in_station
     assert loop.computer.mission.state == amm.STATION_KEEPING
     last = loop.computer.mission.history[-1]
     assert last.event == "manoeuvre_done" and "unfold done" in last.reason
-    assert np.degrees(np.abs(loop.sim.joint_position - THETA_1).max()) < 0.5
-    assert np.abs(loop.sim.joint_velocity).max() < 0.01
-    assert loop.saturated == 0
+    assert np.degrees(np.abs(loop.simulator.joint_position - THETA_1).max()) < 0.5
+    assert np.abs(loop.simulator.joint_velocity).max() < 0.01
+    assert loop.loop.saturated_periods == 0
 
 
 def test_the_ring_keeps_the_arm_off_its_keep_out_volumes() -> None:
@@ -102,15 +103,15 @@ def test_the_line_into_the_singularity_keeps_the_smallest_singular_value_at_its_
 
 def test_a_soft_stop_freezes_the_manoeuvre_and_the_resume_continues_it() -> None:
     loop = loop_at(THETA_1)
-    assert loop.computer.telecommand("manoeuvre", {"path": "line"}, loop.sim.time).accepted
+    assert loop.computer.telecommand("manoeuvre", {"path": "line"}, loop.time).accepted
     loop.run_until(lambda: loop.computer.manoeuvre_elapsed > 3.0, 5.0)
-    assert loop.computer.telecommand("soft_stop", {}, loop.sim.time).accepted
+    assert loop.computer.telecommand("soft_stop", {}, loop.time).accepted
     frozen = loop.computer.manoeuvre_elapsed
-    paused_at = loop.sim.time
-    loop.run_until(lambda: loop.sim.time > paused_at + 2.0, 3.0)
+    paused_at = loop.time
+    loop.run_until(lambda: loop.time > paused_at + 2.0, 3.0)
     assert loop.computer.mission.state == amm.PAUSED and loop.computer.manoeuvre_elapsed == frozen
-    assert np.abs(loop.sim.joint_velocity).max() < 0.02  # held in place
-    assert loop.computer.telecommand("resume", {}, loop.sim.time).accepted
+    assert np.abs(loop.simulator.joint_velocity).max() < 0.02  # held in place
+    assert loop.computer.telecommand("resume", {}, loop.time).accepted
     loop.step()
     loop.step()
     assert loop.computer.mission.state == amm.MANOEUVRE
@@ -125,17 +126,17 @@ def test_a_soft_stop_freezes_the_manoeuvre_and_the_resume_continues_it() -> None
 ])  # fmt: skip
 def test_bad_manoeuvre_arguments_are_refused_with_the_reason(arguments: dict, reason: str) -> None:
     loop = loop_at()
-    decision = loop.computer.telecommand("manoeuvre", arguments, loop.sim.time)
+    decision = loop.computer.telecommand("manoeuvre", arguments, loop.time)
     assert not decision.accepted and decision.refusal == "arguments" and reason in decision.reason
     assert loop.computer.mission.state == amm.STATION_KEEPING
 
 
 def test_a_manoeuvre_is_refused_during_a_capture_and_before_any_sensor_frame() -> None:
-    loop = Loop(DynamicsConfig(flying_mode="free_flying"))  # the capture mission starts at once
-    loop.step()
-    decision = loop.computer.telecommand("manoeuvre", {"path": "ring"}, loop.sim.time)
+    loop = MissionRunner(load("capture"), 0.0)
+    loop.run_until(lambda: loop.computer.mission.state == amm.APPROACH, 1.0)  # the capture mission, started
+    decision = loop.computer.telecommand("manoeuvre", {"path": "ring"}, loop.time)
     assert not decision.accepted and decision.refusal == "state" and "approach" in decision.reason
-    fresh = Loop(DynamicsConfig(flying_mode="free_flying"), start_at=None)
+    fresh = MissionRunner(load("capture"), None)
     decision = fresh.computer.telecommand("manoeuvre", {"path": "ring"}, 0.0)
     assert not decision.accepted and "no sensor frame yet" in decision.reason
 
@@ -158,12 +159,12 @@ def test_the_plan_is_made_a_few_steps_a_period_with_the_arm_held() -> None:
     per_period = loop.computer.config.planning_steps_per_period
     periods = math.ceil((steps + 1) / per_period)  # the last step is the one that returns the manoeuvre
     assert periods > 10
-    assert loop.computer.telecommand("manoeuvre", {"path": "ring"}, loop.sim.time).accepted
+    assert loop.computer.telecommand("manoeuvre", {"path": "ring"}, loop.time).accepted
     assert loop.computer.manoeuvre is None and loop.computer.planning is not None  # nothing planned yet
     for _ in range(periods - 1):
         loop.step()
         assert loop.computer.mission.state == amm.MANOEUVRE and loop.computer.manoeuvre is None
-        assert np.abs(loop.sim.joint_velocity).max() < 0.01  # held where the plan starts
+        assert np.abs(loop.simulator.joint_velocity).max() < 0.01  # held where the plan starts
     loop.step()
     planned = loop.computer.manoeuvre
     assert planned is not None and loop.computer.planning is None
@@ -175,7 +176,7 @@ def test_the_plan_is_made_a_few_steps_a_period_with_the_arm_held() -> None:
 
 KNOWN_KEYS = ("path", "mode", "linear", "angular", "frame", "duration", "capture_position_m", "link_timeout_s",
               "max_grasp_retries")  # fmt: skip
-FUZZ_LOOP: list[Loop] = []
+FUZZ_LOOP: list[MissionRunner] = []
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -195,9 +196,9 @@ def test_verified_telecommands_with_fuzzed_names_and_arguments_are_executed_or_r
     if not FUZZ_LOOP:
         FUZZ_LOOP.append(loop_at(THETA_1))
     loop = FUZZ_LOOP[0]
-    decision = loop.computer.telecommand(command, arguments, loop.sim.time)
+    decision = loop.computer.telecommand(command, arguments, loop.time)
     assert decision.reason
     assert decision.accepted or decision.refusal in ("unknown", "arguments", "state")
     assert loop.computer.mission.state in amm.STATES
     loop.step()
-    assert loop.report is not None and np.all(np.isfinite(loop.sim.joint_position))
+    assert loop.report is not None and np.all(np.isfinite(loop.simulator.joint_position))
