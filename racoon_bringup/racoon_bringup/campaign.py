@@ -23,6 +23,7 @@ here) on a Ray cluster through ``ray.util.multiprocessing.Pool``: one code path,
 from __future__ import annotations
 
 import argparse
+import copy
 import itertools
 import json
 import math
@@ -104,11 +105,18 @@ def _number(value: object) -> bool:
 
 
 def rotation_within(rng: np.random.Generator, angle_deg: float) -> np.ndarray:
-    """A rotation uniform on SO(3) (Haar measure) within ``angle_deg`` of the identity (rejection)."""
-    while True:
-        rotation = Rotation.random(random_state=rng)
-        if math.degrees(rotation.magnitude()) <= angle_deg + 1e-12:
-            return rotation.as_matrix()
+    """A rotation uniform on SO(3) (Haar measure) within ``angle_deg`` of the identity: its axis uniform on
+    the sphere, its angle θ from the Haar density (1 − cos θ)/π restricted to [0, angle], by inverting the
+    CDF (θ − sin θ)/π (bisection: monotonic, 60 halvings for 1e-18 rad)."""
+    limit = math.radians(angle_deg)
+    u = rng.uniform(0.0, limit - math.sin(limit))
+    low, high = 0.0, limit
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if middle - math.sin(middle) < u else (low, middle)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    return Rotation.from_rotvec(0.5 * (low + high) * axis).as_matrix()
 
 
 @dataclass(frozen=True)
@@ -189,14 +197,15 @@ def row(sample: Sample, summary: dict[str, Any], checks: list[dict[str, Any]], f
         "last_transition": phases[-1]["reason"] if phases else None, "abort_reason": abort, "decline_reason": decline,
         "capture": summary.get("capture"), "min_distance_m": summary.get("min_distance_m"),
         "unplanned_contacts": summary.get("unplanned_contacts"), "deepest_contact_m": summary.get("deepest_contact_m"),
-        "max_torque_ratio": summary.get("max_torque_ratio"), "simulated_s": summary.get("simulated_s"),
+        "max_torque_ratio": summary.get("max_torque_ratio"),
+        "torque_saturated_periods": summary.get("torque_saturated_periods"), "simulated_s": summary.get("simulated_s"),
         "wall_s": wall_s, "unsafe": unsafe_reasons(summary),
     }  # fmt: skip
 
 
 def unsafe_reasons(summary: dict[str, Any]) -> list[str]:
     """Why a run was unsafe (empty: it was not): a contact other than the grasp, the arm closer than d_uf to
-    the target, a torque above its limit."""
+    the target, a torque commanded above its limit (the simulator clips it: its saturation flags)."""
     reasons = []
     contacts = summary.get("unplanned_contacts") or 0
     if contacts > 0:
@@ -204,20 +213,34 @@ def unsafe_reasons(summary: dict[str, Any]) -> list[str]:
     distance = summary.get("min_distance_m")
     if distance is not None and distance < D_UF_M - NUMERICAL_TOLERANCE:
         reasons.append(f"clearance {1000 * distance:.1f} mm < d_uf {1000 * D_UF_M:.0f} mm")
-    torque = summary.get("max_torque_ratio")
-    if torque is not None and torque > 1.0 + NUMERICAL_TOLERANCE:
-        reasons.append(f"torque {torque:.3f} × its limit")
+    saturated = summary.get("torque_saturated_periods") or 0  # the applied torque is clipped: ask the command
+    if saturated > 0:
+        reasons.append(f"a torque beyond its limit (clipped) in {saturated} period(s)")
     return reasons
 
 
-def fly_in_process(task: tuple[str, Sample]) -> dict[str, Any]:
-    """A pool's unit of work (module level: picklable): one sample through the in-process runner."""
+def fly_in_process(task: tuple[dict[str, Any], str, Sample]) -> dict[str, Any]:
+    """A pool's unit of work (module level: picklable): one sample through the in-process runner. The task
+    carries the scenario's document, not its path, so a worker on another machine (Ray) needs no files."""
     from racoon_bringup.runner import MissionRunner  # noqa: PLC0415 - a worker process imports the stack itself
 
-    scenario_name, sample = task
+    document, origin, sample = task
     started = time.perf_counter()
-    result = MissionRunner(scenarios.load(scenario_name, sample.overrides), sample.start_s).run()
+    try:
+        scenario = scenario_with(document, origin, sample.overrides)
+        result = MissionRunner(scenario, sample.start_s).run()
+    except Exception as error:  # one run's failure is that run's row, never the campaign's end
+        summary = {"final_state": None, "phases": []}
+        return row(sample, summary, [], f"the run raised {error!r}", time.perf_counter() - started)
     return row(sample, result.summary, result.checks, result.failure, time.perf_counter() - started)
+
+
+def scenario_with(document: dict[str, Any], origin: str, overrides: Sequence[str]) -> scenarios.Scenario:
+    """The scenario of ``document`` with ``--set`` overrides, as ``scenarios.load`` makes it from a file."""
+    edited = copy.deepcopy(document)
+    for override in overrides:
+        scenarios.apply_override(edited, override)
+    return scenarios.from_document(edited, origin)
 
 
 def fly_in_the_lab(scenario_name: str, sample: Sample, out: Path) -> dict[str, Any]:
@@ -233,6 +256,9 @@ def fly_in_the_lab(scenario_name: str, sample: Sample, out: Path) -> dict[str, A
                           for step in document.get("script", [])]  # fmt: skip
     document.pop("campaign", None)
     document["dashboard"] = False
+    # Wall seconds enough for the simulated ones at the lab's lockstep pace (~0.7× real time here), so that
+    # the lab ends a run where the runner does (its max_sim_s), not at a wall timeout.
+    document["timeout_s"] = max(float(document.get("timeout_s", 300.0)), 4.0 * scenario.max_sim_s + 120.0)
     scenario_file = folder / "scenario.yaml"
     scenario_file.write_text(yaml.safe_dump(document, sort_keys=False))
     started = time.perf_counter()
@@ -255,7 +281,8 @@ def fly_in_the_lab(scenario_name: str, sample: Sample, out: Path) -> dict[str, A
 # --- the pool ------------------------------------------------------------------------------------------------------
 
 
-def pool_results(tasks: Sequence[tuple[str, Sample]], workers: int, ray_address: str | None) -> Iterator[dict]:
+def pool_results(tasks: Sequence[tuple[dict[str, Any], str, Sample]], workers: int, ray_address: str | None
+                 ) -> Iterator[dict]:  # fmt: skip
     """The tasks' rows as they finish: a local process pool, or Ray's drop-in for it."""
     if ray_address is not None:
         from ray.util.multiprocessing import Pool as RayPool  # noqa: PLC0415 - only a Ray campaign needs Ray
@@ -479,7 +506,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.lab:
         rows = list(bar(fly_in_the_lab(args.scenario, sample, args.out) for sample in drawn))
     else:
-        rows = list(bar(pool_results([(args.scenario, sample) for sample in drawn], args.workers, args.ray)))
+        document = scenario.source  # the file as read, the runs' overrides applied in each worker
+        tasks = [(document, args.scenario, sample) for sample in drawn]
+        rows = list(bar(pool_results(tasks, args.workers, args.ray)))
     header["wall_s"] = time.perf_counter() - started
     summary = write_outputs(args.out, header, rows)
     low, high = summary["captured_ci95"]

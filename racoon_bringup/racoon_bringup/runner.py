@@ -38,7 +38,7 @@ from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
 from racoon_obdh.closed_loop import ClosedLoop
-from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings
+from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 from racoon_obdh.telecommands import TelecommandVerifier
 from racoon_relay.link import Link, LinkConfig
 
@@ -141,6 +141,7 @@ class MissionRunner:
         self.link_down_since = math.inf
         self.failure: str | None = None
         self.report: PeriodReport | None = None  # the OBDH's report of the last period flown
+        self.step_errors: list[str] = []  # steps that raised (the node logs them), each answered by the safe command
         self.wall_s = 0.0
         self.record.add_phase(self.computer.mission.state, 0.0, amm.STARTED)  # the node's first MissionStatus
         self._record_period(self.loop.result)
@@ -174,7 +175,12 @@ class MissionRunner:
         elif math.isinf(self.link_down_since):
             self.link_down_since = t
         self.computer.set_link(up, 0.0 if up else t - self.link_down_since)
-        command, report = self.computer.step(t, readings)
+        try:
+            command, report = self.computer.step(t, readings)
+        except Exception as error:  # as the node: the safe command, and the mission goes on
+            self.step_errors.append(f"control step failed at t={t:.2f} s: {error!r}")
+            self._downlink(t)
+            return safe_command(readings)
         self.report = report
         self.record.add_controller(report.min_distance_m, report.min_singular_value,
                                    report.diagnostics.solve_time_ms if report.diagnostics else 0.0)  # fmt: skip
@@ -258,7 +264,7 @@ class MissionRunner:
         tool = sim.tool_pose()
         self.record.servicer[stamp] = ServicerSample(
             tool.translation.copy(), tool.rotation.copy(), np.array(sim.tool_twist_world()[:3]),
-            np.array(sim.applied.joint_torque), sim.joint_velocity.copy(),
+            np.array(sim.applied.joint_torque), sim.joint_velocity.copy(), bool(np.any(sim.applied.saturated)),
         )  # fmt: skip
         fixture = sim.capture_point_pose()
         self.record.target[stamp] = TargetSample(

@@ -63,6 +63,7 @@ class ServicerSample:
     tool_velocity: np.ndarray  # world [m/s]
     joint_torque: np.ndarray  # applied, after saturation [N·m]
     joint_velocity: np.ndarray
+    saturated: bool = False  # a commanded torque was beyond its limit and clipped this period
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ def read_run(bag: Path) -> RunRecord:
             tool, twist = msg.end_effector_pose, msg.end_effector_twist
             run.servicer[round(seconds(msg.header.stamp), 6)] = ServicerSample(
                 position(tool), rotation(tool), vector(twist.linear), np.array(msg.joint_torque),
-                np.array(msg.joint_velocity),
+                np.array(msg.joint_velocity), bool(any(msg.torque_saturated)),
             )  # fmt: skip
         elif topic == "/space/target/state":
             fixture = msg.capture_point_pose
@@ -188,7 +189,8 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         "deepest_contact_m": run.deepest_contact,
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
-        "max_torque_ratio": None,
+        "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips
+        "torque_saturated_periods": sum(1 for sample in run.servicer.values() if sample.saturated),
         "nmpc_solve_ms": {"median": percentile(run.solve_ms, 50), "p99": percentile(run.solve_ms, 99)},
         "link": {
             "mean_delay_s": float(np.mean(run.link_delays)) if run.link_delays else None,

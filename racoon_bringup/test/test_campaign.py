@@ -53,8 +53,11 @@ def test_any_attitude_is_uniform_on_so3() -> None:
     angles = [math.degrees(np.linalg.norm(pin.log3(campaign.rotation_within(rng, 180.0))))
               for _ in range(4000)]  # fmt: skip
     assert np.mean(angles) == pytest.approx(math.degrees(math.pi / 2 + 2 / math.pi), abs=2.0)
-    assert max(math.degrees(np.linalg.norm(pin.log3(campaign.rotation_within(rng, 30.0))))
-               for _ in range(200)) <= 30.0 + 1e-9  # fmt: skip
+    within = [math.degrees(np.linalg.norm(pin.log3(campaign.rotation_within(rng, 30.0)))) for _ in range(4000)]
+    assert max(within) <= 30.0 + 1e-9
+    # Within 30°, the density ∝ 1 − cos θ ≈ θ²/2: the mean angle is ≈ 3/4 of the bound (22.4° exactly).
+    assert np.mean(within) == pytest.approx(22.4, abs=0.5)
+    assert np.allclose(campaign.rotation_within(rng, 0.0), np.eye(3))  # a point, drawn at once
 
 
 def test_the_wilson_interval() -> None:
@@ -64,11 +67,14 @@ def test_the_wilson_interval() -> None:
 
 
 def test_what_makes_a_run_unsafe() -> None:
-    assert campaign.unsafe_reasons({"unplanned_contacts": 0, "min_distance_m": 0.02, "max_torque_ratio": 1.0}) == []
+    """A contact, the clearance below d_uf, a torque commanded beyond its limit (the applied one is clipped,
+    so its ratio is at most 1: the simulator's saturation flags say it)."""
+    safe = {"unplanned_contacts": 0, "min_distance_m": 0.02, "max_torque_ratio": 1.0, "torque_saturated_periods": 0}
+    assert campaign.unsafe_reasons(safe) == []
     reasons = campaign.unsafe_reasons({"unplanned_contacts": 2, "deepest_contact_m": 0.003, "min_distance_m": 0.0199,
-                                       "max_torque_ratio": 1.01})  # fmt: skip
+                                       "max_torque_ratio": 1.0, "torque_saturated_periods": 3})  # fmt: skip
     assert reasons == ["2 unplanned contact(s), 3.0 mm deep", "clearance 19.9 mm < d_uf 20 mm",
-                       "torque 1.010 × its limit"]  # fmt: skip
+                       "a torque beyond its limit (clipped) in 3 period(s)"]  # fmt: skip
 
 
 def test_bad_envelopes_and_usage_are_refused_with_the_reason(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

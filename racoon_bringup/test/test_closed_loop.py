@@ -248,5 +248,20 @@ def test_an_unplanned_contact_stops_the_arm_within_two_periods_and_says_what_tou
     run.run_until(lambda: run.computer.mission.state == amm.ABORTING, 2 * period + 1e-9)
     fault = next(t for t in run.computer.mission.history if t.event == "unplanned_contact")
     assert fault.time <= touched + 2 * period + 1e-9 and fault.target == amm.ABORTING
-    assert fault.reason.startswith("unplanned contact: the link_4 touched the target; stop")
+    assert fault.reason.startswith("unplanned contact: the link_4 touched; stop")
     assert run.computer.contact_stop_until > run.time  # held where it was felt, the retreat after
+
+
+def test_a_retreat_flies_only_a_path_checked_against_the_predicted_target() -> None:
+    """An abort sent the instant close-in begins (no link delay): straight back 0.2 m, then the path to the
+    stowed pose would take the gripper 12 mm from where the target will be 2 s into it (< 30 mm). The OBDH
+    says so and retreats to the unfolded pose instead; nothing comes within d_uf, nothing touches."""
+    scenario = load("capture", ("until=state:safe_hold", "relay.fixed_delay_s=0.0"))
+    scenario.script.append({"when": "state:close_in", "command": "abort"})
+    result = MissionRunner(scenario, 0.0).run()
+    reasons = [p["reason"] for p in result.summary["phases"]]
+    instead = next(r for r in reasons if r.startswith("retreat to the "))
+    refused = "retreat to the unfolded pose instead: the path to the stowed pose: the gripper "
+    assert instead.startswith(refused), instead
+    assert result.summary["final_state"] == "safe_hold" and reasons[-1].endswith("from the unfolded pose")
+    assert result.summary["min_distance_m"] >= 0.02 and result.summary["unplanned_contacts"] == 0

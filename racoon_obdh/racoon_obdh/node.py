@@ -72,7 +72,7 @@ from racoon_msgs.msg import (
     Telemetry,
 )
 from racoon_obdh import amm, telecommands
-from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings
+from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 
 QP_STATUS = {
     "solved": ControllerStatus.QP_SOLVED,
@@ -86,7 +86,6 @@ REFUSAL_STATUS = {
     "arguments": TelecommandAck.NACK_MALFORMED,
     "state": TelecommandAck.NACK_STATE,
 }
-SAFE_DAMPING = 2.0  # [N·m·s/rad] the command sent when a step fails: the dynamics' own safe command
 
 
 @dataclass
@@ -361,7 +360,7 @@ class ObdhNode(Node):
             tool_path = self.tool_path(report)
         except Exception as error:  # a bug in the step must not leave the arm without a command
             self.get_logger().error(f"control step failed at t={stamp:.2f} s: {error!r}; safe command sent")
-            self.publish_command(stamp, Command(-SAFE_DAMPING * period.readings.joint_velocity))
+            self.publish_command(stamp, safe_command(period.readings))
             return
         self.publish_command(stamp, command)
         self.controller_pub.publish(controller_status_msg(report, stamp, tool_path))

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Generator
 from dataclasses import dataclass, field
 
 import coal
@@ -157,7 +158,9 @@ class OnboardConfig:
     planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
     contact_stop_s: float = 0.5  # an unplanned contact: the arm held where it felt it this long, then the retreat
     retreat_clearance_m: float = 0.03  # a retreat path is flown only if it keeps this far from the predicted target
-    retreat_check_samples: int = 11  # … checked at this many instants along it
+    retreat_check_samples: int = 11  # … checked at this many instants along it (its start not judged)
+    retreat_tries: int = 5  # blocked this often (a back-away leg each time): safe hold where the arm is
+    retreat_checks_per_period: int = 4  # instants of the retreat checked a period (~0.3 ms each), the arm held
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -167,12 +170,16 @@ class OnboardConfig:
                     raise ValueError(f"parameter {name} must be 7 finite joint angles [rad], got {list(value)!r}")
             elif (
                 isinstance(value, (int, float))
-                and name not in ("max_grasp_retries", "planning_steps_per_period", "retreat_check_samples")
+                and name
+                not in ("max_grasp_retries", "planning_steps_per_period", "retreat_check_samples", "retreat_tries")
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
+        for name in ("retreat_tries", "retreat_checks_per_period"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise ValueError(f"parameter {name} must be an integer ≥ 1, got {getattr(self, name)!r}")
         if not (isinstance(self.retreat_check_samples, int) and self.retreat_check_samples >= 2):
             raise ValueError(
                 f"parameter retreat_check_samples must be an integer ≥ 2, got {self.retreat_check_samples!r}"
@@ -180,6 +187,25 @@ class OnboardConfig:
         if not (isinstance(self.planning_steps_per_period, int) and self.planning_steps_per_period >= 1):
             raise ValueError(f"parameter planning_steps_per_period must be an integer ≥ 1, got "
                              f"{self.planning_steps_per_period!r}")  # fmt: skip
+
+
+SAFE_DAMPING = 2.0  # [N·m·s/rad] the command sent when a step fails: the dynamics' own safe command
+
+
+def safe_command(readings: Readings) -> Command:
+    """What goes out when the step raised (the node logs it, the runner counts it): joint damping, so that a
+    bug in the step never leaves the arm without a command."""
+    return Command(-SAFE_DAMPING * np.asarray(readings.joint_velocity))
+
+
+@dataclass(frozen=True)
+class RetreatChoice:
+    """The retreat ``OnboardComputer.retreat_search`` found: the pose it flies to and its path (None: none
+    clears the target), and why each refused candidate was."""
+
+    goal: str | None
+    trajectory: Quintic | None
+    blocked: tuple[str, ...]
 
 
 @dataclass
@@ -254,6 +280,8 @@ class OnboardComputer:
         self.contact_stop_until = -math.inf  # an unplanned contact: held where it was felt until then
         self.retreat_pending = False  # the retreat is still to be planned and checked (after a stop, a block)
         self.retreat_goal = "stowed"  # the pose the retreat flies to: the stowed one, else the unfolded one
+        self.retreat_tries = 0  # blocked retreats of this abort
+        self.retreat_searching: Generator[None, None, RetreatChoice] | None = None  # the check under way
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -440,7 +468,7 @@ class OnboardComputer:
             self.backoff_until = moving_from + 2.0 * c.backoff_duration if near_the_target else -math.inf
             self.backoff_from = None
             self.retreat_pending = not near_the_target  # else after the back-off
-            self.retreat_goal = "stowed"
+            self.retreat_goal, self.retreat_tries, self.retreat_searching = "stowed", 0, None
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
         elif state == amm.MANOEUVRE:
@@ -506,52 +534,66 @@ class OnboardComputer:
             world = target * shape.placement
             obstacle = Obstacle(shape.name, shape.shape, coal.Transform3s(world.rotation, world.translation))
             gap, on_gripper, on_target = distance_pair(gripper.geometry, where, obstacle)
-            away = on_gripper - on_target
+            away = on_gripper - on_target if gap >= 0.0 else on_target - on_gripper  # overlapping: they cross over
             if float(np.linalg.norm(away)) < 1e-9:  # touching: away from the shape's centre
                 away = placement.translation - world.translation
             clearances.append((gap, on_gripper, away / max(float(np.linalg.norm(away)), 1e-12)))
         return clearances
 
     def _unplanned_contact(self, time: float, q: np.ndarray, bodies: tuple[str, ...]) -> None:
-        """A contact the grasp did not make is a fault (issue 18): stop where the arm is, say what touched, and
-        retreat once stopped, along a path checked against the predicted target (``retreat_obstruction``)."""
+        """A contact the grasp did not make is a fault (issue 18): stop where the arm is (the dampers, on each
+        link and the gripper, still push it out), say what touched, and retreat once stopped, along a path
+        checked against the predicted target (``retreat_obstruction``). Still touching after the stop, or
+        touched again while retreating: the tool backs straight away from the target at once."""
         what = ", ".join(bodies)
         if self.mission.state != amm.ABORTING:
-            self.mission.event("unplanned_contact", time, f"unplanned contact: the {what} touched the target; stop")
-        elif time >= self.contact_stop_until:  # touched again while retreating: stop anew, retreat from there
-            self.mission.event("unplanned_contact", time, f"unplanned contact again: the {what}; stop, retreat anew")
-            self.contact_stop_until = time + self.config.contact_stop_s
-            self.hold_position = q[7:].copy()
-            self.backoff_until, self.backoff_from = -math.inf, None
-            self.retreat_pending = True
+            self.mission.event("unplanned_contact", time, f"unplanned contact: the {what} touched; stop")
+        elif time >= self.contact_stop_until and time >= self.backoff_until:  # not stopping, not backing away
+            self.mission.event("unplanned_contact", time, f"unplanned contact again: the {what}; the tool backs "
+                               "straight away from the target")  # fmt: skip
+            self._back_away_from_target(time)
 
-    def retreat_obstruction(self, time: float, q: np.ndarray) -> str | None:
-        """Why the planned retreat (``self.trajectory`` from ``time``) must not be flown, or None: at
-        ``retreat_check_samples`` instants along it, each link and the gripper against the target's bus and panels
-        where the estimator predicts them then (its tumble propagated), the base where it is now."""
-        if not self.estimator.initialised or self.trajectory is None:
-            return None
+    def _back_away_from_target(self, time: float) -> None:
+        """A back-off leg (``backoff_speed_mps`` for up to twice ``backoff_duration``) straight away from the
+        estimated target's centre; the retreat's paths are planned and checked again after it."""
+        tool = self.kinematics.tool_pose().translation
+        centre = self.estimator.predict(time)[0].translation if self.estimator.initialised else np.zeros(3)
+        away = tool - centre
+        self.backoff_from = (tool.copy(), away / max(float(np.linalg.norm(away)), 1e-9))
+        self.backoff_until = time + 2.0 * self.config.backoff_duration
+        self.retreat_pending, self.retreat_searching = False, None  # checked again once the leg is done
+
+    def retreat_search(self, time: float, q: np.ndarray) -> Generator[None, None, RetreatChoice]:
+        """The retreat to fly from ``q``, a check at a time (``next`` once per check; the arm held meanwhile):
+        the path to the stowed pose, else to the unfolded one, whichever keeps ``retreat_clearance_m`` from the
+        target at ``retreat_check_samples`` instants along it — each link and the gripper against the bus and
+        panels where the estimator predicts them then, the base where it is now. The path's start is where
+        the arm is, so it is not judged: a retreat from a touch starts at the touch."""
         c = self.config
-        guard = self.path_guard
-        trajectory = self.trajectory
-        closest = (math.inf, 0.0, "")
-        for fraction in np.linspace(0.0, 1.0, c.retreat_check_samples):
-            elapsed = fraction * trajectory.duration
-            sample = q.copy()
-            sample[7:] = trajectory(elapsed)[0]
-            self.planner_kinematics.update(sample)
-            target, _, _, _ = self.estimator.predict(time + elapsed)
-            guard.move_obstacles([target * shape.placement for shape in self.target_shapes])
-            gaps = [(p.distance, guard.link_names[p.link]) for p in guard.control_points()]
-            gaps += [(gap, "gripper") for gap, _, _ in self.gripper_clearances(target, self.planner_kinematics)]
-            gap, link = min(gaps)
-            if gap < closest[0]:
-                closest = (gap, elapsed, link)
-        gap, elapsed, link = closest
-        if gap >= c.retreat_clearance_m:
-            return None
-        return (f"the {link} would pass {gap * 1000:.0f} mm from the target {elapsed:.1f} s into it "
-                f"(< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
+        elapsed = np.linspace(0.0, c.retreat_duration, c.retreat_check_samples)[1:]
+        # One pass of the model (50-ms steps: ~3 ms) for both candidates; no estimate, nothing to avoid.
+        poses = self.estimator.predict_path(time + elapsed, 0.05) if self.estimator.initialised else []
+        yield
+        blocked = []
+        for name, goal in (("stowed", c.stowed_pose), ("unfolded", c.unfolded_pose)):
+            trajectory = Quintic.between(q[7:].copy(), np.array(goal), c.retreat_duration)
+            closest = (math.inf, 0.0, "")
+            for when, target in zip(elapsed, poses, strict=False):
+                sample = q.copy()
+                sample[7:] = trajectory(when)[0]
+                self.planner_kinematics.update(sample)
+                self.path_guard.move_obstacles([target * shape.placement for shape in self.target_shapes])
+                gaps = [(p.distance, self.path_guard.link_names[p.link]) for p in self.path_guard.control_points()]
+                gaps += [(gap, "gripper") for gap, _, _ in self.gripper_clearances(target, self.planner_kinematics)]
+                gap, link = min(gaps)
+                closest = min(closest, (gap, float(when), link))
+                yield
+            gap, when, link = closest
+            if gap >= c.retreat_clearance_m:
+                return RetreatChoice(name, trajectory, tuple(blocked))
+            blocked.append(f"to the {name} pose: the {link} would pass {gap * 1000:.0f} mm from the target "
+                           f"{when:.1f} s into it (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
+        return RetreatChoice(None, None, tuple(blocked))
 
     def _reference_hold(self, position: np.ndarray) -> np.ndarray:
         return np.tile(np.concatenate([position, np.zeros(7)]), (self.nmpc.config.horizon, 1))
@@ -626,26 +668,38 @@ class OnboardComputer:
             self.backoff_from = None
             self.retreat_pending = True
         if self.retreat_pending:
-            blocked = []
-            for name, goal in (("stowed", c.stowed_pose), ("unfolded", c.unfolded_pose)):
-                self._plan(time, q, np.array(goal), c.retreat_duration)
-                obstruction = self.retreat_obstruction(time, q)
-                if obstruction is None:
-                    self.retreat_goal = name
-                    if blocked:  # said: the path to the stowed pose was refused, and why
-                        self.mission.event("retreat_blocked", time, f"retreat to the {name} pose instead: the path "
-                                           f"{'; '.join(blocked)}")  # fmt: skip
-                    break
-                blocked.append(f"to the {name} pose: {obstruction}")
-            else:  # no joint path clears the predicted target: the tool backs straight away from it, then again
-                tool = self.kinematics.tool_pose().translation
-                target, _, _, _ = self.estimator.predict(time)
-                away = tool - target.translation
-                self.backoff_from = (tool.copy(), away / max(float(np.linalg.norm(away)), 1e-9))
-                self.backoff_until = time + 2.0 * c.backoff_duration
-                self.mission.event("retreat_blocked", time, f"retreat held: {'; '.join(blocked)}; the tool backs "
-                                   "away from the target, then the paths are checked again")  # fmt: skip
+            if self.retreat_searching is None:  # checked a few instants a period, the arm held where it starts
+                self.retreat_searching = self.retreat_search(time, q)
+                self.hold_position = q[7:].copy()
+            try:
+                for _ in range(c.retreat_checks_per_period):
+                    next(self.retreat_searching)
+            except StopIteration as done:
+                self.retreat_searching = None
+                choice: RetreatChoice = done.value
+            else:
+                command = self._hold(q, v, readings, report)
+                command.gripper = GRIPPER_OPEN
+                return command
+            if choice.trajectory is None:  # no joint path clears the predicted target
+                self.retreat_tries += 1
+                if self.retreat_tries > c.retreat_tries:  # safe hold where it is, rather than a path into the target
+                    self.retreat_pending = False
+                    self.hold_position = q[7:].copy()
+                    self.mission.event("retreated", time, f"retreat given up after {c.retreat_tries} tries, the arm "
+                                       f"held where it is: {'; '.join(choice.blocked)}")  # fmt: skip
+                    command = self._hold(q, v, readings, report)
+                    command.gripper = GRIPPER_OPEN
+                    return command
+                self._back_away_from_target(time)  # then the paths are checked again
+                self.mission.event("retreat_blocked", time, f"retreat held: {'; '.join(choice.blocked)}; the tool "
+                                   "backs away from the target, then the paths are checked again")  # fmt: skip
                 return self._abort(time, q, v, readings, report)
+            if choice.blocked:  # said: the path to the stowed pose was refused, and why
+                self.mission.event("retreat_blocked", time, f"retreat to the {choice.goal} pose instead: the path "
+                                   f"{'; '.join(choice.blocked)}")  # fmt: skip
+            self.trajectory, self.trajectory_start = choice.trajectory, time
+            self.retreat_goal = choice.goal or "stowed"
             self.retreat_pending = False
         command = self._follow_trajectory(time, q, v, report, "retreated", self.retreat_goal)
         command.gripper = GRIPPER_OPEN

@@ -17,6 +17,8 @@ the end-effector reference over the MPC horizon comes from it, not from ground t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
@@ -104,6 +106,18 @@ class TargetEstimator:
         z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
         self.filter.update(z)
         self._fold()
+
+    def predict_path(self, times: Sequence[float], step: float = 0.01) -> list[pin.SE3]:
+        """The target's pose at each of the increasing ``times``, along the model in one pass (``predict``
+        starts again from the estimate for each); ``step``: the model's integration step [s]."""
+        state, now, poses = self.filter.x.copy(), self.time, []
+        for time in times:
+            while time - now > 1e-12:
+                dt = min(step, time - now)
+                state = self._transition(state, dt)
+                now += dt
+            poses.append(pin.SE3(self.reference_rotation @ pin.exp3(state[6:9]), state[:3].copy()))
+        return poses
 
     def predict(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
         """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,

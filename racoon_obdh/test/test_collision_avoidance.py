@@ -47,6 +47,17 @@ def test_control_points_of_a_link_above_a_face() -> None:
     assert two.point[0] == pytest.approx((0.06 * -0.2 + 0.05 * 0.2) / 0.11, abs=1e-6)
 
 
+def test_a_link_inside_an_obstacle_escapes_outwards() -> None:
+    """Overlapping (signed distance < 0), coal's nearest points cross over: the normal must still point out of
+    the obstacle, or a damper along it pushes the link deeper (contact physics makes overlaps real)."""
+    obstacle = box((0.0, 0.0, 0.0), (1.0, 1.0, 0.2))  # top face at z = 0.1
+    for height, outside in ((0.13, True), (0.105, False)):  # 2 cm above the face; 0.5 cm into it (radius 1 cm)
+        link = ca.Capsule(np.array([-0.2, 0.0, height]), np.array([0.2, 0.0, height]), 0.01)
+        point = ca.control_point([link], obstacle, False, 0.1)
+        assert (point.distance > 0) is outside
+        assert np.allclose(point.normal, [0.0, 0.0, 1.0]), (height, point.normal)
+
+
 def test_the_mpd_point_is_the_end_farthest_from_the_obstacle() -> None:
     # A link leaving the top face over its edge (x = 0.5) while sinking: the end beyond the edge is
     # lower along the face's normal but farther from the box, so it is Table 4.1's maximum.

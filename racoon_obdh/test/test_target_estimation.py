@@ -61,3 +61,16 @@ def test_prediction_over_the_horizon_follows_the_true_motion(run) -> None:
         future = body.step(future, 0.01)
     assert np.linalg.norm(predicted.translation - future.position) < 0.005
     assert np.degrees(np.linalg.norm(pin.log3(predicted.rotation.T @ future.rotation))) < 0.5
+
+
+def test_a_predicted_path_is_the_predictions_at_its_times_in_one_pass(run) -> None:
+    """predict_path is predict at each time, the model stepped once along them (the abort's retreat check);
+    with 50-ms steps over 4 s it stays within 0.1 mm and 0.01° of the 10-ms prediction."""
+    _, _, estimator, _, _, _ = run
+    times = 60.0 + np.linspace(0.4, 4.0, 10)
+    exact = [estimator.predict(t)[0] for t in times]
+    for fine, pose in zip(estimator.predict_path(times), exact, strict=True):
+        assert np.allclose(fine.homogeneous, pose.homogeneous, atol=1e-12)
+    for coarse, pose in zip(estimator.predict_path(times, 0.05), exact, strict=True):
+        assert np.linalg.norm(coarse.translation - pose.translation) < 1e-4
+        assert np.degrees(np.linalg.norm(pin.log3(coarse.rotation.T @ pose.rotation))) < 0.01

@@ -172,3 +172,13 @@ def test_sns_keeping_escape_keeps_bounds_direction_and_the_escape_at_the_tasks_s
 def test_sns_keeping_escape_refuses_bounds_without_zero() -> None:
     with pytest.raises(ValueError, match="lower ≤ 0 ≤ upper"):
         tp.saturate_keeping_escape(np.eye(2), np.ones((1, 2)), np.ones(2), np.array([0.1, -1.0]), np.ones(2))
+
+
+def test_sns_near_a_singularity_of_the_whole_arm_still_saturates_instead_of_stopping() -> None:
+    """The σ_uf floor on the free joints applies once a joint is held: an arm whose own σ_min is below it,
+    a rate over one joint's bound, still gets the share the free joints can give (not zero)."""
+    jacobian = np.array([[1.0, 0.0, 0.0], [0.0, 0.01, 0.01]])  # σ_min ≈ 0.014 < σ_uf = 0.02
+    rate = np.array([2.0, 0.0, 0.0])  # joint 1 over its bound of 1
+    lower, upper = -np.ones(3), np.ones(3)
+    result = tp.saturate_in_null_space(jacobian, rate, lower, upper, min_singular_value=0.02)
+    assert result.scale == pytest.approx(0.5) and np.allclose(jacobian @ result.joint_rate, 0.5 * jacobian @ rate)

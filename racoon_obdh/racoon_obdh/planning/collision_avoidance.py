@@ -194,8 +194,10 @@ def control_point_from_nearest(
     gap = on_link - on_obstacle
     norm = float(np.linalg.norm(gap))
     if norm > 1e-12:
-        normal = gap / norm
-    else:  # touching or penetrating: escape from the obstacle's centre
+        # coal's nearest points cross over once the shapes overlap (signed distance < 0): p1 − p2 then points
+        # into the obstacle, and a damper along it would push the link deeper.
+        normal = gap / norm if distance >= 0.0 else -gap / norm
+    else:  # touching: escape from the obstacle's centre
         normal = on_link - np.array(obstacle.placement.getTranslation())
         normal /= max(float(np.linalg.norm(normal)), 1e-12)
     # The nearest point on the link's axis (coal's point is on the capsule's surface).

@@ -235,8 +235,9 @@ def saturate_in_null_space(
     near-null direction, the share collapses and the linearisation no longer holds: a 30-mm stroke
     swung joint 1 through 1.1 rad and went 38 mm sideways. Free joints whose smallest singular value is
     below ``min_singular_value`` (the servicer IK passes STR's unsafe σ_uf, eq. 4.11) therefore no
-    longer span the task: the share found before holding that joint stands, and the task slows to a
-    stop at the limit instead.
+    longer span the task once a joint is held: the share found before holding that joint stands, and
+    the task slows to a stop at the limit instead. (The whole arm near a singularity is not refused:
+    that is STR's and the dampers' to handle.)
     """
     rate = np.asarray(joint_rate, dtype=float)
     if np.any(lower > 0.0) or np.any(upper < 0.0):
@@ -262,7 +263,10 @@ def _saturate(jacobian: np.ndarray, task: np.ndarray, preferred: np.ndarray, low
     while free.any():
         columns = jacobian[:, free]
         u, s, vt = np.linalg.svd(columns, full_matrices=False)
-        if s.shape[0] < m or s[-1] <= max(1e-9 * s[0], min_singular_value):
+        # Once a joint is held, free joints near a singularity count as not spanning the task; the whole arm
+        # near one is STR's and the dampers' to handle, so the first pass keeps the plain rank test.
+        floor = 1e-9 * s[0] if free.all() else max(1e-9 * s[0], min_singular_value)
+        if s.shape[0] < m or s[-1] <= floor:
             break  # the free joints no longer span the task (or only near a singularity)
         inverse = pseudo_inverse_from_svd(u, s, vt)
         near = preferred[free]
