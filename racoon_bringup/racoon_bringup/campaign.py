@@ -29,6 +29,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import subprocess
 import sys
 import time
@@ -333,8 +334,8 @@ def summarise_runs(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def short_reason(run: dict[str, Any]) -> str:
     """A reason with its numbers taken out, so that runs that failed alike count together."""
     text = run["decline_reason"] or run["abort_reason"] or run["reason"]
-    words = [w for w in str(text).replace(":", " :").split() if not any(ch.isdigit() for ch in w)]
-    return " ".join(words).replace(" :", ":")[:90] or "?"
+    # Standalone numbers become "N"; names with digits in them (link_7) stay.
+    return re.sub(r"(?<![\w.])-?\d+(\.\d+)?(?![\w.])", "N", str(text))[:110] or "?"
 
 
 # --- what it writes ------------------------------------------------------------------------------------------------
