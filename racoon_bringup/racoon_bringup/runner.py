@@ -25,7 +25,7 @@ import math
 import secrets
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -46,6 +46,9 @@ from racoon_relay.link import Link, LinkConfig
 # set_parameter with one argument), plus its source and key id; a MissionStatus with its reason.
 TELECOMMAND_BYTES = 128
 STATUS_BYTES = 256
+# The obdh node's telecommand checks (its own parameters, not OnboardConfig's) → TelecommandVerifier's fields.
+VERIFIER_PARAMETERS = {"telecommand_max_age_s": "max_age_s", "telecommand_max_future_s": "max_future_s",
+                       "replay_window": "replay_window"}  # fmt: skip
 # A start sent at t executes on board in the first period after t + 0.27 s (the default link's delay) + 16 ms
 # (its bytes at 64 kbit/s): 0.29 s later on the 10-ms grid.
 START_TO_APPROACH_S = 0.29
@@ -62,6 +65,7 @@ class RunnerConfig:
     dynamics: DynamicsConfig
     onboard: OnboardConfig
     link: LinkConfig
+    verifier: dict[str, float | int] = field(default_factory=dict)  # the obdh node's telecommand checks
 
     @classmethod
     def from_scenario(cls, scenario: scenarios.Scenario) -> RunnerConfig:
@@ -74,7 +78,9 @@ class RunnerConfig:
         relay = {**scenarios.flatten(scenarios.node_defaults("relay")), **scenario.node_parameters("relay")}
         outages = parse_windows(str(relay.get("outages", "")), "outages")
         link = from_parameters(LinkConfig(outages=outages), values("relay", set(scalar_fields(LinkConfig))), "relay")
-        return cls(dynamics, onboard, link)
+        node = values("obdh", set(VERIFIER_PARAMETERS))  # its parameter names → TelecommandVerifier's fields
+        verifier = {field_name: node[name] for name, field_name in VERIFIER_PARAMETERS.items() if name in node}
+        return cls(dynamics, onboard, link, verifier)
 
 
 @dataclass
@@ -134,7 +140,7 @@ class MissionRunner:
         self.loop = ClosedLoop(self.core, self._on_board, self._record_period)
         self.link = Link(self.config.link)
         self.key = secrets.token_bytes(32)  # per run: nothing outside this process signs for it
-        self.verifier = TelecommandVerifier(self.key)
+        self.verifier = TelecommandVerifier(self.key, **self.config.verifier)
         self.ground = Ground(scenarios.Playback(list(scenario.script), []))
         self.record = RunRecord()
         self.transitions_sent = 0

@@ -75,3 +75,11 @@ def test_what_the_runner_cannot_fly_is_refused_with_the_reason() -> None:
     for start in (-1.0, math.nan, math.inf):
         with pytest.raises(RunnerError, match="start_s must be a finite time ≥ 0 or None"):
             MissionRunner(load("capture"), start)
+
+
+def test_telecommands_are_verified_with_the_obdh_nodes_own_checks() -> None:
+    """A maximum age below the link's delay (0.27 s): the start arrives expired and is refused, as on board."""
+    result = MissionRunner(load("capture", ("obdh.telecommand_max_age_s=0.1",)), 0.0).run()
+    assert not result.success and result.summary["final_state"] == "station_keeping"
+    assert result.failure is not None and result.failure.startswith("a script telecommand failed: 'start': time tag")
+    assert result.failure.endswith("s old (> 0.1 s)"), result.failure
