@@ -65,9 +65,13 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert not [name for name, pid in pids.items() if alive(pid)]
     # The in-process mission runner flies the same scenario to the same outcome (issue 18): its start sent so
     # that it executes on board in the lab's period (the lab's start waits for discovery), the capture within 0.1 s.
+    # The lab's relay stamps a frame up to one period ahead (it extrapolates /clock), so a start sent at t = 0
+    # can execute at 0.28 s, one period before the runner's link model allows (START_TO_APPROACH_S = 0.29 s).
     approach = summary["phases"][1]["start"]
-    flown = MissionRunner(load("capture", ("target.omega_deg_s=[0.5,2.0,1.0]",)), approach - START_TO_APPROACH_S).run()
-    assert flown.summary["phases"][1]["start"] == pytest.approx(approach, abs=1e-6), flown.summary["phases"][:2]
+    start = max(0.0, approach - START_TO_APPROACH_S)
+    flown = MissionRunner(load("capture", ("target.omega_deg_s=[0.5,2.0,1.0]",)), start).run()
+    period = 0.01
+    assert abs(flown.summary["phases"][1]["start"] - approach) <= period + 1e-9, flown.summary["phases"][:2]
     assert flown.success and flown.summary["final_state"] == summary["final_state"], flown.failure
     assert flown.summary["capture"]["time_s"] == pytest.approx(summary["capture"]["time_s"], abs=0.1)
 
