@@ -21,7 +21,8 @@ from racoon_testing import ManagedProcess, ProcessGroup, executable, ros_environ
 pytestmark = pytest.mark.system
 
 SUMMARY_KEYS = ("success", "scenario", "phases", "capture", "stabilisation", "min_distance_m", "min_sigma",
-                "max_torque_ratio", "nmpc_solve_ms", "link", "real_time_factor", "bag", "rrd")  # fmt: skip
+                "max_torque_ratio", "nmpc_solve_ms", "link", "real_time_factor", "bag", "rrd", "unplanned_contacts",
+                "decline_reason")  # fmt: skip
 
 
 def alive(pid: int) -> bool:
@@ -42,7 +43,8 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     summary = json.loads((run / "summary.json").read_text())
     assert all(key in summary for key in SUMMARY_KEYS), sorted(summary)
     assert summary["success"] and summary["final_state"] == "complete"
-    assert [p["name"] for p in summary["phases"]][:3] == ["station_keeping", "robotic_operations.approach",
+    assert [p["name"] for p in summary["phases"]][:4] == ["station_keeping", "robotic_operations.approach",
+                                                          "robotic_operations.tracking.wait",
                                                           "robotic_operations.tracking.align"]  # fmt: skip
     # Time was held until the lab was ready: the start is at t ≈ 0, or, when DDS lost the first copy
     # (racoon_mcc.verification; a CI run's), one timeout later per copy sent again.
@@ -120,16 +122,16 @@ def test_the_eclipse_scenario_holds_in_the_shadow_and_still_captures(processes: 
     hold = names.index("hold")
     assert names[hold - 1 : hold + 2] == ["robotic_operations.tracking.align", "hold",
                                           "robotic_operations.tracking.align"]  # fmt: skip
-    # The hold begins when the AMM is aligning and the target unlit — at the shadow's onset (4.6 s), or at the
+    # The hold begins when the AMM is aligning and the target unlit — at the shadow's onset (5.2 s), or at the
     # alignment's start if a late start telecommand (retransmitted) brought that into the shadow — and ends
     # within the dwell the lit target needs after the shadow (1 s) has passed.
-    onset = max(4.6, summary["phases"][hold - 1]["start"])
+    onset = max(5.2, summary["phases"][hold - 1]["start"])
     assert onset <= summary["phases"][hold]["start"] < onset + 0.1, (onset, summary["phases"][hold])
-    assert 5.6 <= summary["phases"][hold]["end"] < 5.8, summary["phases"][hold]
+    assert 6.2 <= summary["phases"][hold]["end"] < 6.4, summary["phases"][hold]
     # The camera saw nothing in the shadow: no relative-navigation fix was recorded inside it.
     fixes = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
              for _, _, m in read_messages(run / "bag", ["/space/sensors/target_relative_pose"])]  # fmt: skip
-    assert fixes and not [t for t in fixes if 4.6 <= t < 5.6]
+    assert fixes and not [t for t in fixes if 5.2 <= t < 6.2]
 
 
 @pytest.mark.parametrize(("scenario", "constraint"), [("unfold", None), ("ring", "collision"),

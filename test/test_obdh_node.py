@@ -72,7 +72,8 @@ START = {"on": "start", "command": "start"}
 def test_the_autonomous_mission_captures_and_stabilises_the_tumbling_target(processes, tmp_path) -> None:
     mission = run_mission(processes, tmp_path, [START], until="state:complete", linger=1.0)
     assert mission.states == [
-        "station_keeping", "robotic_operations.approach", "robotic_operations.tracking.align",
+        "station_keeping", "robotic_operations.approach", "robotic_operations.tracking.wait",
+        "robotic_operations.tracking.align",
         "robotic_operations.tracking.close_in", "robotic_operations.capture", "robotic_operations.stabilisation",
         "complete",
     ]  # fmt: skip
@@ -103,15 +104,16 @@ def test_the_autonomous_mission_captures_and_stabilises_the_tumbling_target(proc
 
 
 def test_an_eclipse_while_tracking_holds_the_mission_and_sunlight_resumes_it(processes, tmp_path) -> None:
-    # The sun sensor and the camera over DDS: align starts at 4 s; the Earth's shadow from 4.5 to 6.5 s.
+    # The sun sensor and the camera over DDS: the wait for a capture window starts at ~4.3 s; the Earth's shadow
+    # from 4.5 to 6.5 s.
     shadow = ("eclipses:=4.5:6.5",)
     mission = run_mission(processes, tmp_path, [START], "state:close_in", obdh_parameters=("reach_periods:=1000000",),
                           dynamics_parameters=shadow)  # fmt: skip
     hold = mission.status_entering("hold")
-    assert hold["previous"] == "robotic_operations.tracking.align"
+    assert hold["previous"] == "robotic_operations.tracking.wait"
     assert hold["reason"] == "target not lit: the servicer is in the Earth's shadow"
     resumed = next(e for e in mission.of("status") if e["previous"] == "hold")
-    assert resumed["sub_state"] == "tracking.align" and resumed["reason"].startswith("guards clear")
+    assert resumed["sub_state"] == "tracking.wait" and resumed["reason"].startswith("guards clear")
     assert 4.5 <= hold["sim_time"] < 4.6 and 6.5 <= resumed["sim_time"] < 6.7, (hold, resumed)
     assert mission.states[-1] == "robotic_operations.tracking.close_in"  # the mission went on
 

@@ -76,7 +76,7 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
     assert topics["/space/servicer/state"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
     # The official decoder reads it back; the mission's transitions are all there, in order.
     phases = [m.sub_state or m.phase for t, _, m in read_messages(bag, ["/space/obdh/mission_status"])]
-    assert phases[:3] == ["station_keeping", "approach", "tracking.align"], phases
+    assert phases[:4] == ["station_keeping", "approach", "tracking.wait", "tracking.align"], phases
     telemetry = [m.frame_counter for _, _, m in read_messages(bag, ["/ground/mcc/telemetry"])]
     assert len(telemetry) > 20 and telemetry == sorted(set(telemetry))  # in order, none twice
     # And rerun converts it (docs/architecture.md §8: rerun's own MCAP importer).

@@ -15,6 +15,10 @@ obdh:
     retreat_duration: 4.0           # [s] abort: back to the stowed pose
     contact_stop_s: 0.5             # [s] an unplanned contact: the arm held where it felt it, then the retreat
     retreat_clearance_m: 0.03       # [m] a retreat is flown only if its path keeps this far from the predicted target
+    capture_wait_s: 60.0            # [s] waiting at the unfolded pose: no capture window rehearsed this long, decline
+    rehearsal_steps_per_period: 5   # steps of a capture's rehearsal (~0.7 ms each) a period, the arm held
+    rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later
+    wait_lookahead_s: 8.0           # [s] waiting, the arm is checked against the target predicted this far ahead
     capture_position_m: 0.005       # close the gripper within 5 mm …
     capture_angle_deg: 1.0          # … 1° …
     capture_speed_mps: 0.005        # … and 5 mm/s of the capture point

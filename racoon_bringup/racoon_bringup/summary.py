@@ -187,6 +187,8 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         # Every contact is unplanned: the grasp's own pairs are not monitored once the target is held.
         "unplanned_contacts": run.contacts,
         "deepest_contact_m": run.deepest_contact,
+        # The AMM declined the capture (no capture window rehearsed in its bounded wait): why; None if it did not.
+        "decline_reason": next((p.reason for p in run.phases if p.event == "not_capturable"), None),
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips

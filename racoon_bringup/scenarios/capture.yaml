@@ -12,7 +12,7 @@ dashboard: true
 target:                   # docs/architecture.md §6 default tumble; --set target.omega_deg_s=[1.5,-1.0,2.5]
   omega_deg_s: [0.5, 2.0, 1.0]
 script:
-  - {when: start, command: start}   # as soon as the lab is ready: the fixture is in reach for ~3 s
+  - {when: start, command: start}   # as soon as the lab is ready; the OBDH waits for a capture window itself
 until: state:complete
 success:
   final_state: complete

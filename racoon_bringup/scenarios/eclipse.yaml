@@ -12,7 +12,7 @@ max_sim_s: 60
 record: true
 dashboard: true
 dynamics:
-  eclipses: "4.6:5.6"       # simulated seconds; align starts at ~4.3 s
+  eclipses: "5.2:6.2"       # simulated seconds; align starts at ~4.9 s (the wait for a window from ~4.3 s)
 script:
   - {when: start, command: start}
 until: state:complete

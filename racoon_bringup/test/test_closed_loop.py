@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +15,7 @@ from racoon_bringup.runner import START_TO_APPROACH_S, MissionRunner, RunnerConf
 from racoon_bringup.scenario import load
 from racoon_obdh import amm
 from racoon_obdh.onboard import OnboardConfig
+from racoon_obdh.planning.capture_planning import Rehearsal
 from racoon_obdh.teleop import TeleopTwist
 
 
@@ -40,7 +42,7 @@ def mission() -> MissionRunner:
 
 def test_the_mission_runs_approach_align_close_in_capture_stabilisation_complete(mission: MissionRunner) -> None:
     states = [t.target for t in mission.computer.mission.history]
-    assert states == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE, amm.STABILISATION, amm.COMPLETE]
+    assert states == [amm.APPROACH, amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE, amm.STABILISATION, amm.COMPLETE]
     assert all(t.reason for t in mission.computer.mission.history)
     assert mission.simulator.attached and mission.core.last_grasp.captured
 
@@ -107,7 +109,7 @@ def test_a_manual_stroke_with_a_joint_at_its_limit_goes_where_the_operator_pushe
     scenario = load("capture")
     configured = RunnerConfig.from_scenario(scenario)
     run = MissionRunner(scenario, 0.0, dataclasses.replace(configured, onboard=OnboardConfig(unfolded_pose=pose)))
-    run.run_until(run.in_state(amm.ALIGN), 10.0)
+    run.run_until(run.in_state(amm.WAIT), 10.0)  # no capture from there (joint 6 at its limit): the operator's
     computer = run.computer
     assert computer.telecommand("set_mode", {"mode": "manual"}, run.time).accepted
     start = run.simulator.tool_pose().copy()
@@ -135,13 +137,17 @@ def test_manual_mode_keeps_the_anti_collision_constraints(tracking: MissionRunne
 
 
 def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() -> None:
-    # Started 3 s late, the default tumble carries the fixture towards joint 1's limit during close-in.
+    """The guard behind the capture planner, for a prediction that proves wrong: started 3 s late, the default
+    tumble carries the fixture towards a joint's limit while the arm tracks it. The planner would not go (its
+    rehearsal runs joint 1 into the limit as well): the window is forced open here."""
     run = capture_run(start_s=3.04 - START_TO_APPROACH_S)
+    run.run_until(run.in_state(amm.WAIT), 10.0)
+    run.computer.window = Rehearsal(True, "forced open by the test", run.time)
     run.run_until(run.in_state(amm.ABORTING), 25.0)
     computer = run.computer
     last = computer.mission.history[-1]
-    assert last.event == "out_of_reach" and last.source == amm.CLOSE_IN
-    assert "capture point out of reach: joint 1 within" in last.reason
+    assert last.event == "out_of_reach" and last.source in (amm.ALIGN, amm.CLOSE_IN)
+    assert re.match(r"capture point out of reach: joint \d within [\d.]+ deg of its limit", last.reason), last.reason
     # First straight back from the fixture, by the whole back-off distance (speed × duration: 0.2 m) even with
     # joint 1 near its limit, then the retreat to the stowed pose, then safe hold.
     start = run.simulator.tool_pose().copy()
@@ -151,6 +157,43 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
     assert backed >= computer.config.backoff_speed_mps * computer.config.backoff_duration, backed
     run.run_until(run.in_state(amm.SAFE_HOLD), 15.0)
     assert run.record.min_distance > 0.02
+
+
+def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
+    """The default tumble with the start 6 s late: from the unfolded pose the fixture is out of the arm's reach
+    (the rehearsals run a joint into its limit or near a singularity) until the tumble brings it back; the
+    OBDH waits there, then captures."""
+    result = capture_run(start_s=6.0).run()
+    summary = result.summary
+    assert result.success, result.checks
+    wait = next(p for p in summary["phases"] if p["name"] == amm.WAIT)
+    assert wait["end"] - wait["start"] > 3.0  # not the first rehearsal's: a window that came
+    align = next(p for p in summary["phases"] if p["name"] == amm.ALIGN)
+    assert align["reason"].startswith("capture window rehearsed: aligned in ")
+
+
+def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_reason() -> None:
+    """The same with a 3-s wait: the window does not come in time. The AMM declines, retreats and holds."""
+    result = capture_run("obdh.capture_wait_s=3.0", start_s=6.0).run()
+    summary = result.summary
+    assert summary["final_state"] == amm.SAFE_HOLD
+    reason = summary["decline_reason"]
+    assert reason.startswith("not capturable from here: no capture window in 3 s of waiting; the last rehearsal: ")
+    assert " s into the " in reason  # where the rehearsal broke a limit
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
+
+
+def test_a_tumble_that_would_sweep_a_panel_into_the_waiting_arm_is_declined_without_contact() -> None:
+    """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s: the gripper sat 12 mm inside the bus, the retreat drove
+    links 1–2 22 mm into a panel. Now the left panel is predicted to pass the waiting arm closer than 30 mm
+    within 8 s: the OBDH declines while the retreat still clears it. Nothing touches, nothing within d_uf."""
+    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]").run()
+    summary = result.summary
+    assert summary["final_state"] == amm.SAFE_HOLD
+    assert summary["decline_reason"].startswith("not capturable from here: the target's panel left would pass ")
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
 
 
 def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
@@ -165,15 +208,16 @@ def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
 
 
 def test_an_eclipse_while_tracking_holds_with_the_reason_and_sunlight_resumes() -> None:
-    # Align starts at 4 s (the unfolding's end); the Earth's shadow from 4.5 to 6.5 s.
+    # The wait for a capture window starts at 4.3 s (the unfolding's end); the Earth's shadow from 4.5 to 6.5 s.
     run = capture_run("dynamics.eclipses='4.5:6.5'")
     run.run_until(run.in_state(amm.HOLD), 6.0)
     hold = run.computer.mission.history[-1]
-    assert hold.source == amm.ALIGN and hold.reason == "target not lit: the servicer is in the Earth's shadow"
+    assert hold.source == amm.WAIT and hold.reason == "target not lit: the servicer is in the Earth's shadow"
     assert 4.5 <= hold.time < 4.6  # the first dark period, not the track timeout 2 s later
-    run.run_until(lambda: run.computer.mission.state in (amm.ALIGN, amm.CLOSE_IN), 3.0)
+    run.run_until(lambda: run.computer.mission.state != amm.HOLD, 3.0)
     resumed = run.computer.mission.history[-1]
-    assert resumed.event == "guards_clear" and 6.5 <= resumed.time < 6.7
+    assert resumed.event == "guards_clear" and resumed.target == amm.WAIT and 6.5 <= resumed.time < 6.7
+    run.run_until(run.in_state(amm.ALIGN), 2.0)  # a window rehearsed from there: the capture goes on
 
 
 def test_the_sun_behind_the_target_is_a_lighting_problem_only_while_tracking(tracking: MissionRunner) -> None:

@@ -19,7 +19,8 @@ def test_the_default_capture_is_flown_and_judged_by_the_scenarios_own_checks(def
     summary = default_capture.summary
     assert default_capture.success and default_capture.failure is None
     assert [p["name"] for p in summary["phases"]] == [
-        "station_keeping", "robotic_operations.approach", "robotic_operations.tracking.align",
+        "station_keeping", "robotic_operations.approach", "robotic_operations.tracking.wait",
+        "robotic_operations.tracking.align",
         "robotic_operations.tracking.close_in", "robotic_operations.capture", "robotic_operations.stabilisation",
         "complete",
     ]  # fmt: skip

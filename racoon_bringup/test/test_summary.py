@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from racoon_bringup.summary import NUMERICAL_TOLERANCE, Phase, evaluate, manoeuvres
+import numpy as np
+
+from racoon_bringup.summary import NUMERICAL_TOLERANCE, Phase, RunRecord, evaluate, manoeuvres, summarise
 
 PHASES = [
     Phase("station_keeping", 0.0, 0.3, "OBDH started"),
@@ -54,3 +56,14 @@ def test_a_bound_is_the_requirement_to_the_stated_numerical_tolerance_only() -> 
 def test_no_unplanned_contact_is_a_requirement() -> None:
     assert evaluate({"unplanned_contacts": 0}, {"max_unplanned_contacts": 0})[0]["ok"]
     assert not evaluate({"unplanned_contacts": 1}, {"max_unplanned_contacts": 0})[0]["ok"]
+
+
+def test_a_declined_capture_gives_its_reason_and_no_other_run_does() -> None:
+    reason = "not capturable from here: no capture window in 60 s of waiting; the last rehearsal: …; retreat"
+    phases = [Phase("station_keeping", 0.0, 0.3, "OBDH started"),
+              Phase("robotic_operations.tracking.wait", 4.3, 64.3, "unfolded", "unfolded"),
+              Phase("aborting", 64.3, 68.3, reason, "not_capturable"),
+              Phase("safe_hold", 68.3, None, "retreated", "retreated")]  # fmt: skip
+    assert summarise(RunRecord(phases=phases), "capture", np.ones(7), 1.0)["decline_reason"] == reason
+    aborted = [*phases[:2], Phase("aborting", 10.0, 14.0, "telecommand abort; retreat", "abort"), phases[3]]
+    assert summarise(RunRecord(phases=aborted), "capture", np.ones(7), 1.0)["decline_reason"] is None

@@ -1,6 +1,6 @@
 """Autonomous mission management: the AMM's hierarchical state machine (thesis §2.3.2, Fig. 2.7/2.8).
 
-    station_keeping → robotic_operations { approach → tracking { align → close_in } → capture
+    station_keeping → robotic_operations { approach → tracking { wait → align → close_in } → capture
                                            → stabilisation } → complete
     station_keeping → robotic_operations.manoeuvre → station_keeping
 
@@ -16,6 +16,11 @@ when the guard clears; a failed grasp goes back to close-in up to ``max_grasp_re
 to safe hold. Manual mode hands the tool twist to the operator: the autonomous progress events no
 longer move the tracking sub-states; the operator's ``teleop`` twists move the tool and ``grasp``
 closes the gripper.
+
+Tracking begins by waiting at the unfolded pose (``tracking.wait``) while the OBDH rehearses the capture
+from there on the predicted fixture path (racoon_obdh.planning.capture_planning): ``window`` when it
+holds, go; ``not_capturable`` when none came within the bounded wait: decline — retreat, then safe hold,
+with the reason.
 
 Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
 whole machine is one table of transitions, which is at once what ``fire`` executes, what decides
@@ -33,6 +38,7 @@ from dataclasses import dataclass, field
 
 OPERATIONS = "robotic_operations"
 APPROACH = f"{OPERATIONS}.approach"
+WAIT = f"{OPERATIONS}.tracking.wait"  # at the unfolded pose, for a capture window (planning.capture_planning)
 ALIGN = f"{OPERATIONS}.tracking.align"
 CLOSE_IN = f"{OPERATIONS}.tracking.close_in"
 CAPTURE = f"{OPERATIONS}.capture"
@@ -46,7 +52,7 @@ ABORTING = "aborting"
 SAFE_HOLD = "safe_hold"
 COMPLETE = "complete"
 
-STATES = (STATION_KEEPING, APPROACH, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, MANOEUVRE, PAUSED, HOLD, ABORTING,
+STATES = (STATION_KEEPING, APPROACH, WAIT, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, MANOEUVRE, PAUSED, HOLD, ABORTING,
           SAFE_HOLD, COMPLETE)  # fmt: skip
 
 
@@ -82,7 +88,9 @@ RULES: tuple[Rule, ...] = (
     Rule(STATION_KEEPING, "start", APPROACH, telecommand=True),
     Rule(SAFE_HOLD, "start", APPROACH, telecommand=True),
     Rule(STATION_KEEPING, "started_mid_run", SAFE_HOLD),  # a restarted OBDH never resumes what it forgot
-    Rule(APPROACH, "unfolded", ALIGN),
+    Rule(APPROACH, "unfolded", WAIT),
+    Rule(WAIT, "window", ALIGN, mode=Mode.AUTONOMOUS),  # the capture rehearsed from here holds: go
+    Rule(WAIT, "not_capturable", ABORTING, mode=Mode.AUTONOMOUS),  # no window in the bounded wait: decline
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),

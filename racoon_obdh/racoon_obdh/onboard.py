@@ -16,7 +16,11 @@ What each AMM state does (racoon_obdh.amm):
   (paused "in place"); with the target held, the compound hold of stabilisation instead;
 - approach — the thesis's unfolding, a quintic in joint space (eq. 5.55), re-planned from where
   the arm is whenever the state is (re-)entered;
-- tracking — the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
+- tracking — first wait at the unfolded pose, the arm held, while the capture planner rehearses the
+  whole capture from there on the predicted fixture path (racoon_obdh.planning.capture_planning,
+  ``rehearsal_steps_per_period`` steps a period); go at the instant it rehearsed once it holds, or
+  decline after ``capture_wait_s`` without one (the AMM's ``not_capturable``: retreat, safe hold). Then
+  the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
   estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
   collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
   the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays, and the
@@ -63,7 +67,8 @@ from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
-from racoon_obdh.planning.collision_avoidance import Obstacle, distance_pair
+from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits
+from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
@@ -73,7 +78,8 @@ from racoon_obdh.teleop import TeleopTwist, parse_teleop
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), docs/architecture.md §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
-TRACKING = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
+TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
+AT_THE_FIXTURE = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)  # an abort from these backs the tool off first
 INTERRUPTIONS = (amm.PAUSED, amm.HOLD)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
 
@@ -161,6 +167,10 @@ class OnboardConfig:
     retreat_check_samples: int = 11  # … checked at this many instants along it (its start not judged)
     retreat_tries: int = 5  # blocked this often (a back-away leg each time): safe hold where the arm is
     retreat_checks_per_period: int = 4  # instants of the retreat checked a period (~0.3 ms each), the arm held
+    capture_wait_s: float = 60.0  # no capture window rehearsed within this of the wait: decline (not capturable)
+    rehearsal_steps_per_period: int = 5  # steps of a capture's rehearsal a period (~0.7 ms each), the arm held
+    rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
+    wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -177,7 +187,7 @@ class OnboardConfig:
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
-        for name in ("retreat_tries", "retreat_checks_per_period"):
+        for name in ("retreat_tries", "retreat_checks_per_period", "rehearsal_steps_per_period"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"parameter {name} must be an integer ≥ 1, got {getattr(self, name)!r}")
         if not (isinstance(self.retreat_check_samples, int) and self.retreat_check_samples >= 2):
@@ -282,6 +292,10 @@ class OnboardComputer:
         self.retreat_goal = "stowed"  # the pose the retreat flies to: the stowed one, else the unfolded one
         self.retreat_tries = 0  # blocked retreats of this abort
         self.retreat_searching: Generator[None, None, RetreatChoice] | None = None  # the check under way
+        self.rehearsing: Generator[None, None, Rehearsal] | None = None  # waiting: the capture being rehearsed
+        self.window: Rehearsal | None = None  # … one that held: go at its start
+        self.last_rehearsal: Rehearsal | None = None  # … the latest that did not (the decline says why)
+        self.waiting_since = 0.0
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -295,7 +309,8 @@ class OnboardComputer:
             Obstacle(f"target_{o.name}", o.shape, coal.Transform3s(np.eye(3), np.zeros(3))) for o in target.obstacles
         ]
         self.ik.set_obstacles(target_obstacles)
-        self.path_guard = ServicerIK(self.planner_kinematics, target_obstacles)  # a retreat's path, checked ahead
+        # Captures rehearsed while waiting, a retreat's path and the waiting arm checked ahead, on its own kinematics.
+        self.capture_planner = CapturePlanner(servicer, target.obstacles, c.capture_gains)
         self.data = servicer.model.createData()
         self.target_model = target
         self.compound: pin.Model | None = None  # servicer + held target, built at the grasp
@@ -409,6 +424,8 @@ class OnboardComputer:
             self._plan_some(time)
         elif state == amm.MANOEUVRE and self.manoeuvre is not None:
             command = self._fly_manoeuvre(time, q, v, report)
+        elif state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS:
+            command = self._wait_for_window(time, q, v, readings, report)
         elif state in TRACKING and self.estimator.initialised:
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
@@ -462,7 +479,7 @@ class OnboardComputer:
         elif state == amm.ABORTING:
             cause = self.mission.history[-1] if self.mission.history else None
             contact = cause is not None and cause.event == "unplanned_contact"
-            near_the_target = cause is not None and cause.source in TRACKING
+            near_the_target = cause is not None and cause.source in AT_THE_FIXTURE
             self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
             moving_from = max(time, self.contact_stop_until)
             self.backoff_until = moving_from + 2.0 * c.backoff_duration if near_the_target else -math.inf
@@ -471,6 +488,8 @@ class OnboardComputer:
             self.retreat_goal, self.retreat_tries, self.retreat_searching = "stowed", 0, None
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
+        elif state == amm.WAIT:  # (again, after a hold or a pause: the wait starts over, from where the arm is)
+            self.rehearsing, self.window, self.last_rehearsal, self.waiting_since = None, None, None, time
         elif state == amm.MANOEUVRE:
             resumed = bool(self.mission.history) and self.mission.history[-1].source in INTERRUPTIONS
             self.manoeuvre_start = time - (self.manoeuvre_elapsed if resumed else 0.0)
@@ -517,8 +536,7 @@ class OnboardComputer:
                     dampers.append(damper)
         return dampers
 
-    def gripper_clearances(self, target: pin.SE3, kinematics: ServicerKinematics | None = None
-                           ) -> list[tuple[float, np.ndarray, np.ndarray]]:  # fmt: skip
+    def gripper_clearances(self, target: pin.SE3) -> list[tuple[float, np.ndarray, np.ndarray]]:
         """The gripper against each of the estimated target's bus and panels (the fixture is no obstacle):
         (distance, the nearest point on the gripper, the unit normal away from the shape).
 
@@ -527,18 +545,9 @@ class OnboardComputer:
         gripper rubbed along the bus for seconds in align (issue 18's campaigns); at the default grasp it is
         farther from the bus than the influence distance, so the capture itself is left alone."""
         gripper = self.gripper_geometry
-        placement = (kinematics or self.kinematics).data.oMi[gripper.parentJoint] * gripper.placement
-        where = coal.Transform3s(placement.rotation, placement.translation)
-        clearances = []
-        for shape in self.target_shapes:
-            world = target * shape.placement
-            obstacle = Obstacle(shape.name, shape.shape, coal.Transform3s(world.rotation, world.translation))
-            gap, on_gripper, on_target = distance_pair(gripper.geometry, where, obstacle)
-            away = on_gripper - on_target if gap >= 0.0 else on_target - on_gripper  # overlapping: they cross over
-            if float(np.linalg.norm(away)) < 1e-9:  # touching: away from the shape's centre
-                away = placement.translation - world.translation
-            clearances.append((gap, on_gripper, away / max(float(np.linalg.norm(away)), 1e-12)))
-        return clearances
+        placement = self.kinematics.data.oMi[gripper.parentJoint] * gripper.placement
+        return clearances(gripper.geometry, coal.Transform3s(placement.rotation, placement.translation),
+                          obstacles_at(self.target_shapes, target))  # fmt: skip
 
     def _unplanned_contact(self, time: float, q: np.ndarray, bodies: tuple[str, ...]) -> None:
         """A contact the grasp did not make is a fault (issue 18): stop where the arm is (the dampers, on each
@@ -581,11 +590,7 @@ class OnboardComputer:
             for when, target in zip(elapsed, poses, strict=False):
                 sample = q.copy()
                 sample[7:] = trajectory(when)[0]
-                self.planner_kinematics.update(sample)
-                self.path_guard.move_obstacles([target * shape.placement for shape in self.target_shapes])
-                gaps = [(p.distance, self.path_guard.link_names[p.link]) for p in self.path_guard.control_points()]
-                gaps += [(gap, "gripper") for gap, _, _ in self.gripper_clearances(target, self.planner_kinematics)]
-                gap, link = min(gaps)
+                gap, link, _ = self.capture_planner.clearance(sample, target)
                 closest = min(closest, (gap, float(when), link))
                 yield
             gap, when, link = closest
@@ -761,6 +766,70 @@ class OnboardComputer:
         elif state == amm.CAPTURE:
             gripper = self._grasp(time, readings)
         return Command(torque, gripper)
+
+    def _sweep_ahead(self, time: float, q: np.ndarray) -> str | None:
+        """Whether the tumbling target, where the estimator predicts it over the next ``wait_lookahead_s`` (every
+        half second), would come closer to the waiting arm than ``retreat_clearance_m``: its panels sweep a sphere
+        of ~2.5 m, the arm's reach is ~1 m. Then the arm must go now, while a retreat still clears it."""
+        c = self.config
+        times = time + np.arange(1, math.ceil(c.wait_lookahead_s / 0.5 - 1e-9) + 1) * 0.5
+        for when, target in zip(times, self.estimator.predict_path(times, 0.05), strict=True):
+            gap, link, part = self.capture_planner.clearance(q, target)
+            if gap < c.retreat_clearance_m:
+                return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
+                        f"{when - time:.1f} s (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
+        return None
+
+    def rehearsal_limits(self) -> RehearsalLimits:
+        """What a rehearsed capture must keep: the OBDH's own tolerances and reach margin, STR's σ_if, d_uf."""
+        c = self.config
+        return RehearsalLimits(
+            reach_margin_deg=c.reach_margin_deg, min_singular_value=self.ik.str_parameters.sigma_influence,
+            clearance_m=self.dampers.distance_unsafe, settle_s=c.settle_periods * c.sample_time,
+            aligned_position_m=c.aligned_position_m, aligned_angle_deg=c.aligned_angle_deg,
+            capture_position_m=c.capture_position_m, capture_angle_deg=c.capture_angle_deg,
+            capture_speed_mps=c.capture_speed_mps,
+        )  # fmt: skip
+
+    def _wait_for_window(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
+                         ) -> Command:  # fmt: skip
+        """Hold the arm and rehearse the capture from here, a few steps a period (``capture_planning``), each
+        rehearsal starting late enough to be done by then and ``rehearsal_interval_s`` after the one before; go at
+        the start of the first that holds, decline after ``capture_wait_s`` without one."""
+        c = self.config
+        command = self._hold(q, v, readings, report)
+        planner = self.capture_planner
+        lead = math.ceil(planner.limits.steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+        last = self.last_rehearsal
+        due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
+        if self.window is None and self.rehearsing is None and self.estimator.initialised and due:
+            threat = self._sweep_ahead(time, q)
+            if threat is not None:
+                self.mission.event("not_capturable", time, f"not capturable from here: {threat}")
+                return command
+            planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
+            estimator = self.estimator
+            self.rehearsing = planner.rehearse(q, time + lead, lambda times: estimator.predict_motion(times, 0.05),
+                                               estimator.capture_motion, estimator.fixture_sigma_m())  # fmt: skip
+        if self.rehearsing is not None:
+            try:
+                for _ in range(c.rehearsal_steps_per_period):
+                    next(self.rehearsing)
+            except StopIteration as done:
+                self.rehearsing = None
+                rehearsal: Rehearsal = done.value
+                if rehearsal.capturable:
+                    self.window = rehearsal
+                else:
+                    self.last_rehearsal = rehearsal
+        if self.window is not None and time >= self.window.start_s - 1e-9:
+            self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
+        elif self.window is None and time - self.waiting_since >= c.capture_wait_s - 1e-9:
+            last = self.last_rehearsal
+            why = last.reason if last is not None else "no target estimate to rehearse on"
+            self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
+                               f"{c.capture_wait_s:g} s of waiting; the last rehearsal: {why}")  # fmt: skip
+        return command
 
     def _grasp(self, time: float, readings: Readings) -> int:
         """Close the gripper, then ask the latch sensor; a miss opens it again (the AMM retries)."""

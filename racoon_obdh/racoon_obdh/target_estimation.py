@@ -17,11 +17,13 @@ the end-effector reference over the MPC horizon comes from it, not from ground t
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+from racoon_dynamics.spatial import cross
 
 
 class TargetEstimator:
@@ -49,7 +51,7 @@ class TargetEstimator:
     def _rate_derivative(self, omega: np.ndarray) -> np.ndarray:
         if self.inertia is None:
             return np.zeros(3)
-        return self.inertia_inv @ (-np.cross(omega, self.inertia @ omega))
+        return self.inertia_inv @ (-cross(omega, self.inertia @ omega))
 
     def _transition(self, x: np.ndarray, dt: float) -> np.ndarray:
         p, v, phi, omega = x[:3], x[3:6], x[6:9], x[9:]
@@ -107,33 +109,46 @@ class TargetEstimator:
         self.filter.update(z)
         self._fold()
 
-    def predict_path(self, times: Sequence[float], step: float = 0.01) -> list[pin.SE3]:
-        """The target's pose at each of the increasing ``times``, along the model in one pass (``predict``
-        starts again from the estimate for each); ``step``: the model's integration step [s]."""
-        state, now, poses = self.filter.x.copy(), self.time, []
+    def predict_motion(self, times: Sequence[float], step: float = 0.01) -> list[tuple[pin.SE3, np.ndarray]]:
+        """The target's pose and twist [v, ω] (world axes) at each of the increasing ``times``, along the model in
+        one pass from the last measurement's estimate (a time before it: the estimate itself); ``step``: the
+        model's integration step [s] (its own steps keep Euler's equations accurate)."""
+        state, now, motion = self.filter.x.copy(), self.time, []
         for time in times:
             while time - now > 1e-12:
                 dt = min(step, time - now)
                 state = self._transition(state, dt)
                 now += dt
-            poses.append(pin.SE3(self.reference_rotation @ pin.exp3(state[6:9]), state[:3].copy()))
-        return poses
+            rotation = self.reference_rotation @ pin.exp3(state[6:9])
+            motion.append((pin.SE3(rotation, state[:3].copy()), np.concatenate([state[3:6], rotation @ state[9:]])))
+        return motion
+
+    def predict_path(self, times: Sequence[float], step: float = 0.01) -> list[pin.SE3]:
+        """The target's pose at each of the increasing ``times`` (``predict_motion``'s poses)."""
+        return [pose for pose, _ in self.predict_motion(times, step)]
+
+    def capture_motion(self, target: pin.SE3, twist: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """The capture point's pose and twist [v, ω] (world axes) on the target at ``target`` moving with ``twist``."""
+        capture = target * self.capture_point
+        offset = capture.translation - target.translation
+        return capture, np.concatenate([twist[:3] + cross(twist[3:], offset), twist[3:]])
 
     def predict(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
         """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,
         extrapolated from the last measurement's estimate along the model (used over the MPC horizon)."""
-        state = self.filter.x.copy()
-        remaining = max(0.0, time - self.time)
-        while remaining > 1e-12:  # the model's own steps keep Euler's equations accurate
-            dt = min(0.01, remaining)
-            state = self._transition(state, dt)
-            remaining -= dt
-        rotation = self.reference_rotation @ pin.exp3(state[6:9])
-        target = pin.SE3(rotation, state[:3])
-        omega_world = rotation @ state[9:]
-        x = state
-        capture = target * self.capture_point
-        offset = capture.translation - target.translation
-        twist = np.concatenate([x[3:6], omega_world])
-        capture_twist = np.concatenate([x[3:6] + np.cross(omega_world, offset), omega_world])
-        return target, twist, capture, capture_twist
+        ((target, twist),) = self.predict_motion([time])
+        return (target, twist, *self.capture_motion(target, twist))
+
+    def fixture_sigma_m(self) -> Callable[[float], float]:
+        """One standard deviation of the predicted capture point's position at a time t, from the filter's
+        covariance now: the centre's position and velocity, and the attitude and rate on the fixture's lever arm
+        (the largest eigenvalue of each block; first order in t's distance from the last measurement)."""
+        covariance = self.filter.P
+
+        def sigma(block: int) -> float:
+            eigenvalues = np.linalg.eigvalsh(covariance[block : block + 3, block : block + 3])
+            return float(np.sqrt(max(float(eigenvalues.max()), 0.0)))
+
+        lever = float(np.linalg.norm(self.capture_point.translation))
+        at_fix, per_second, fixed_at = sigma(0) + lever * sigma(6), sigma(3) + lever * sigma(9), self.time
+        return lambda time: at_fix + per_second * max(0.0, time - fixed_at)

@@ -16,6 +16,7 @@ def through_to_close_in() -> MissionManager:
     manager = MissionManager()
     assert manager.command("start").accepted
     manager.event("unfolded", 4.0)
+    manager.event("window", 4.6)
     manager.event("aligned", 20.0)
     assert manager.state == amm.CLOSE_IN
     return manager
@@ -27,10 +28,28 @@ def test_the_nominal_mission_and_its_reasons() -> None:
     manager.event("grasp_succeeded", 30.5)
     manager.event("stabilised", 80.0)
     assert manager.state == amm.COMPLETE and manager.phase == "complete"
-    assert [t.target for t in manager.history] == [amm.APPROACH, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE,
+    assert [t.target for t in manager.history] == [amm.APPROACH, amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE,
                                                    amm.STABILISATION, amm.COMPLETE]  # fmt: skip
     assert all(t.reason for t in manager.history)
     assert manager.event("unfolded") is None  # no rule: ignored, no transition
+
+
+def test_waiting_for_a_capture_window_goes_or_declines_and_retreats() -> None:
+    manager = MissionManager()
+    manager.command("start")
+    manager.event("unfolded", 4.0)
+    assert manager.state == amm.WAIT
+    assert manager.event("aligned", 5.0) is None  # no progress before the window
+    declined = manager.event("not_capturable", 64.0, "not capturable from here: no capture window in 60 s")
+    assert declined is not None and declined.target == amm.ABORTING
+    assert declined.reason.startswith("not capturable from here") and declined.reason.endswith("retreat")
+    assert manager.event("retreated", 68.0).target == amm.SAFE_HOLD
+    manual = MissionManager()
+    manual.command("start")
+    manual.event("unfolded", 4.0)
+    manual.command("set_mode", {"mode": "manual"})
+    assert manual.event("window", 5.0) is None and manual.event("not_capturable", 6.0) is None  # the operator's
+    assert manual.command("grasp").accepted  # … who may close the gripper from the wait
 
 
 def test_a_transition_names_its_event_and_the_telecommand_arguments_that_fired_it() -> None:
@@ -54,7 +73,7 @@ def test_a_long_run_keeps_only_the_latest_transitions_and_counts_them_all() -> N
     for k in range(1000):
         manager.command("soft_stop", now=21.0 + k)
         manager.command("resume", now=21.5 + k)
-    assert manager.transition_count == 3 + 2000
+    assert manager.transition_count == 4 + 2000
     assert len(manager.history) == amm.HISTORY_KEPT
     assert manager.history[-1].target == amm.CLOSE_IN and manager.history[-1].time == 1020.5
 

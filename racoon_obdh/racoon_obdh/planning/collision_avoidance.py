@@ -26,9 +26,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import coal
 import numpy as np
+import pinocchio as pin
 
 from racoon_obdh.planning.task_priority import pseudo_inverse
 
@@ -141,6 +143,39 @@ def distance_to(shape_a: coal.CollisionGeometry, placement_a: coal.Transform3s, 
     """Only the distance (the nearest points are not copied out)."""
     result = coal.DistanceResult()
     return float(coal.distance(shape_a, placement_a, obstacle.shape, obstacle.placement, _REQUEST, result))
+
+
+class BodyShape(Protocol):
+    """A shape fixed on a moving body (racoon_dynamics.models.TargetObstacle): its placement in the body's frame."""
+
+    name: str
+    shape: coal.CollisionGeometry
+    placement: pin.SE3
+
+
+def obstacles_at(shapes: Sequence[BodyShape], body: pin.SE3) -> list[Obstacle]:
+    """The body's shapes as obstacles in the world, the body at ``body`` (the target where it is, or predicted)."""
+    obstacles = []
+    for shape in shapes:
+        world = body * shape.placement
+        obstacles.append(Obstacle(shape.name, shape.shape, coal.Transform3s(world.rotation, world.translation)))
+    return obstacles
+
+
+def clearances(shape: coal.CollisionGeometry, placement: coal.Transform3s, obstacles: Sequence[Obstacle]
+               ) -> list[tuple[float, np.ndarray, np.ndarray]]:  # fmt: skip
+    """``shape`` at ``placement`` against each obstacle: (coal's signed distance, the nearest point on the
+    shape, the unit normal away from the obstacle). Overlapping, coal's nearest points cross over, so the
+    normal is taken the other way; touching (no direction between them), away from the obstacle's centre."""
+    result = []
+    centre = np.asarray(placement.getTranslation())
+    for obstacle in obstacles:
+        gap, on_shape, on_obstacle = distance_pair(shape, placement, obstacle)
+        away = on_shape - on_obstacle if gap >= 0.0 else on_obstacle - on_shape
+        if float(np.linalg.norm(away)) < 1e-9:
+            away = centre - np.asarray(obstacle.placement.getTranslation())
+        result.append((gap, on_shape, away / max(float(np.linalg.norm(away)), 1e-12)))
+    return result
 
 
 NearestPair = tuple[float, np.ndarray, np.ndarray]  # coal's distance, the nearest point on the link, on the obstacle

@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_common.rotations import quaternion_of
+from racoon_dynamics.spatial import cross
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ def quaternion_error(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
         q_c = pin.Quaternion(-q_c.coeffs())
     eta_e, eps_e = q_e.w, q_e.vec()
     eta_c, eps_c = q_c.w, q_c.vec()
-    return eta_e * eps_c - eta_c * eps_e - np.cross(eps_c, eps_e)
+    return eta_e * eps_c - eta_c * eps_e - cross(eps_c, eps_e)
 
 
 @dataclass(frozen=True)
@@ -129,11 +130,11 @@ def capture_point_twist(
         goal = capture.translation - gains.standoff * approach
         # Feed forward the motion of the approach axis where the tool is on it (the axis turns).
         on_axis = ((tool.translation - capture.translation) @ approach) * approach
-        velocity += np.cross(capture_twist[3:], on_axis)
+        velocity += cross(capture_twist[3:], on_axis)
         error = capture.rotation.T @ (goal - tool.translation)  # in the capture frame
         error[axis] = 0.0  # translation along the approach axis is free in this subtask
         velocity += gains.position * (capture.rotation @ error)
-        turn = np.cross(tool.rotation[:, axis], approach)  # n_e × n_c: aligns the approach axes
+        turn = cross(tool.rotation[:, axis], approach)  # n_e × n_c: aligns the approach axes
         turn_local = capture.rotation.T @ turn
         turn_local[axis] = 0.0  # rotation about the approach axis is free
         rate += gains.orientation * (capture.rotation @ turn_local)

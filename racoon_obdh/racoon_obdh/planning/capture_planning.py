@@ -1,0 +1,243 @@
+"""Capture planning for any tumble: rehearse the whole capture on the predicted fixture path before flying it.
+
+The thesis's capture (§5.5.4) tracks the capture point from wherever the arm is: align (eq. 5.56),
+then close in (eq. 5.57). On a tumble the arm cannot follow, that chases the fixture into a joint limit, a
+singularity or the target. Here the OBDH waits at the unfolded pose (the AMM's ``tracking.wait``) and
+rehearses the capture first: kinematically, a rehearsal step every ``step_s``, through the same subtasks
+and the same IK the OBDH flies (racoon_obdh.planning.servicer_ik: STR on the generalized Jacobian,
+eq. 5.6 and 4.14, collision avoidance in its null space, eq. 4.32–4.37), against the fixture and the
+target's bus and panels where the target estimator predicts them (the torque-free Euler equations
+from its state). The joints follow the IK's rates within their velocity limits (the NMPC's
+constraints, eq. 5.37); the torque that takes is the reduced dynamics' τ = H* θ̈ + c* (eq. 5.7, 5.12).
+
+The rehearsal goes — the capture window is open — when, from the start through the grasp and
+``grasp_hold_s`` after it, every joint keeps ``reach_margin_deg`` from its limits (the margin whose loss
+makes the AMM abort: ``out_of_reach``), the tool's σ_min stays at least ``min_singular_value`` (STR's
+influence level σ_if, eq. 4.11: the thesis's planner would start bending the task there), every link
+and the gripper keep ``clearance_m`` plus three standard deviations of the predicted fixture position
+from the bus and panels (the fixture itself is no obstacle), following the fixture near it (closer
+than ``near_fixture_m`` in the close-in, and while the gripper closes) takes at most
+``torque_fraction`` of each joint's torque, and each subtask meets its tolerance within its time.
+Anything else is the reason it does not, with where and when.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from racoon_dynamics.models import ServicerModel
+from racoon_obdh.control.model import reduced_dynamics
+from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Obstacle, clearances, obstacles_at
+from racoon_obdh.planning.servicer_ik import ServicerIK
+from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
+from racoon_obdh.planning.trajectories import CaptureGains, capture_point_twist
+
+Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
+PredictMotion = Callable[[Sequence[float]], list[Motion]]  # the target's, at increasing times
+CaptureMotion = Callable[[pin.SE3, np.ndarray], Motion]  # the capture point's, from the target's
+
+
+@dataclass(frozen=True)
+class RehearsalLimits:
+    """What a capture must keep to be flown, and the subtasks' tolerances (the OBDH's own)."""
+
+    reach_margin_deg: float = 2.0
+    min_singular_value: float = 0.05
+    clearance_m: float = 0.02  # d_uf
+    align_within_s: float = 6.0
+    close_in_within_s: float = 8.0
+    grasp_hold_s: float = 0.5
+    settle_s: float = 0.2  # a condition must hold this long (the OBDH's settle_periods)
+    aligned_position_m: float = 0.005
+    aligned_angle_deg: float = 1.0
+    capture_position_m: float = 0.005
+    capture_angle_deg: float = 1.0
+    capture_speed_mps: float = 0.005
+    torque_fraction: float = 0.8  # of each joint's limit, near the fixture (the rest for the feedback)
+    near_fixture_m: float = 0.05  # closer than this in the close-in, the torque is checked
+    step_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"rehearsal limit {name} must be a finite number > 0, got {value!r}")
+        if self.torque_fraction > 1.0:
+            raise ValueError(f"rehearsal limit torque_fraction must be ≤ 1, got {self.torque_fraction!r}")
+
+    @property
+    def duration_s(self) -> float:
+        """The longest a rehearsal flies: both subtasks at their time limits, then the hold after the grasp."""
+        return self.align_within_s + self.close_in_within_s + self.grasp_hold_s
+
+    @property
+    def steps(self) -> int:
+        return math.ceil(self.duration_s / self.step_s - 1e-9)
+
+
+@dataclass(frozen=True)
+class Rehearsal:
+    """A rehearsed capture: ``capturable`` or not, and why; what it kept (its worst along the way)."""
+
+    capturable: bool
+    reason: str
+    start_s: float
+    align_s: float = math.nan  # time to aligned, from the start
+    close_in_s: float = math.nan  # time to the capture tolerance, from aligned
+    min_margin_deg: float = math.inf
+    min_singular_value: float = math.inf
+    min_clearance_m: float = math.inf
+    max_torque_ratio: float = 0.0  # near the fixture
+    steps: int = 0
+
+
+class CapturePlanner:
+    """Rehearses captures (``rehearse``) on its own kinematics: the OBDH's period is left untouched."""
+
+    def __init__(self, servicer: ServicerModel, target_shapes: Sequence[BodyShape], gains: CaptureGains,
+                 limits: RehearsalLimits | None = None) -> None:  # fmt: skip
+        self.servicer = servicer
+        self.target_shapes = tuple(target_shapes)
+        self.gains = gains
+        self.limits = limits or RehearsalLimits()
+        self.kinematics = ServicerKinematics(servicer)
+        origin = coal.Transform3s(np.eye(3), np.zeros(3))
+        self.ik = ServicerIK(self.kinematics, [Obstacle(f"target_{s.name}", s.shape, origin) for s in target_shapes])
+        self.gripper = servicer.geometry.geometryObjects[servicer.link_geometry_ids["gripper"]]
+        self.dynamics_data = servicer.model.createData()
+
+    def clearance(self, q: np.ndarray, target: pin.SE3) -> tuple[float, str, str]:
+        """The arm at ``q`` and the target at ``target``: the smallest distance between a link or the gripper and
+        the bus or a panel, that link and that part (the fixture is no obstacle)."""
+        self.kinematics.update(q)
+        obstacles = self._place_target(target)
+        return self._closest(self.ik.control_points(), obstacles)
+
+    def _place_target(self, target: pin.SE3) -> list[Obstacle]:
+        self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
+        return obstacles_at(self.target_shapes, target)
+
+    def _closest(self, points: Sequence[ControlPoint], obstacles: Sequence[Obstacle]) -> tuple[float, str, str]:
+        """The links' control points (the kinematics at their configuration) and the gripper: the closest pair."""
+        gaps = [(p.distance, self.ik.link_names[p.link], part_name(obstacles[k].name)) for k, p in enumerate(points)]
+        placement = self.kinematics.data.oMi[self.gripper.parentJoint] * self.gripper.placement
+        gripper_at = coal.Transform3s(placement.rotation, placement.translation)
+        gripper_gaps = clearances(self.gripper.geometry, gripper_at, obstacles)
+        gaps += [(gap, "gripper", part_name(obstacles[k].name)) for k, (gap, _, _) in enumerate(gripper_gaps)]
+        return min(gaps)
+
+    def rehearse(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
+                 fixture_sigma_m: Callable[[float], float] | None = None
+                 ) -> Generator[None, None, Rehearsal]:  # fmt: skip
+        """The capture flown from configuration ``q`` (the arm at rest) at ``start_s``, a step per ``next``; its
+        ``Rehearsal`` is the generator's value. ``predict``: the target's motion at given times (the estimator's
+        ``predict_motion``); ``capture_of``: the capture point's on it; ``fixture_sigma_m(t)``: one standard
+        deviation of the predicted fixture position at time t (the estimator's ``fixture_sigma_m``); none: the
+        prediction is taken as exact."""
+        limits, servicer, gains = self.limits, self.servicer, self.gains
+        dt = limits.step_s
+        times = start_s + dt * np.arange(limits.steps + 1)
+        motion = predict(times)
+        yield
+        model = servicer.model
+        lower, upper = servicer.position_lower, servicer.position_upper
+        settle_steps = math.ceil(limits.settle_s / dt - 1e-9)
+        q = np.array(q, dtype=float)
+        rate = np.zeros(servicer.model.nv - 6)
+        phase, phase_start, settled = "align", start_s, 0
+        align_s, capture_at = math.nan, math.nan
+        worst_margin, worst_sigma, worst_clearance, worst_torque = math.inf, math.inf, math.inf, 0.0
+
+        def verdict(capturable: bool, reason: str, step: int) -> Rehearsal:
+            close_in_s = capture_at - start_s - align_s if math.isfinite(capture_at) else math.nan
+            return Rehearsal(capturable, reason, start_s, align_s, close_in_s, worst_margin, worst_sigma,
+                             worst_clearance, worst_torque, step)  # fmt: skip
+
+        for step, (now, (target, target_twist)) in enumerate(zip(times, motion, strict=True)):
+            into = f"{now - phase_start:.1f} s into the {phase.replace('_', '-')}"
+            capture, capture_twist = capture_of(target, target_twist)
+            self.kinematics.update(q)
+            tool = self.kinematics.tool_pose().copy()
+            obstacles = self._place_target(target)
+            subtask = "align" if phase == "align" else "close_in"  # the grasp: the tool stays on the fixture
+            result = self.ik.step(q, capture_point_twist(tool, capture, capture_twist, subtask, gains))
+            # What the capture must keep, at this instant of it.
+            margins = np.degrees(np.minimum(q[7:] - lower, upper - q[7:]))
+            joint = int(np.argmin(margins))
+            worst_margin = min(worst_margin, float(margins[joint]))
+            if margins[joint] < limits.reach_margin_deg:
+                return verdict(False, f"joint {joint + 1} would come within {margins[joint]:.1f} deg of its limit "
+                               f"{into}", step)  # fmt: skip
+            worst_sigma = min(worst_sigma, result.sigma_min)
+            if result.sigma_min < limits.min_singular_value:
+                return verdict(False, f"the arm would near a singularity (sigma_min {result.sigma_min:.3f} < "
+                               f"{limits.min_singular_value:g}) {into}", step)  # fmt: skip
+            gap, link, shape = self._closest(result.control_points, obstacles)
+            worst_clearance = min(worst_clearance, gap)
+            needed = limits.clearance_m + (0.0 if fixture_sigma_m is None else 3.0 * fixture_sigma_m(now))
+            if gap < needed:
+                return verdict(False, f"the {link} would pass {gap * 1000:.0f} mm from the target's {shape} {into} "
+                               f"(< {needed * 1000:.0f} mm)", step)  # fmt: skip
+            # The subtasks' progress, as the OBDH judges it.
+            axis = gains.approach_axis
+            offset = capture.rotation.T @ (tool.translation - capture.translation)
+            if phase == "align":
+                lateral = float(np.linalg.norm(np.delete(offset, axis)))
+                cosine = float(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1.0, 1.0))
+                axis_angle = math.degrees(math.acos(cosine))
+                done = lateral < limits.aligned_position_m and axis_angle < limits.aligned_angle_deg
+                limit_s = limits.align_within_s
+            elif phase == "close_in":
+                angle = math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))))
+                speed = float(np.linalg.norm(self.kinematics.tool_jacobian()[:3] @ rate - capture_twist[:3]))
+                done = (float(np.linalg.norm(offset)) < limits.capture_position_m and angle < limits.capture_angle_deg
+                        and speed < limits.capture_speed_mps)  # fmt: skip
+                limit_s = limits.close_in_within_s
+            else:  # the gripper closing, then holding on: the arm must keep following the fixture
+                done, limit_s = now - phase_start >= limits.grasp_hold_s - 1e-9, math.inf
+            settled = settled + 1 if done else 0
+            if phase == "grasp" and done:
+                return verdict(True, f"aligned in {align_s:.1f} s, within tolerance "
+                               f"{capture_at - start_s - align_s:.1f} s later; joints at least {worst_margin:.0f} deg "
+                               f"from their limits, sigma_min at least {worst_sigma:.2f}, clearance at least "
+                               f"{worst_clearance * 1000:.0f} mm, torque near the fixture at most {worst_torque:.0%} "
+                               "of a limit", step)  # fmt: skip
+            if phase != "grasp" and settled >= settle_steps:
+                if phase == "align":
+                    align_s, phase = now - start_s, "close_in"
+                else:
+                    capture_at, phase = now, "grasp"
+                phase_start, settled = now, 0
+            elif now - phase_start > limit_s:
+                what = "aligned" if phase == "align" else "within the capture tolerance"
+                return verdict(False, f"not {what} within {limit_s:g} s of the {phase.replace('_', '-')}", step)
+            # The arm's next instant: the IK's rate within the velocity limits (the NMPC follows it closely: the
+            # default capture's align and close-in took 2.6 and 4.2 s flown, 2.7 and 4.1 s rehearsed). The step into
+            # each subtask asks for more torque than there is, which the NMPC spreads over its first periods; near
+            # the fixture the torque is what following it takes, and that must be there.
+            new_rate = np.clip(result.joint_rate, -servicer.velocity_limit, servicer.velocity_limit)
+            if phase == "grasp" or (phase == "close_in" and float(np.linalg.norm(offset)) < limits.near_fixture_m):
+                v = np.concatenate([self.kinematics.base_velocity_map @ rate, rate])
+                dynamics = reduced_dynamics(model, self.dynamics_data, q, v)
+                demand = np.abs(dynamics.torque((new_rate - rate) / dt)) / servicer.torque_limit
+                joint = int(np.argmax(demand))
+                worst_torque = max(worst_torque, float(demand[joint]))
+                if demand[joint] > limits.torque_fraction:
+                    return verdict(False, f"joint {joint + 1} would need {demand[joint]:.0%} of its torque limit "
+                                   f"{into} (> {limits.torque_fraction:.0%})", step)  # fmt: skip
+            rate = new_rate
+            v = np.concatenate([self.kinematics.base_velocity_map @ rate, rate])
+            q = pin.integrate(model, q, v * dt)
+            q[:3] -= pin.centerOfMass(model, self.dynamics_data, q)  # zero momentum: the centre of mass stays put
+            yield
+        return verdict(False, "the rehearsal ran out of time", limits.steps)
+
+
+def part_name(shape: str) -> str:
+    """The target's part a shape is (its bus is the body's own shape, named after it)."""
+    return "bus" if shape == "target" else shape.replace("_", " ")
