@@ -183,11 +183,27 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     starts = [k for k, e in enumerate(strokes) if e["event"] == "stroke_start"]
     assert len(starts) == 2, strokes
     back, cut = strokes[: starts[1]], strokes[starts[1] :]
-    # Until the observer has sampled the tool past the last instant judged below (the second stroke's stop
-    # and the settling after it), by simulated time.
-    settled = next(e["sim_time"] for e in cut if e["event"] == "stroke_end") + 0.5 + 0.27 + 0.8 + 0.5
-    wait_until(lambda: any(s["sim_time"] >= settled for s in samples()), 120,
-               f"a tool sample at simulated time ≥ {settled:.2f} s")  # fmt: skip
+    # Until the observer has sampled the tool at rest after the second stroke's Joy stream stopped: the dead man
+    # (0.5 s of the mcc's wall time, then its zero twist through the link) ends it, in simulated time whatever
+    # lockstep's pace was meanwhile (a loaded CI run was still at 20 mm/s 1.6 simulated seconds after the stop).
+    silenced = next(e["sim_time"] for e in cut if e["event"] == "stroke_end")
+
+    def rest_after(t: float, recorded: list[dict]) -> float | None:
+        """The first simulated time after ``t`` from which the tool moved less than 3 mm/s over the next 0.5 s."""
+        later = [s for s in recorded if s["sim_time"] > t]
+        end = 0
+        for first in later:
+            while end < len(later) and later[end]["sim_time"] < first["sim_time"] + 0.5:
+                end += 1
+            if end == len(later):
+                return None
+            if np.linalg.norm(np.subtract(later[end]["tool_position"], first["tool_position"])) < 0.003 * 0.5:
+                return float(first["sim_time"])
+        return None
+
+    wait_until(lambda: rest_after(silenced, samples()) is not None and
+               any(s["sim_time"] >= back[-1]["sim_time"] + 1.75 for s in samples()), 120,
+               "the tool at rest after the second stroke's Joy stream stopped")  # fmt: skip
     observer.stop()
     tool_samples = samples()
 
@@ -217,11 +233,11 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     assert 0.85 * expected <= along <= 1.15 * expected, context
     assert sideways <= 0.1 * abs(along), context
     assert speed_around(end + 1.5) < 0.003  # the stick sprang back: the arm stopped
-    # Stroke 2: the Joy stream stops mid-stroke; the dead man (0.5 s) and the link (0.27 s) later it stands still.
+    # Stroke 2: the Joy stream stops mid-stroke, no zero twist from the stick; the dead man stops the arm. Without
+    # it the mcc would send the last deflection on and on: the tool would run the 2 s of room and more.
     first = next(e["sim_time"] for e in cut if e["event"] == "stroke_start")
-    last = next(e["sim_time"] for e in cut if e["event"] == "stroke_end")
-    stopped = last + 0.5 + 0.27 + 0.8  # dead man, uplink, and the arm's own settling
+    stopped = rest_after(silenced, tool_samples)
+    assert stopped is not None
     travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
-    # It moved (0.03 m/s for 1 s would be 30 mm), then the dead man stopped it (below).
-    assert travel > 0.003, mcc.output[-3000:]
-    assert speed_around(stopped) < 0.003
+    # It moved (0.03 m/s for 1 s would be 30 mm), then stopped short of the stroke's room (2 s: 60 mm).
+    assert 0.003 < travel < 0.03 * 2.0, (travel, mcc.output[-3000:])

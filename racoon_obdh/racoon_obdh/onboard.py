@@ -292,7 +292,7 @@ class OnboardComputer:
         self.retreat_goal = "stowed"  # the pose the retreat flies to: the stowed one, else the unfolded one
         self.retreat_tries = 0  # blocked retreats of this abort
         self.retreat_searching: Generator[None, None, RetreatChoice] | None = None  # the check under way
-        self.rehearsing: Generator[None, None, Rehearsal] | None = None  # waiting: the capture being rehearsed
+        self.rehearsing: Generator[None, None, str | Rehearsal] | None = None  # waiting: a window looked for
         self.window: Rehearsal | None = None  # … one that held: go at its start
         self.last_rehearsal: Rehearsal | None = None  # … the latest that did not (the decline says why)
         self.waiting_since = 0.0
@@ -427,6 +427,8 @@ class OnboardComputer:
         elif state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS:
             command = self._wait_for_window(time, q, v, readings, report)
         elif state in TRACKING and self.estimator.initialised:
+            if state == amm.WAIT:  # the operator flies (manual): the wait starts over, from there, once autonomous
+                self._enter(amm.WAIT, time, q)
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
             command = self._stabilise(time, q, v, readings, report)
@@ -767,18 +769,31 @@ class OnboardComputer:
             gripper = self._grasp(time, readings)
         return Command(torque, gripper)
 
-    def _sweep_ahead(self, time: float, q: np.ndarray) -> str | None:
-        """Whether the tumbling target, where the estimator predicts it over the next ``wait_lookahead_s`` (every
-        half second), would come closer to the waiting arm than ``retreat_clearance_m``: its panels sweep a sphere
-        of ~2.5 m, the arm's reach is ~1 m. Then the arm must go now, while a retreat still clears it."""
+    def _window_search(self, time: float, q: np.ndarray, start_s: float) -> Generator[None, None, str | Rehearsal]:
+        """One look for a capture window, a check or a rehearsal step per ``next`` (the arm held at ``q``): first
+        whether the tumbling target, where the estimator predicts it every half second over the next
+        ``wait_lookahead_s``, comes closer to the waiting arm than ``retreat_clearance_m`` — its panels sweep a
+        sphere of ~2.5 m, the arm's reach is ~1 m, and then the arm must go now, while a retreat still clears it
+        (the value: why) — then the capture rehearsed from ``start_s`` (the value: its Rehearsal)."""
         c = self.config
-        times = time + np.arange(1, math.ceil(c.wait_lookahead_s / 0.5 - 1e-9) + 1) * 0.5
-        for when, target in zip(times, self.estimator.predict_path(times, 0.05), strict=True):
+        times = time + np.arange(1, self.sweep_samples + 1) * 0.5
+        poses = self.estimator.predict_path(times, 0.05)
+        yield
+        for when, target in zip(times, poses, strict=True):
             gap, link, part = self.capture_planner.clearance(q, target)
             if gap < c.retreat_clearance_m:
                 return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
                         f"{when - time:.1f} s (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
-        return None
+            yield
+        self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
+        estimator = self.estimator
+        rehearsal = self.capture_planner.rehearse(q, start_s, lambda at: estimator.predict_motion(at, 0.05),
+                                                  estimator.capture_motion, estimator.fixture_sigma_m())  # fmt: skip
+        return (yield from rehearsal)
+
+    @property
+    def sweep_samples(self) -> int:
+        return math.ceil(self.config.wait_lookahead_s / 0.5 - 1e-9)
 
     def rehearsal_limits(self) -> RehearsalLimits:
         """What a rehearsed capture must keep: the OBDH's own tolerances and reach margin, STR's σ_if, d_uf."""
@@ -793,35 +808,33 @@ class OnboardComputer:
 
     def _wait_for_window(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                          ) -> Command:  # fmt: skip
-        """Hold the arm and rehearse the capture from here, a few steps a period (``capture_planning``), each
-        rehearsal starting late enough to be done by then and ``rehearsal_interval_s`` after the one before; go at
-        the start of the first that holds, decline after ``capture_wait_s`` without one."""
+        """Hold the arm and look for a capture window from here (``_window_search``), a few steps a period, each
+        look starting late enough to be done by then and ``rehearsal_interval_s`` after the one before; go at the
+        start of the first rehearsal that holds; decline when the target would sweep the arm, or after
+        ``capture_wait_s`` without a window."""
         c = self.config
         command = self._hold(q, v, readings, report)
-        planner = self.capture_planner
-        lead = math.ceil(planner.limits.steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+        # Started late enough to be rehearsed by then: the sweep's checks and the rehearsal's steps, a few a period.
+        steps = 2 + self.sweep_samples + self.capture_planner.limits.steps
+        lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
         if self.window is None and self.rehearsing is None and self.estimator.initialised and due:
-            threat = self._sweep_ahead(time, q)
-            if threat is not None:
-                self.mission.event("not_capturable", time, f"not capturable from here: {threat}")
-                return command
-            planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
-            estimator = self.estimator
-            self.rehearsing = planner.rehearse(q, time + lead, lambda times: estimator.predict_motion(times, 0.05),
-                                               estimator.capture_motion, estimator.fixture_sigma_m())  # fmt: skip
+            self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
             try:
                 for _ in range(c.rehearsal_steps_per_period):
                     next(self.rehearsing)
             except StopIteration as done:
                 self.rehearsing = None
-                rehearsal: Rehearsal = done.value
-                if rehearsal.capturable:
-                    self.window = rehearsal
+                found: str | Rehearsal = done.value
+                if isinstance(found, str):  # the target would sweep the waiting arm
+                    self.mission.event("not_capturable", time, f"not capturable from here: {found}")
+                    return command
+                if found.capturable:
+                    self.window = found
                 else:
-                    self.last_rehearsal = rehearsal
+                    self.last_rehearsal = found
         if self.window is not None and time >= self.window.start_s - 1e-9:
             self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
         elif self.window is None and time - self.waiting_since >= c.capture_wait_s - 1e-9:
