@@ -19,6 +19,7 @@ obdh:
     rehearsal_steps_per_period: 5   # steps of a capture's rehearsal (~0.7 ms each) a period, the arm held
     rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later
     wait_lookahead_s: 8.0           # [s] waiting, the arm is checked against the target predicted this far ahead
+    max_repositions: 1              # joint paths to another standoff a capture may take (no window from here)
     capture_position_m: 0.005       # close the gripper within 5 mm …
     capture_angle_deg: 1.0          # … 1° …
     capture_speed_mps: 0.005        # … and 5 mm/s of the capture point

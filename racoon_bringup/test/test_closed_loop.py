@@ -142,7 +142,8 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
     rehearsal runs joint 1 into the limit as well): the window is forced open here."""
     run = capture_run(start_s=3.04 - START_TO_APPROACH_S)
     run.run_until(run.in_state(amm.WAIT), 10.0)
-    run.computer.window = Rehearsal(True, "forced open by the test", run.time)
+    run.step()  # the wait's entry action (it clears any window)
+    run.computer.window, run.computer.rehearsing = Rehearsal(True, "forced open by the test", run.time), None
     run.run_until(run.in_state(amm.ABORTING), 25.0)
     computer = run.computer
     last = computer.mission.history[-1]
@@ -160,10 +161,10 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
 
 
 def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
-    """The default tumble with the start 6 s late: from the unfolded pose the fixture is out of the arm's reach
-    (the rehearsals run a joint into its limit or near a singularity) until the tumble brings it back; the
-    OBDH waits there, then captures."""
-    result = capture_run(start_s=6.0).run()
+    """The default tumble with the start 6 s late, no other pose allowed: from the unfolded pose the fixture is
+    out of the arm's reach (the rehearsals run a joint into its limit or near a singularity) until the tumble
+    brings it back; the OBDH waits there, then captures."""
+    result = capture_run("obdh.max_repositions=0", start_s=6.0).run()
     summary = result.summary
     assert result.success, result.checks
     wait = next(p for p in summary["phases"] if p["name"] == amm.WAIT)
@@ -172,9 +173,24 @@ def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
     assert align["reason"].startswith("capture window rehearsed: aligned in ")
 
 
+def test_with_no_window_from_here_the_arm_flies_to_a_standoff_that_has_one_then_captures() -> None:
+    """The same start, the OBDH's default: no window from the unfolded pose, one from the standoff a joint path
+    reaches in 4 s (the planner's IK onto the fixture's approach axis where the fixture will be then). The arm
+    goes there (the AMM's approach again), the capture rehearsed from there holds, and it captures ~1 s sooner
+    than by waiting."""
+    result = capture_run(start_s=6.0).run()
+    summary = result.summary
+    assert result.success, result.checks
+    names = [p["name"] for p in summary["phases"]]
+    assert names[1:5] == [amm.APPROACH, amm.WAIT, amm.APPROACH, amm.WAIT], names
+    reposition = summary["phases"][3]
+    assert reposition["reason"].startswith("capture window rehearsed from another pose: a 4-s joint path to the ")
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+
+
 def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_reason() -> None:
-    """The same with a 3-s wait: the window does not come in time. The AMM declines, retreats and holds."""
-    result = capture_run("obdh.capture_wait_s=3.0", start_s=6.0).run()
+    """Waiting only (no other pose), 3 s: the window does not come in time. The AMM declines, retreats, holds."""
+    result = capture_run("obdh.capture_wait_s=3.0", "obdh.max_repositions=0", start_s=6.0).run()
     summary = result.summary
     assert summary["final_state"] == amm.SAFE_HOLD
     reason = summary["decline_reason"]

@@ -19,8 +19,9 @@ closes the gripper.
 
 Tracking begins by waiting at the unfolded pose (``tracking.wait``) while the OBDH rehearses the capture
 from there on the predicted fixture path (racoon_obdh.planning.capture_planning): ``window`` when it
-holds, go; ``not_capturable`` when none came within the bounded wait: decline — retreat, then safe hold,
-with the reason.
+holds, go; ``reposition`` when it holds from another pose only (a joint path there, back through
+approach); ``not_capturable`` when none came within the bounded wait: decline — retreat, then safe
+hold, with the reason.
 
 Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
 whole machine is one table of transitions, which is at once what ``fire`` executes, what decides
@@ -91,6 +92,7 @@ RULES: tuple[Rule, ...] = (
     Rule(APPROACH, "unfolded", WAIT),
     Rule(WAIT, "window", ALIGN, mode=Mode.AUTONOMOUS),  # the capture rehearsed from here holds: go
     Rule(WAIT, "not_capturable", ABORTING, mode=Mode.AUTONOMOUS),  # no window in the bounded wait: decline
+    Rule(WAIT, "reposition", APPROACH, mode=Mode.AUTONOMOUS),  # a window from another pose: a joint path there
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),

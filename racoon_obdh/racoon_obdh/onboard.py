@@ -67,7 +67,7 @@ from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
-from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits
+from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits, RepositionLimits
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
@@ -171,6 +171,7 @@ class OnboardConfig:
     rehearsal_steps_per_period: int = 5  # steps of a capture's rehearsal a period (~0.7 ms each), the arm held
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
+    max_repositions: int = 1  # joint paths to another standoff a capture may take (no window from here)
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -181,12 +182,20 @@ class OnboardConfig:
             elif (
                 isinstance(value, (int, float))
                 and name
-                not in ("max_grasp_retries", "planning_steps_per_period", "retreat_check_samples", "retreat_tries")
+                not in (
+                    "max_grasp_retries",
+                    "planning_steps_per_period",
+                    "retreat_check_samples",
+                    "retreat_tries",
+                    "max_repositions",
+                )
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
+        if not (isinstance(self.max_repositions, int) and self.max_repositions >= 0):
+            raise ValueError(f"parameter max_repositions must be an integer ≥ 0, got {self.max_repositions!r}")
         for name in ("retreat_tries", "retreat_checks_per_period", "rehearsal_steps_per_period"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"parameter {name} must be an integer ≥ 1, got {getattr(self, name)!r}")
@@ -295,7 +304,8 @@ class OnboardComputer:
         self.rehearsing: Generator[None, None, str | Rehearsal] | None = None  # waiting: a window looked for
         self.window: Rehearsal | None = None  # … one that held: go at its start
         self.last_rehearsal: Rehearsal | None = None  # … the latest that did not (the decline says why)
-        self.waiting_since = 0.0
+        self.waiting_since = math.nan  # the wait's start (nan: not waiting for this start yet)
+        self.repositions = 0  # joint paths to another standoff flown for this start
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -428,6 +438,7 @@ class OnboardComputer:
             command = self._wait_for_window(time, q, v, readings, report)
         elif state in TRACKING and self.estimator.initialised:
             if state == amm.WAIT:  # the operator flies (manual): the wait starts over, from there, once autonomous
+                self.waiting_since = math.nan
                 self._enter(amm.WAIT, time, q)
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
@@ -476,7 +487,15 @@ class OnboardComputer:
         self.settled = 0
         self.hold_position = q[7:].copy()
         if state == amm.APPROACH:
-            self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
+            repositioning = self.window is not None and self.window.reposition is not None
+            if repositioning:  # from the wait: the rehearsed joint path to the standoff
+                assert self.window is not None and self.window.reposition is not None
+                self.trajectory, self.trajectory_start = self.window.reposition, time
+                self.repositions += 1
+            else:  # a (new) start: the unfolding, and the whole wait ahead
+                self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
+                self.repositions, self.waiting_since = 0, math.nan
+            self.window = None
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
             cause = self.mission.history[-1] if self.mission.history else None
@@ -490,8 +509,10 @@ class OnboardComputer:
             self.retreat_goal, self.retreat_tries, self.retreat_searching = "stowed", 0, None
         elif state == amm.CAPTURE:
             self.grasp_closed_at = None
-        elif state == amm.WAIT:  # (again, after a hold or a pause: the wait starts over, from where the arm is)
-            self.rehearsing, self.window, self.last_rehearsal, self.waiting_since = None, None, None, time
+        elif state == amm.WAIT:  # (again after a hold, a pause, a reposition: the search starts over from here)
+            self.rehearsing, self.window, self.last_rehearsal = None, None, None
+            if math.isnan(self.waiting_since):  # the bound is the whole wait's, repositions included
+                self.waiting_since = time
         elif state == amm.MANOEUVRE:
             resumed = bool(self.mission.history) and self.mission.history[-1].source in INTERRUPTIONS
             self.manoeuvre_start = time - (self.manoeuvre_elapsed if resumed else 0.0)
@@ -787,19 +808,33 @@ class OnboardComputer:
             yield
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
-        rehearsal = self.capture_planner.rehearse(q, start_s, lambda at: estimator.predict_motion(at, 0.05),
-                                                  estimator.capture_motion, estimator.fixture_sigma_m())  # fmt: skip
-        return (yield from rehearsal)
+        predict = lambda at: estimator.predict_motion(at, 0.05)  # noqa: E731
+        sigma = estimator.fixture_sigma_m()
+        here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
+        if here.capturable or self.repositions >= c.max_repositions:
+            return here
+        # From another pose, then: where the fixture will be when a joint path gets the arm there, the path
+        # started late enough to be planned by then (the arm held here meanwhile).
+        later = self.time + math.ceil(self.reposition_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+        there = yield from self.capture_planner.reposition(q, later, predict, estimator.capture_motion, sigma)
+        return there if there.capturable else dataclasses.replace(here, reason=f"{here.reason}; from another pose: "
+                                                                  f"{there.reason}")  # fmt: skip
+
+    @property
+    def reposition_steps(self) -> int:
+        """The most ``next`` a reposition's search takes: the IK onto the standoff, its path's checks, the rehearsal."""
+        reposition = RepositionLimits()
+        return reposition.solve_steps + reposition.path_samples + self.capture_planner.limits.steps + 2
 
     @property
     def sweep_samples(self) -> int:
         return math.ceil(self.config.wait_lookahead_s / 0.5 - 1e-9)
 
     def rehearsal_limits(self) -> RehearsalLimits:
-        """What a rehearsed capture must keep: the OBDH's own tolerances and reach margin, STR's σ_if, d_uf."""
+        """What a rehearsed capture must keep: the OBDH's tolerances and reach margin, the dampers' σ_sr and d_uf."""
         c = self.config
         return RehearsalLimits(
-            reach_margin_deg=c.reach_margin_deg, min_singular_value=self.ik.str_parameters.sigma_influence,
+            reach_margin_deg=c.reach_margin_deg, min_singular_value=self.dampers.sigma_security,
             clearance_m=self.dampers.distance_unsafe, settle_s=c.settle_periods * c.sample_time,
             aligned_position_m=c.aligned_position_m, aligned_angle_deg=c.aligned_angle_deg,
             capture_position_m=c.capture_position_m, capture_angle_deg=c.capture_angle_deg,
@@ -836,10 +871,14 @@ class OnboardComputer:
                 else:
                     self.last_rehearsal = found
         if self.window is not None and time >= self.window.start_s - 1e-9:
-            self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
+            if self.window.reposition is not None:
+                self.mission.event("reposition", time, f"capture window rehearsed from another pose: "
+                                   f"{self.window.reason}")  # fmt: skip
+            else:
+                self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
         elif self.window is None and time - self.waiting_since >= c.capture_wait_s - 1e-9:
             last = self.last_rehearsal
-            why = last.reason if last is not None else "no target estimate to rehearse on"
+            why = last.reason if last is not None else "none finished yet"
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
                                f"{c.capture_wait_s:g} s of waiting; the last rehearsal: {why}")  # fmt: skip
         return command

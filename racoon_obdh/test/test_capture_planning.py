@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Generator
 
 import numpy as np
 import pinocchio as pin
@@ -71,6 +72,10 @@ def rehearse(planner: CapturePlanner, q: np.ndarray, start_s: float, estimator: 
     """The whole rehearsal, and how many ``next`` it took."""
     steps = planner.rehearse(q, start_s, estimator.predict_motion, estimator.capture_motion,
                              estimator.fixture_sigma_m() if with_uncertainty else None)  # fmt: skip
+    return run_to_the_end(steps)
+
+
+def run_to_the_end(steps: Generator[None, None, Rehearsal]) -> tuple[Rehearsal, int]:
     calls = 0
     while True:
         try:
@@ -157,3 +162,28 @@ def test_limits_are_checked(servicer, target) -> None:
     with pytest.raises(ValueError, match="torque_fraction"):
         RehearsalLimits(torque_fraction=1.5)
     assert dataclasses.replace(RehearsalLimits(), step_s=0.1).steps == math.ceil(14.5 / 0.1 - 1e-9)
+
+
+def test_a_window_closed_from_here_opens_from_a_standoff_a_joint_path_reaches(servicer, target) -> None:
+    """At 12 s the default tumble has no window from the unfolded pose (rehearsed every second from 8 to 14 s: none);
+    the planner's IK finds the joints at the standoff where the fixture will be 4 s later, the quintic there clears
+    the target, and the capture rehearsed from there holds (from 11 s on; at 8–10 s joint 1 would near its limit)."""
+    planner, q = planner_with(servicer, target), unfolded(servicer)
+    estimator = estimator_of(servicer, target, DEFAULT_TUMBLE)
+    here, _ = rehearse(planner, q, 12.0, estimator)
+    assert not here.capturable
+    there, _ = run_to_the_end(planner.reposition(q, 12.0, estimator.predict_motion, estimator.capture_motion))
+    assert there.capturable, there.reason
+    assert there.reason.startswith("a 4-s joint path to the standoff, then aligned in ")
+    assert there.start_s == 12.0 and there.reposition is not None and there.reposition.duration == 4.0
+    np.testing.assert_allclose(there.reposition(0.0)[0], q[7:], atol=1e-12)  # from where the arm waits
+    assert there.align_s < 1.0  # the path ends on the approach axis: little left to align
+
+
+def test_a_fixture_on_the_far_side_has_no_standoff_in_reach(servicer, target) -> None:
+    rpy = np.add(DynamicsConfig().target_orientation_rpy_deg, (0.0, 0.0, 180.0))  # the fixture faces away
+    estimator = estimator_of(servicer, target, (0.0, 0.0, 0.0), tuple(rpy))
+    planner = planner_with(servicer, target)
+    there, _ = run_to_the_end(planner.reposition(unfolded(servicer), APPROACH_END_S, estimator.predict_motion,
+                                                 estimator.capture_motion))  # fmt: skip
+    assert not there.capturable and there.reposition is None and there.reason, there.reason

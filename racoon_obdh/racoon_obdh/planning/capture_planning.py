@@ -23,6 +23,7 @@ Anything else is the reason it does not, with where and when.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from racoon_obdh.control.model import reduced_dynamics
 from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.trajectories import CaptureGains, capture_point_twist
+from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
 
 Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
 PredictMotion = Callable[[Sequence[float]], list[Motion]]  # the target's, at increasing times
@@ -94,6 +95,16 @@ class Rehearsal:
     min_clearance_m: float = math.inf
     max_torque_ratio: float = 0.0  # near the fixture
     steps: int = 0
+    reposition: Quintic | None = None  # first this joint path from the start (``reposition``), then the capture
+
+
+@dataclass(frozen=True)
+class RepositionLimits:
+    """Where to wait instead (``CapturePlanner.reposition``): an IK solution at the standoff, reached in joint space."""
+
+    duration_s: float = 4.0  # the joint quintic there (the thesis's unfolding takes 4 s)
+    solve_steps: int = 200  # closed-loop IK steps onto the standoff (0.05 s each; ~190 seen through a singularity)
+    path_samples: int = 16  # instants of the quintic checked against the predicted target
 
 
 class CapturePlanner:
@@ -130,6 +141,85 @@ class CapturePlanner:
         gripper_gaps = clearances(self.gripper.geometry, gripper_at, obstacles)
         gaps += [(gap, "gripper", part_name(obstacles[k].name)) for k, (gap, _, _) in enumerate(gripper_gaps)]
         return min(gaps)
+
+    def reposition(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
+                   fixture_sigma_m: Callable[[float], float] | None = None,
+                   limits: RepositionLimits | None = None) -> Generator[None, None, Rehearsal]:  # fmt: skip
+        """Where to close in from, when not from here: the joints that put the tool on the fixture's approach axis
+        at the standoff where the fixture will be ``duration_s`` after ``start_s`` (closed-loop IK on the align
+        subtask, eq. 5.56, against the fixture frozen there: the planner, not the arm, goes through whatever
+        singular region lies between), a joint quintic there (eq. 5.55; the base turns with it at zero momentum,
+        eq. 5.5), checked against the predicted target; then the capture rehearsed from where the arm arrives.
+        A singularity on the way from here is what a Jacobian servo cannot cross and a joint path can."""
+        reposition = limits or RepositionLimits()
+        servicer = self.servicer
+        arrive_s = start_s + reposition.duration_s
+        ((target, target_twist),) = predict([arrive_s])
+        capture, _ = capture_of(target, target_twist)
+        self._place_target(target)
+        solved = np.array(q, dtype=float)
+        dt, tolerance = self.limits.step_s, self.limits
+        for _ in range(reposition.solve_steps):
+            self.kinematics.update(solved)
+            tool = self.kinematics.tool_pose()
+            axis = self.gains.approach_axis
+            offset = capture.rotation.T @ (tool.translation - capture.translation)
+            lateral = float(np.linalg.norm(np.delete(offset, axis)))
+            cosine = float(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1.0, 1.0))
+            standoff_error = abs(float(-offset[axis]) - self.gains.standoff)
+            if (
+                lateral < 0.5 * tolerance.aligned_position_m
+                and math.degrees(math.acos(cosine)) < 0.5
+                and standoff_error < 0.005
+            ):  # fmt: skip (the align after the path takes the rest)
+                break
+            twist = capture_point_twist(tool, capture, np.zeros(6), "align", self.gains)
+            twist[:3] += self.gains.position * (-offset[axis] - self.gains.standoff) * capture.rotation[:, axis]
+            rate = self.ik.step(solved, twist).joint_rate
+            solved = self._advance(solved, rate, dt)
+            yield
+        else:
+            return Rehearsal(False, "no joints put the tool at the standoff", start_s)
+        goal = solved[7:].copy()
+        margins = np.degrees(np.minimum(goal - servicer.position_lower, servicer.position_upper - goal))
+        if margins.min() < self.limits.reach_margin_deg:
+            joint = int(np.argmin(margins))
+            return Rehearsal(False, f"the standoff needs joint {joint + 1} within {margins[joint]:.1f} deg of its "
+                             "limit", start_s)  # fmt: skip
+        path = Quintic.between(np.array(q[7:], dtype=float), goal, reposition.duration_s)
+        instants = np.linspace(0.0, reposition.duration_s, reposition.path_samples + 1)
+        poses = predict(start_s + instants)
+        flown, previous = np.array(q, dtype=float), 0.0
+        for when, (pose, _) in zip(instants[1:], poses[1:], strict=True):
+            for t in np.arange(previous, when - 1e-9, dt):  # the base's zero-momentum turn along the path
+                flown = self._advance(flown, path(t + 0.5 * dt)[1], dt)
+            previous = when
+            gap, link, part = self.clearance(flown, pose)
+            sigma = 0.0 if fixture_sigma_m is None else fixture_sigma_m(start_s + when)
+            needed = self.limits.clearance_m + 3.0 * sigma
+            if gap < needed:
+                why = (f"the path to the standoff would take the {link} {gap * 1000:.0f} mm from the target's {part} "
+                       f"{when:.1f} s into it (< {needed * 1000:.0f} mm)")  # fmt: skip
+                return Rehearsal(False, why, start_s)
+            yield
+        flown[7:] = goal
+        capture_flown = yield from self.rehearse(flown, arrive_s, predict, capture_of, fixture_sigma_m)
+        if not capture_flown.capturable:
+            return dataclasses.replace(capture_flown, reason=f"from the standoff: {capture_flown.reason}",
+                                       start_s=start_s)  # fmt: skip
+        return dataclasses.replace(capture_flown, start_s=start_s, reposition=path,
+                                   reason=f"a {reposition.duration_s:g}-s joint path to the standoff, then "
+                                   f"{capture_flown.reason}")  # fmt: skip
+
+    def _advance(self, q: np.ndarray, joint_rate: np.ndarray, dt: float) -> np.ndarray:
+        """q after ``dt`` at ``joint_rate``, the base moving with the arm at zero momentum (eq. 5.5; the kinematics
+        updated at q), the centre of mass kept at the origin."""
+        model = self.servicer.model
+        self.kinematics.update(q)
+        v = np.concatenate([self.kinematics.base_velocity_map @ joint_rate, joint_rate])
+        moved = pin.integrate(model, q, v * dt)
+        moved[:3] -= pin.centerOfMass(model, self.dynamics_data, moved)
+        return moved
 
     def rehearse(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
                  fixture_sigma_m: Callable[[float], float] | None = None
