@@ -239,5 +239,8 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     stopped = rest_after(silenced, tool_samples)
     assert stopped is not None
     travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
-    # It moved (0.03 m/s for 1 s would be 30 mm), then stopped short of the stroke's room (2 s: 60 mm).
-    assert 0.003 < travel < 0.03 * 2.0, (travel, mcc.output[-3000:])
+    # It moved (0.03 m/s for 1 s would be 30 mm), then stood still: within the dead man (0.5 s of wall time: ≤ 1 s
+    # simulated while lockstep runs below 2× real time, as stroke 1 assumes), the last twist's 0.4-s hold on board,
+    # the link (0.27 s) and the arm's settling (0.8 s) after the stream stopped.
+    assert travel > 0.003, mcc.output[-3000:]
+    assert stopped - silenced <= 1.0 + 0.4 + 0.27 + 0.8, (stopped, silenced)

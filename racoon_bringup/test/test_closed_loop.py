@@ -200,6 +200,59 @@ def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_
     assert summary["torque_saturated_periods"] == 0
 
 
+def test_a_pause_in_the_wait_does_not_count_against_its_bound() -> None:
+    """Paused 1.5 s after 1 s of waiting: the wait's bound (``capture_wait_s`` from its start) moves on by the pause."""
+    run = capture_run("obdh.max_repositions=0", start_s=6.0)
+    computer = run.computer
+    run.run_until(run.in_state(amm.WAIT), 15.0)
+    run.step()  # the wait's entry action: its start
+    began = computer.waiting_since
+    run.run_until(lambda: run.time >= began + 1.0, 2.0)
+    paused = run.time
+    assert computer.telecommand("soft_stop", {}, run.time).accepted
+    run.run_until(lambda: run.time >= paused + 1.5, 2.0)
+    assert computer.telecommand("resume", {}, run.time).accepted
+    resumed = run.time
+    run.step()
+    assert computer.mission.state == amm.WAIT
+    assert computer.waiting_since == pytest.approx(began + (resumed - paused), abs=0.011)
+
+
+def test_manual_mode_in_the_wait_hands_over_the_arm_and_the_wait_starts_again_from_where_it_was_left() -> None:
+    run = capture_run()
+    computer = run.computer
+    run.run_until(run.in_state(amm.WAIT), 10.0)
+    assert computer.telecommand("set_mode", {"mode": "manual"}, run.time).accepted
+    back = TeleopTwist(np.array([0.0, 0.0, -0.03]), np.zeros(3), "tool", 1.0)
+    assert computer.telecommand("teleop", dict(a.split("=") for a in back.arguments()), run.time).accepted
+    run.run_until(lambda: run.time > computer.teleop_until + 1.0, 5.0)
+    assert computer.mission.state == amm.WAIT and computer.window is None  # no autonomous search meanwhile
+    left = run.simulator.joint_position.copy()
+    assert computer.telecommand("set_mode", {"mode": "autonomous"}, run.time).accepted
+    switched = run.time
+    run.step()
+    assert computer.waiting_since == pytest.approx(switched, abs=0.011)  # the wait's bound from now
+    np.testing.assert_allclose(computer.hold_position, left, atol=1e-3)  # held where the operator left it
+
+
+def test_a_new_start_after_an_abort_on_the_way_to_a_standoff_unfolds_afresh() -> None:
+    """An abort during the reposition's joint path, a safe hold, a new start: the arm unfolds from where it is,
+    the old window's path is not flown again."""
+    run = capture_run(start_s=6.0)
+    computer = run.computer
+    run.run_until(lambda: computer.repositions == 1, 20.0)
+    assert computer.telecommand("abort", {}, run.time).accepted
+    run.run_until(run.in_state(amm.SAFE_HOLD), 20.0)
+    assert computer.telecommand("start", {}, run.time).accepted
+    run.step()
+    assert computer.mission.state == amm.APPROACH and computer.repositions == 0
+    assert computer.trajectory is not None
+    np.testing.assert_allclose(
+        computer.trajectory(computer.trajectory.duration)[0], computer.config.unfolded_pose, atol=1e-12
+    )
+    assert math.isnan(computer.waiting_since) and computer.reposition_goal is None
+
+
 def test_a_tumble_that_would_sweep_a_panel_into_the_waiting_arm_is_declined_without_contact() -> None:
     """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s: the gripper sat 12 mm inside the bus, the retreat drove
     links 1–2 22 mm into a panel. Now the left panel is predicted to pass the waiting arm closer than 30 mm

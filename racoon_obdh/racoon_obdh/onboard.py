@@ -50,6 +50,7 @@ LinkStatus).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Generator
 from dataclasses import dataclass, field
@@ -306,6 +307,8 @@ class OnboardComputer:
         self.last_rehearsal: Rehearsal | None = None  # … the latest that did not (the decline says why)
         self.waiting_since = math.nan  # the wait's start (nan: not waiting for this start yet)
         self.repositions = 0  # joint paths to another standoff flown for this start
+        self.reposition_goal: np.ndarray | None = None  # … the joints at the last one's end
+        self.interrupted_at = 0.0  # when the last pause or hold began
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
         self.time = 0.0
@@ -438,8 +441,8 @@ class OnboardComputer:
             command = self._wait_for_window(time, q, v, readings, report)
         elif state in TRACKING and self.estimator.initialised:
             if state == amm.WAIT:  # the operator flies (manual): the wait starts over, from there, once autonomous
-                self.waiting_since = math.nan
-                self._enter(amm.WAIT, time, q)
+                self.waiting_since, self.rehearsing, self.window, self.last_rehearsal = math.nan, None, None, None
+                self.entered = None  # autonomous again: the wait's entry action, from where the operator left it
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
             command = self._stabilise(time, q, v, readings, report)
@@ -486,21 +489,32 @@ class OnboardComputer:
         self.entered = state
         self.settled = 0
         self.hold_position = q[7:].copy()
+        cause = self.mission.history[-1] if self.mission.history else None
         if state == amm.APPROACH:
-            repositioning = self.window is not None and self.window.reposition is not None
-            if repositioning:  # from the wait: the rehearsed joint path to the standoff
-                assert self.window is not None and self.window.reposition is not None
-                self.trajectory, self.trajectory_start = self.window.reposition, time
+            if cause is not None and cause.event == "reposition" and self.window is not None \
+                    and self.window.reposition is not None:  # fmt: skip
+                # The rehearsed joint path to the standoff, from where the arm is (held there since the search).
+                self.reposition_goal = self.window.reposition(self.window.reposition.duration)[0].copy()
+                self._plan(time, q, self.reposition_goal, self.window.reposition.duration)
                 self.repositions += 1
+            elif cause is not None and cause.source in INTERRUPTIONS and self.reposition_goal is not None:
+                # Resumed on the way to a standoff: on to it from here, in the time that is left of its path.
+                left = (
+                    self.trajectory_start + self.trajectory.duration - self.interrupted_at if self.trajectory else 0.0
+                )
+                self._plan(time, q, self.reposition_goal, max(1.0, left))
+            elif cause is not None and cause.source in INTERRUPTIONS:  # resumed unfolding: from here, as before
+                self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
-                self.repositions, self.waiting_since = 0, math.nan
-            self.window = None
+                self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
+            self.window, self.rehearsing, self.last_rehearsal = None, None, None
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
-            cause = self.mission.history[-1] if self.mission.history else None
             contact = cause is not None and cause.event == "unplanned_contact"
-            near_the_target = cause is not None and cause.source in AT_THE_FIXTURE
+            # Near the fixture: tracking it, or waiting at a standoff a reposition flew to (0.15 m from it).
+            at_a_standoff = cause is not None and cause.source == amm.WAIT and self.repositions > 0
+            near_the_target = cause is not None and (cause.source in AT_THE_FIXTURE or at_a_standoff)
             self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
             moving_from = max(time, self.contact_stop_until)
             self.backoff_until = moving_from + 2.0 * c.backoff_duration if near_the_target else -math.inf
@@ -511,13 +525,19 @@ class OnboardComputer:
             self.grasp_closed_at = None
         elif state == amm.WAIT:  # (again after a hold, a pause, a reposition: the search starts over from here)
             self.rehearsing, self.window, self.last_rehearsal = None, None, None
-            if math.isnan(self.waiting_since):  # the bound is the whole wait's, repositions included
+            if math.isnan(self.waiting_since):  # the bound is the whole wait's, repositions included …
                 self.waiting_since = time
+            elif cause is not None and cause.source in INTERRUPTIONS:  # … but not the time held or paused
+                self.waiting_since += time - self.interrupted_at
+        elif state in INTERRUPTIONS and cause is not None and cause.source not in INTERRUPTIONS:
+            self.interrupted_at = time
         elif state == amm.MANOEUVRE:
             resumed = bool(self.mission.history) and self.mission.history[-1].source in INTERRUPTIONS
             self.manoeuvre_start = time - (self.manoeuvre_elapsed if resumed else 0.0)
         if state not in TRACKING:
             self.teleop, self.teleop_until = None, -math.inf
+            if state != amm.APPROACH:  # a window is for the wait it was found in (the approach takes its path)
+                self.window, self.rehearsing = None, None
 
     def _plan(self, time: float, q: np.ndarray, goal: np.ndarray, duration: float) -> None:
         self.trajectory = Quintic.between(q[7:].copy(), goal, duration)
@@ -808,7 +828,7 @@ class OnboardComputer:
             yield
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
-        predict = lambda at: estimator.predict_motion(at, 0.05)  # noqa: E731
+        predict = functools.partial(estimator.motion_along, step=0.05)
         sigma = estimator.fixture_sigma_m()
         here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
         if here.capturable or self.repositions >= c.max_repositions:
@@ -866,7 +886,10 @@ class OnboardComputer:
                 if isinstance(found, str):  # the target would sweep the waiting arm
                     self.mission.event("not_capturable", time, f"not capturable from here: {found}")
                     return command
-                if found.capturable:
+                if found.capturable and found.start_s < time - 1e-9:  # rehearsed from an instant already gone
+                    late = f"rehearsed from t={found.start_s:.2f} s, done at t={time:.2f} s"
+                    self.last_rehearsal = dataclasses.replace(found, capturable=False, reason=late)
+                elif found.capturable:
                     self.window = found
                 else:
                     self.last_rehearsal = found

@@ -17,7 +17,8 @@ the end-effector reference over the MPC horizon comes from it, not from ground t
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import math
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -110,18 +111,26 @@ class TargetEstimator:
         self._fold()
 
     def predict_motion(self, times: Sequence[float], step: float = 0.01) -> list[tuple[pin.SE3, np.ndarray]]:
-        """The target's pose and twist [v, ω] (world axes) at each of the increasing ``times``, along the model in
-        one pass from the last measurement's estimate (a time before it: the estimate itself); ``step``: the
-        model's integration step [s] (its own steps keep Euler's equations accurate)."""
-        state, now, motion = self.filter.x.copy(), self.time, []
+        """The target's pose and twist [v, ω] (world axes) at each of the increasing ``times`` (``motion_along``)."""
+        return list(self.motion_along(times, step))
+
+    def motion_along(self, times: Sequence[float], step: float = 0.01) -> Iterator[tuple[pin.SE3, np.ndarray]]:
+        """``predict_motion`` one time at a time, from the estimate when it was called (a planner pulls an instant
+        per step, so that no period pays for the whole path): along the model in one pass from the last
+        measurement's estimate (a time before it: the estimate itself); ``step``: the model's integration step
+        [s] (its own steps keep Euler's equations accurate)."""
+        state, now, reference = self.filter.x.copy(), self.time, self.reference_rotation.copy()
+        return self._motion(state, now, reference, times, step)
+
+    def _motion(self, state: np.ndarray, now: float, reference: np.ndarray, times: Sequence[float], step: float
+                ) -> Iterator[tuple[pin.SE3, np.ndarray]]:  # fmt: skip
         for time in times:
             while time - now > 1e-12:
                 dt = min(step, time - now)
                 state = self._transition(state, dt)
                 now += dt
-            rotation = self.reference_rotation @ pin.exp3(state[6:9])
-            motion.append((pin.SE3(rotation, state[:3].copy()), np.concatenate([state[3:6], rotation @ state[9:]])))
-        return motion
+            rotation = reference @ pin.exp3(state[6:9])
+            yield pin.SE3(rotation, state[:3].copy()), np.concatenate([state[3:6], rotation @ state[9:]])
 
     def predict_path(self, times: Sequence[float], step: float = 0.01) -> list[pin.SE3]:
         """The target's pose at each of the increasing ``times`` (``predict_motion``'s poses)."""
@@ -147,7 +156,10 @@ class TargetEstimator:
 
         def sigma(block: int) -> float:
             eigenvalues = np.linalg.eigvalsh(covariance[block : block + 3, block : block + 3])
-            return float(np.sqrt(max(float(eigenvalues.max()), 0.0)))
+            largest = float(eigenvalues.max())
+            if math.isnan(largest):
+                return math.inf  # an unknown covariance: no clearance is enough
+            return math.sqrt(max(largest, 0.0))
 
         lever = float(np.linalg.norm(self.capture_point.translation))
         at_fix, per_second, fixed_at = sigma(0) + lever * sigma(6), sigma(3) + lever * sigma(9), self.time

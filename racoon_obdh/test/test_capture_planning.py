@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Generator
 
 import numpy as np
@@ -143,7 +144,8 @@ def test_a_tumble_the_arm_cannot_follow_is_refused(servicer, target) -> None:
     fast = tuple(6.0 * np.array(DEFAULT_TUMBLE) / np.linalg.norm(DEFAULT_TUMBLE))  # 6 deg/s about the default axis
     rehearsal, _ = rehearse(planner_with(servicer, target), unfolded(servicer), APPROACH_END_S,
                             estimator_of(servicer, target, fast))  # fmt: skip
-    assert not rehearsal.capturable and rehearsal.reason
+    assert not rehearsal.capturable
+    assert re.fullmatch(r"joint \d would come within [\d.]+ deg of its limit [\d.]+ s into the align", rehearsal.reason)
 
 
 def test_an_uncertain_prediction_needs_more_clearance(servicer, target) -> None:
@@ -186,4 +188,5 @@ def test_a_fixture_on_the_far_side_has_no_standoff_in_reach(servicer, target) ->
     planner = planner_with(servicer, target)
     there, _ = run_to_the_end(planner.reposition(unfolded(servicer), APPROACH_END_S, estimator.predict_motion,
                                                  estimator.capture_motion))  # fmt: skip
-    assert not there.capturable and there.reposition is None and there.reason, there.reason
+    assert not there.capturable and there.reposition is None
+    assert there.reason == "no joints put the tool at the standoff"  # the IK stalls, the arm stretched

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass
 
 import coal
@@ -40,7 +40,7 @@ from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
 
 Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
-PredictMotion = Callable[[Sequence[float]], list[Motion]]  # the target's, at increasing times
+PredictMotion = Callable[[Sequence[float]], Iterable[Motion]]  # the target's, at increasing times (lazily)
 CaptureMotion = Callable[[pin.SE3, np.ndarray], Motion]  # the capture point's, from the target's
 
 
@@ -182,13 +182,13 @@ class CapturePlanner:
             return Rehearsal(False, "no joints put the tool at the standoff", start_s)
         goal = solved[7:].copy()
         margins = np.degrees(np.minimum(goal - servicer.position_lower, servicer.position_upper - goal))
-        if margins.min() < self.limits.reach_margin_deg:
+        if not margins.min() >= self.limits.reach_margin_deg:
             joint = int(np.argmin(margins))
             return Rehearsal(False, f"the standoff needs joint {joint + 1} within {margins[joint]:.1f} deg of its "
                              "limit", start_s)  # fmt: skip
         path = Quintic.between(np.array(q[7:], dtype=float), goal, reposition.duration_s)
         instants = np.linspace(0.0, reposition.duration_s, reposition.path_samples + 1)
-        poses = predict(start_s + instants)
+        poses = list(predict(start_s + instants))
         flown, previous = np.array(q, dtype=float), 0.0
         for when, (pose, _) in zip(instants[1:], poses[1:], strict=True):
             for t in np.arange(previous, when - 1e-9, dt):  # the base's zero-momentum turn along the path
@@ -197,7 +197,7 @@ class CapturePlanner:
             gap, link, part = self.clearance(flown, pose)
             sigma = 0.0 if fixture_sigma_m is None else fixture_sigma_m(start_s + when)
             needed = self.limits.clearance_m + 3.0 * sigma
-            if gap < needed:
+            if not gap >= needed:
                 why = (f"the path to the standoff would take the {link} {gap * 1000:.0f} mm from the target's {part} "
                        f"{when:.1f} s into it (< {needed * 1000:.0f} mm)")  # fmt: skip
                 return Rehearsal(False, why, start_s)
@@ -260,17 +260,17 @@ class CapturePlanner:
             margins = np.degrees(np.minimum(q[7:] - lower, upper - q[7:]))
             joint = int(np.argmin(margins))
             worst_margin = min(worst_margin, float(margins[joint]))
-            if margins[joint] < limits.reach_margin_deg:
+            if not margins[joint] >= limits.reach_margin_deg:  # (NaN fails too)
                 return verdict(False, f"joint {joint + 1} would come within {margins[joint]:.1f} deg of its limit "
                                f"{into}", step)  # fmt: skip
             worst_sigma = min(worst_sigma, result.sigma_min)
-            if result.sigma_min < limits.min_singular_value:
+            if not result.sigma_min >= limits.min_singular_value:
                 return verdict(False, f"the arm would near a singularity (sigma_min {result.sigma_min:.3f} < "
                                f"{limits.min_singular_value:g}) {into}", step)  # fmt: skip
             gap, link, shape = self._closest(result.control_points, obstacles)
             worst_clearance = min(worst_clearance, gap)
             needed = limits.clearance_m + (0.0 if fixture_sigma_m is None else 3.0 * fixture_sigma_m(now))
-            if gap < needed:
+            if not gap >= needed:
                 return verdict(False, f"the {link} would pass {gap * 1000:.0f} mm from the target's {shape} {into} "
                                f"(< {needed * 1000:.0f} mm)", step)  # fmt: skip
             # The subtasks' progress, as the OBDH judges it.
@@ -317,7 +317,7 @@ class CapturePlanner:
                 demand = np.abs(dynamics.torque((new_rate - rate) / dt)) / servicer.torque_limit
                 joint = int(np.argmax(demand))
                 worst_torque = max(worst_torque, float(demand[joint]))
-                if demand[joint] > limits.torque_fraction:
+                if not demand[joint] <= limits.torque_fraction:
                     return verdict(False, f"joint {joint + 1} would need {demand[joint]:.0%} of its torque limit "
                                    f"{into} (> {limits.torque_fraction:.0%})", step)  # fmt: skip
             rate = new_rate
