@@ -72,7 +72,7 @@ from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, Reh
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
-from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
+from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
 from racoon_obdh.target_estimation import TargetEstimator
 from racoon_obdh.teleop import TeleopTwist, parse_teleop
 
@@ -783,11 +783,8 @@ class OnboardComputer:
         report.min_singular_value = result.sigma_min
         torque = self._rate_command(time, q, v, result.joint_rate, report)
         # Capture errors in the capture frame.
-        axis = c.capture_gains.approach_axis
-        offset = capture.rotation.T @ (tool.translation - capture.translation)
-        lateral = float(np.linalg.norm(np.delete(offset, axis)))
-        angle = math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))))
-        distance = float(np.linalg.norm(offset))
+        errors = CaptureErrors.of(tool, capture, c.capture_gains.approach_axis)
+        lateral, distance, angle = errors.lateral, errors.distance, errors.angle_deg
         speed = float(np.linalg.norm(tool_twist[:3] - capture_twist[:3]))
         report.position_error_m, report.angle_error_deg, report.relative_speed_mps = distance, angle, speed
         gripper = GRIPPER_KEEP
@@ -795,7 +792,7 @@ class OnboardComputer:
             self._watch_reach(time, q)
             state = self.mission.state
         if state == amm.ALIGN:
-            axis_angle = math.degrees(math.acos(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1, 1)))
+            axis_angle = errors.axis_angle_deg
             if self._held(lateral < c.aligned_position_m and axis_angle < c.aligned_angle_deg):
                 reason = f"on the approach axis: {lateral * 1000:.1f} mm, {axis_angle:.2f} deg"
                 self.mission.event("aligned", time, reason)

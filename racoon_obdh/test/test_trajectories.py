@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -88,3 +90,14 @@ def test_close_in_makes_the_frames_coincide() -> None:
     assert np.degrees(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))) < 0.2
     with pytest.raises(ValueError, match="unknown capture subtask"):
         tr.capture_point_twist(tool, capture, np.zeros(6), "grab", gains)
+
+
+def test_capture_errors_split_the_align_and_close_in_errors() -> None:
+    """The tool 0.15 m before the capture point on its approach axis (z), 3 mm to the side, turned 10° about x."""
+    capture = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 1.0), np.array([0.1, 0.4, 1.7]))
+    local = pin.SE3(pin.rpy.rpyToMatrix(np.radians(10.0), 0.0, 0.0), np.array([0.003, 0.0, -0.15]))
+    errors = tr.CaptureErrors.of(capture * local, capture, approach_axis=2)
+    np.testing.assert_allclose(errors.offset, [0.003, 0.0, -0.15], atol=1e-12)
+    assert errors.lateral == pytest.approx(0.003, abs=1e-12)
+    assert errors.distance == pytest.approx(math.hypot(0.003, 0.15), abs=1e-12)
+    assert errors.axis_angle_deg == pytest.approx(10.0, abs=1e-9) and errors.angle_deg == pytest.approx(10.0, abs=1e-9)

@@ -37,7 +37,7 @@ from racoon_obdh.control.model import reduced_dynamics
 from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.trajectories import CaptureGains, Quintic, capture_point_twist
+from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
 
 Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
 PredictMotion = Callable[[Sequence[float]], Iterable[Motion]]  # the target's, at increasing times (lazily)
@@ -163,15 +163,12 @@ class CapturePlanner:
             self.kinematics.update(solved)
             tool = self.kinematics.tool_pose()
             axis = self.gains.approach_axis
-            offset = capture.rotation.T @ (tool.translation - capture.translation)
-            lateral = float(np.linalg.norm(np.delete(offset, axis)))
-            cosine = float(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1.0, 1.0))
+            errors = CaptureErrors.of(tool, capture, axis)
+            offset = errors.offset
             standoff_error = abs(float(-offset[axis]) - self.gains.standoff)
-            if (
-                lateral < 0.5 * tolerance.aligned_position_m
-                and math.degrees(math.acos(cosine)) < 0.5
-                and standoff_error < 0.005
-            ):  # fmt: skip (the align after the path takes the rest)
+            # Near enough (the align after the path takes the rest): half the aligned tolerances, 5 mm of standoff.
+            near = errors.lateral < 0.5 * tolerance.aligned_position_m and standoff_error < 0.005
+            if near and errors.axis_angle_deg < 0.5 * tolerance.aligned_angle_deg:
                 break
             twist = capture_point_twist(tool, capture, np.zeros(6), "align", self.gains)
             twist[:3] += self.gains.position * (-offset[axis] - self.gains.standoff) * capture.rotation[:, axis]
@@ -274,18 +271,13 @@ class CapturePlanner:
                 return verdict(False, f"the {link} would pass {gap * 1000:.0f} mm from the target's {shape} {into} "
                                f"(< {needed * 1000:.0f} mm)", step)  # fmt: skip
             # The subtasks' progress, as the OBDH judges it.
-            axis = gains.approach_axis
-            offset = capture.rotation.T @ (tool.translation - capture.translation)
+            errors = CaptureErrors.of(tool, capture, gains.approach_axis)
             if phase == "align":
-                lateral = float(np.linalg.norm(np.delete(offset, axis)))
-                cosine = float(np.clip(tool.rotation[:, axis] @ capture.rotation[:, axis], -1.0, 1.0))
-                axis_angle = math.degrees(math.acos(cosine))
-                done = lateral < limits.aligned_position_m and axis_angle < limits.aligned_angle_deg
+                done = errors.lateral < limits.aligned_position_m and errors.axis_angle_deg < limits.aligned_angle_deg
                 limit_s = limits.align_within_s
             elif phase == "close_in":
-                angle = math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))))
                 speed = float(np.linalg.norm(self.kinematics.tool_jacobian()[:3] @ rate - capture_twist[:3]))
-                done = (float(np.linalg.norm(offset)) < limits.capture_position_m and angle < limits.capture_angle_deg
+                done = (errors.distance < limits.capture_position_m and errors.angle_deg < limits.capture_angle_deg
                         and speed < limits.capture_speed_mps)  # fmt: skip
                 limit_s = limits.close_in_within_s
             else:  # the gripper closing, then holding on: the arm must keep following the fixture
@@ -311,7 +303,7 @@ class CapturePlanner:
             # each subtask asks for more torque than there is, which the NMPC spreads over its first periods; near
             # the fixture the torque is what following it takes, and that must be there.
             new_rate = np.clip(result.joint_rate, -servicer.velocity_limit, servicer.velocity_limit)
-            if phase == "grasp" or (phase == "close_in" and float(np.linalg.norm(offset)) < limits.near_fixture_m):
+            if phase == "grasp" or (phase == "close_in" and errors.distance < limits.near_fixture_m):
                 v = np.concatenate([self.kinematics.base_velocity_map @ rate, rate])
                 dynamics = reduced_dynamics(model, self.dynamics_data, q, v)
                 demand = np.abs(dynamics.torque((new_rate - rate) / dt)) / servicer.torque_limit

@@ -112,6 +112,25 @@ class CaptureGains:
     standoff: float = 0.15  # [m] where the align subtask holds the tool on the approach axis
 
 
+@dataclass(frozen=True)
+class CaptureErrors:
+    """Where the tool is against the capture frame (§5.5.4), as the AMM's progress events judge it."""
+
+    offset: np.ndarray  # tool − capture point, capture frame [m]
+    lateral: float  # off the approach axis [m] (align's position error, eq. 5.56)
+    axis_angle_deg: float  # between the approach axes (align's orientation error)
+    distance: float  # ‖offset‖ [m] (close-in's position error, eq. 5.57)
+    angle_deg: float  # the whole relative rotation (close-in's orientation error)
+
+    @classmethod
+    def of(cls, tool: pin.SE3, capture: pin.SE3, approach_axis: int) -> CaptureErrors:
+        offset = capture.rotation.T @ (tool.translation - capture.translation)
+        cosine = float(np.clip(tool.rotation[:, approach_axis] @ capture.rotation[:, approach_axis], -1.0, 1.0))
+        return cls(offset, float(np.linalg.norm(np.delete(offset, approach_axis))), math.degrees(math.acos(cosine)),
+                   float(np.linalg.norm(offset)),
+                   math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation)))))  # fmt: skip
+
+
 def capture_point_twist(
     tool: pin.SE3, capture: pin.SE3, capture_twist: np.ndarray, phase: str, gains: CaptureGains
 ) -> np.ndarray:
