@@ -7,6 +7,7 @@ the run up to the fault.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 from pathlib import Path
@@ -32,6 +33,12 @@ def ticks(bag: Path, topic: str) -> list[int]:
     """The control periods (stamp / 10 ms) of a topic's messages in the bag, sorted, each once."""
     return sorted({round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100)
                    for _, _, m in read_messages(bag, [topic])})  # fmt: skip
+
+
+def logged_at(bag: Path, topic: str) -> dict[int, int]:
+    """Each control period of a topic's messages (stamp / 10 ms) and when the recorder logged it [ns]."""
+    return {round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100): log_time
+            for _, log_time, m in read_messages(bag, [topic])}  # fmt: skip
 
 
 def assert_unbroken(periods: list[int], until: int) -> None:
@@ -77,9 +84,16 @@ def test_the_obdh_killed_mid_track_leaves_the_dynamics_safe_within_two_periods(p
     assert_unbroken(sorted(states), last_command)
     deadline = ServicerState.COMMAND_SAFE_DEADLINE
     safe = min(t for t, m in states.items() if t > last_command and m.command_state == deadline)
-    # The last command (period k) drives k → k+1; the dynamics holds it through k+1 and k+2 (its 2-period
-    # deadline) and applies the safe command from k+3. A state stamped t reports the period that ended at t.
-    assert safe == last_command + 4, (last_command, safe)
+    # The last command the dynamics had in time (period k) drives k → k+1; the dynamics holds it through k+1 and
+    # k+2 (its 2-period deadline) and applies the safe command from k+3. A state stamped t reports the period that
+    # ended at t. "In time": lockstep waits for a period's command only lockstep_timeout_s (0.5 s of wall time);
+    # one recorded after the state of the period it was for came too late (a CI run's last command did, the OBDH
+    # starved at the kill), and the deadline counts from the one before.
+    command_logged = logged_at(run / "bag", "/space/servicer/joint_command")
+    state_logged = logged_at(run / "bag", "/space/servicer/state")
+    in_time = max(t for t in commands if command_logged[t] < state_logged.get(t + 1, math.inf))
+    assert in_time >= last_command - 1, (last_command, in_time)  # at most the very last one was late
+    assert safe == in_time + 4, (last_command, in_time, safe)
     assert all(states[t].command_state == ServicerState.COMMAND_NOMINAL for t in range(last_command + 1, safe))
     assert "deadline" in states[safe].command_reason or "no command" in states[safe].command_reason
 

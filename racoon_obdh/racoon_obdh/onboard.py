@@ -18,8 +18,10 @@ What each AMM state does (racoon_obdh.amm):
   the arm is whenever the state is (re-)entered;
 - tracking — first wait at the unfolded pose, the arm held, while the capture planner rehearses the
   whole capture from there on the predicted fixture path (racoon_obdh.planning.capture_planning,
-  ``rehearsal_steps_per_period`` steps a period); go at the instant it rehearsed once it holds, or
-  decline after ``capture_wait_s`` without one (the AMM's ``not_capturable``: retreat, safe hold). Then
+  ``rehearsal_steps_per_period`` steps a period); go at the instant it rehearsed once it holds; with
+  none from here, fly a joint path to another standoff whose rehearsal holds (``reposition``, back
+  through approach, at most ``max_repositions``); decline after ``capture_wait_s`` without a window, or
+  when the target would sweep the waiting arm (the AMM's ``not_capturable``: retreat, safe hold). Then
   the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
   estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
   collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
