@@ -56,6 +56,10 @@ class ServicerModel:
     def n_joints(self) -> int:
         return len(self.joint_names)
 
+    def limit_margins_deg(self, joints: np.ndarray) -> np.ndarray:
+        """Each joint's distance to its nearer position limit [deg] (negative: past it)."""
+        return np.degrees(np.minimum(joints - self.position_lower, self.position_upper - joints))
+
 
 def load_servicer(urdf: Path = SERVICER_URDF) -> ServicerModel:
     urdf = _installed_or_source(urdf)

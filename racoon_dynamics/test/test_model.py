@@ -26,6 +26,15 @@ def test_joint_limits(servicer) -> None:
     assert np.all(servicer.torque_limit > 0)
 
 
+def test_limit_margins_are_the_distance_to_the_nearer_limit(servicer) -> None:
+    joints = np.zeros(7)
+    joints[0] = servicer.position_upper[0] - np.radians(2.0)  # 2 deg below joint 1's upper limit
+    joints[3] = servicer.position_lower[3] - np.radians(1.0)  # 1 deg past joint 4's lower limit
+    margins = servicer.limit_margins_deg(joints)
+    np.testing.assert_allclose(margins[[0, 3]], [2.0, -1.0], atol=1e-9)
+    np.testing.assert_allclose(margins[1], np.degrees(min(-servicer.position_lower[1], servicer.position_upper[1])))
+
+
 def test_the_unfolding_uses_60_to_80_percent_of_the_torque_limits(servicer) -> None:
     """The reasoning of the README: re-measure the manoeuvre's peak torque on the model."""
     model = servicer.model

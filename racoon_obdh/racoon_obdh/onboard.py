@@ -924,7 +924,7 @@ class OnboardComputer:
         default scenario: joint 1 runs into its limit during close-in). Tracking on against a joint limit
         only drags the arm along it, so the AMM aborts and retreats, saying which joint ran out."""
         joints = q[7:]
-        margins = np.degrees(np.minimum(joints - self.servicer.position_lower, self.servicer.position_upper - joints))
+        margins = self.servicer.limit_margins_deg(joints)
         self.near_limit = self.near_limit + 1 if margins.min() < self.config.reach_margin_deg else 0
         if self.near_limit >= self.config.reach_periods:
             joint = int(np.argmin(margins))

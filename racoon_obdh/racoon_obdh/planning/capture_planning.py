@@ -178,7 +178,7 @@ class CapturePlanner:
         else:
             return Rehearsal(False, "no joints put the tool at the standoff", start_s)
         goal = solved[7:].copy()
-        margins = np.degrees(np.minimum(goal - servicer.position_lower, servicer.position_upper - goal))
+        margins = servicer.limit_margins_deg(goal)
         if not margins.min() >= self.limits.reach_margin_deg:
             joint = int(np.argmin(margins))
             return Rehearsal(False, f"the standoff needs joint {joint + 1} within {margins[joint]:.1f} deg of its "
@@ -232,7 +232,6 @@ class CapturePlanner:
         motion = predict(times)
         yield
         model = servicer.model
-        lower, upper = servicer.position_lower, servicer.position_upper
         settle_steps = math.ceil(limits.settle_s / dt - 1e-9)
         q = np.array(q, dtype=float)
         rate = np.zeros(servicer.model.nv - 6)
@@ -254,7 +253,7 @@ class CapturePlanner:
             subtask = "align" if phase == "align" else "close_in"  # the grasp: the tool stays on the fixture
             result = self.ik.step(q, capture_point_twist(tool, capture, capture_twist, subtask, gains))
             # What the capture must keep, at this instant of it.
-            margins = np.degrees(np.minimum(q[7:] - lower, upper - q[7:]))
+            margins = servicer.limit_margins_deg(q[7:])
             joint = int(np.argmin(margins))
             worst_margin = min(worst_margin, float(margins[joint]))
             if not margins[joint] >= limits.reach_margin_deg:  # (NaN fails too)
