@@ -53,13 +53,13 @@ class Mission:
 
 def run_mission(processes: ProcessGroup, tmp_path: Path, script: list[dict], until: str, linger: float = 0.0,
                 timeout_s: float = 200.0, obdh_parameters: tuple[str, ...] = (),
-                dynamics_parameters: tuple[str, ...] = ()) -> Mission:  # fmt: skip
+                dynamics_parameters: tuple[str, ...] = (), sample_period_s: float = 0.5) -> Mission:  # fmt: skip
     key = tmp_path / "telecommand.key"
     write_key(key)
     obdh = start_space_segment(processes, key, obdh_parameters, dynamics_parameters=dynamics_parameters)
     operator = processes.program(
         "operator", "--domain-id", str(processes.lease.space), "--key-file", str(key), "--script", json.dumps(script),
-        "--until", until, "--linger", str(linger), "--timeout", str(timeout_s),
+        "--until", until, "--linger", str(linger), "--timeout", str(timeout_s), "--sample-period", str(sample_period_s),
     )  # fmt: skip
     done = operator.wait_for_event("done", timeout_s + 30)
     assert done["finished"], f"operator:\n{operator.output[-4000:]}\nobdh:\n{obdh.output[-4000:]}"
@@ -121,7 +121,9 @@ def test_an_eclipse_while_tracking_holds_the_mission_and_sunlight_resumes_it(pro
 def test_soft_stop_pauses_in_place_and_resume_continues_the_mission(processes, tmp_path) -> None:
     script = [START, {"on": "state:close_in", "command": "soft_stop"},
               {"on": "after:1.5", "command": "resume"}]  # fmt: skip
-    mission = run_mission(processes, tmp_path, script, until="state:stabilisation")
+    # Samples every 0.1 s: a sample needs the servicer's and the target's best-effort states of one stamp,
+    # and a loaded machine drops some; ~9 chances in the held second, not 2.
+    mission = run_mission(processes, tmp_path, script, until="state:stabilisation", sample_period_s=0.1)
     acks = mission.acks()
     assert [acks[n]["status"] for n in (1, 2, 3)] == [ACCEPTED, ACCEPTED, ACCEPTED]
     paused = mission.status_entering("paused")

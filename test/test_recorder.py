@@ -73,7 +73,8 @@ def test_both_domains_recorded_with_their_qos_and_decoded_by_mcap_ros2(processes
         assert topics[name]["message_count"] > 0, name
     status_qos = topics["/space/obdh/mission_status"]["topic_metadata"]["offered_qos_profiles"][0]
     assert status_qos["reliability"] == "reliable" and status_qos["durability"] == "transient_local"
-    assert topics["/space/servicer/state"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
+    # The dynamics offers its state reliable (the control loop takes it best effort); DDS discovery carries no depth
+    assert topics["/space/servicer/state"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "reliable"
     # The official decoder reads it back; the mission's transitions are all there, in order.
     phases = [m.sub_state or m.phase for t, _, m in read_messages(bag, ["/space/obdh/mission_status"])]
     assert phases[:4] == ["station_keeping", "approach", "tracking.wait", "tracking.align"], phases

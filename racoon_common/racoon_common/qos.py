@@ -3,6 +3,7 @@
 | data                          | reliability | history     | durability      | deadline          |
 |-------------------------------|-------------|-------------|-----------------|-------------------|
 | simulated state, measurements | best effort | keep last 1 | volatile        | 2 periods         |
+|   … as its publishers offer it | reliable    | keep last 100 | volatile      | 2 periods         |
 | joint command                 | reliable    | keep last 1 | volatile        | 2 periods         |
 | telecommands                  | reliable    | keep last 100 | volatile      | —                 |
 | telemetry downlink            | best effort | keep last 1 | volatile        | given (link lost) |
@@ -73,9 +74,23 @@ def profile(kind: str, period_s: float | None = None) -> QoSProfile:
     return qos
 
 
-def state(period_s: float) -> QoSProfile:
-    """Simulated state and measurements: best effort, keep last 1, deadline 2 periods."""
-    return profile("state", period_s)
+RECORDED_STATE_DEPTH = 100  # [samples] what a state publisher keeps for a reliable reader that fell behind
+
+
+def state(period_s: float, *, publisher: bool = False) -> QoSProfile:
+    """Simulated state and measurements: best effort, keep last 1, deadline 2 periods.
+
+    A publisher (``publisher=True``) offers more: reliable, keep last ``RECORDED_STATE_DEPTH``. DDS
+    matches that offer with the best-effort requests of the control loop, which still takes only the
+    newest sample and never waits for a repair; the recorder, which subscribes reliable where every
+    publisher offers it, has the periods it missed in a burst of load sent again. (A best-effort bag
+    lost 27 consecutive periods of the servicer's state on a loaded CI run, issue 17.)
+    """
+    qos = profile("state", period_s)
+    if publisher:
+        qos.reliability = ReliabilityPolicy.RELIABLE
+        qos.depth = RECORDED_STATE_DEPTH
+    return qos
 
 
 def joint_command(period_s: float) -> QoSProfile:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import pytest
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSCompatibility,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_check_compatible,
+)
 
 from racoon_common import qos
 
@@ -19,6 +26,7 @@ TRANSIENT_LOCAL = DurabilityPolicy.TRANSIENT_LOCAL
     [
         (qos.state(0.01), BEST_EFFORT, 1, VOLATILE, 0.02),
         (qos.state(0.001), BEST_EFFORT, 1, VOLATILE, 0.002),
+        (qos.state(0.01, publisher=True), RELIABLE, qos.RECORDED_STATE_DEPTH, VOLATILE, 0.02),
         (qos.joint_command(0.01), RELIABLE, 1, VOLATILE, 0.02),
         (qos.telecommand(), RELIABLE, 100, VOLATILE, None),
         (qos.telemetry(1.0), BEST_EFFORT, 1, VOLATILE, 1.0),
@@ -36,6 +44,17 @@ def test_profiles_follow_the_design_table(profile, reliability, depth, durabilit
         assert profile.deadline == Duration()  # rclpy's "no deadline"
     else:
         assert profile.deadline == Duration(nanoseconds=round(deadline_s * 1e9))
+
+
+def test_a_state_publisher_serves_the_best_effort_control_loop_and_a_reliable_recorder() -> None:
+    offered = qos.state(0.01, publisher=True)
+    control = qos.state(0.01)
+    recorder = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=RELIABLE,
+                          durability=VOLATILE, deadline=offered.deadline)  # fmt: skip
+    for requested in (control, recorder):
+        assert qos_check_compatible(offered, requested)[0] != QoSCompatibility.ERROR
+    # What the publisher offers is what makes the recorder's request possible: a best-effort offer refuses it.
+    assert qos_check_compatible(control, recorder)[0] == QoSCompatibility.ERROR
 
 
 def test_telecommands_are_never_latched() -> None:

@@ -77,18 +77,19 @@ class DynamicsNode(Node):
         period = self.config.control_period
 
         self.clock_pub = self.create_publisher(Clock, "/clock", qos.clock())
-        self.state_pub = self.create_publisher(ServicerState, "/servicer/state", qos.state(period))
-        self.joint_state_pub = self.create_publisher(JointState, "/servicer/joint_states", qos.state(period))
-        self.target_pub = self.create_publisher(TargetState, "/target/state", qos.state(period))
-        self.collision_pub = self.create_publisher(CollisionStatus, "/servicer/collisions", qos.state(period))
-        self.encoder_pub = self.create_publisher(JointState, "/sensors/joint_encoders", qos.state(period))
-        self.imu_pub = self.create_publisher(Imu, "/sensors/base_imu", qos.state(period))
-        self.gripper_pub = self.create_publisher(GripperState, "/sensors/gripper", qos.state(period))
-        self.contact_pub = self.create_publisher(ContactSensing, "/sensors/contact", qos.state(period))
-        self.sun_pub = self.create_publisher(Vector3Stamped, "/sensors/sun", qos.state(period))
+        offered = qos.state(period, publisher=True)  # reliable for the recorder; the control loop takes best effort
+        self.state_pub = self.create_publisher(ServicerState, "/servicer/state", offered)
+        self.joint_state_pub = self.create_publisher(JointState, "/servicer/joint_states", offered)
+        self.target_pub = self.create_publisher(TargetState, "/target/state", offered)
+        self.collision_pub = self.create_publisher(CollisionStatus, "/servicer/collisions", offered)
+        self.encoder_pub = self.create_publisher(JointState, "/sensors/joint_encoders", offered)
+        self.imu_pub = self.create_publisher(Imu, "/sensors/base_imu", offered)
+        self.gripper_pub = self.create_publisher(GripperState, "/sensors/gripper", offered)
+        self.contact_pub = self.create_publisher(ContactSensing, "/sensors/contact", offered)
+        self.sun_pub = self.create_publisher(Vector3Stamped, "/sensors/sun", offered)
         nav_period = 1.0 / self.config.navigation_rate_hz
         self.nav_pub = self.create_publisher(
-            PoseWithCovarianceStamped, "/sensors/target_relative_pose", qos.state(nav_period)
+            PoseWithCovarianceStamped, "/sensors/target_relative_pose", qos.state(nav_period, publisher=True)
         )
         self.command_sub = self.create_subscription(
             JointCommand,

@@ -179,13 +179,15 @@ class DashboardNode(Node):
 
     def destroy_node(self) -> None:
         self.dashboard.flush()  # the last partial batch: nothing logged is lost at shutdown
+        self.get_logger().info(f"dashboard down: {self.dashboard.frames_recorded} telemetry frames recorded")
+        # The subscriptions go before Rerun drains: at Ctrl-C rclpy's context is already shut down, and two CI
+        # runs took a SIGSEGV in a native thread while the main one waited in Rerun's flush (issue 17).
+        super().destroy_node()
         self.recording.flush(timeout_sec=10.0)
         self.recording.disconnect()
         # Rerun's own threads end here, while the interpreter is whole; its atexit hook would otherwise stop
-        # them during finalisation, after rclpy's shutdown (suspected in one SIGSEGV at Ctrl-C, issue 17).
+        # them during finalisation.
         rr.rerun_shutdown()
-        self.get_logger().info(f"dashboard down: {self.dashboard.frames_recorded} telemetry frames recorded")
-        super().destroy_node()
 
 
 def _vector(v: object) -> list[float]:
