@@ -7,7 +7,6 @@ the run up to the fault.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 from pathlib import Path
@@ -33,12 +32,6 @@ def ticks(bag: Path, topic: str) -> list[int]:
     """The control periods (stamp / 10 ms) of a topic's messages in the bag, sorted, each once."""
     return sorted({round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100)
                    for _, _, m in read_messages(bag, [topic])})  # fmt: skip
-
-
-def logged_at(bag: Path, topic: str) -> dict[int, int]:
-    """Each control period of a topic's messages (stamp / 10 ms) and when the recorder logged it [ns]."""
-    return {round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 100): log_time
-            for _, log_time, m in read_messages(bag, [topic])}  # fmt: skip
 
 
 def assert_unbroken(periods: list[int], until: int) -> None:
@@ -84,18 +77,15 @@ def test_the_obdh_killed_mid_track_leaves_the_dynamics_safe_within_two_periods(p
     assert_unbroken(sorted(states), last_command)
     deadline = ServicerState.COMMAND_SAFE_DEADLINE
     safe = min(t for t, m in states.items() if t > last_command and m.command_state == deadline)
-    # The last command the dynamics had in time (period k) drives k → k+1; the dynamics holds it through k+1 and
-    # k+2 (its 2-period deadline) and applies the safe command from k+3. A state stamped t reports the period that
-    # ended at t. "In time": lockstep waits for a period's command only lockstep_timeout_s (0.5 s of wall time);
-    # one recorded after the state of the period it was for came too late (a CI run's last command did, the OBDH
-    # starved at the kill), and the deadline counts from the one before.
-    command_logged = logged_at(run / "bag", "/space/servicer/joint_command")
-    state_logged = logged_at(run / "bag", "/space/servicer/state")
-    in_time = max(t for t in commands if command_logged[t] < state_logged.get(t + 1, math.inf))
-    assert in_time >= last_command - 1, (last_command, in_time)  # at most the very last one was late
-    assert safe == in_time + 4, (last_command, in_time, safe)
-    assert all(states[t].command_state == ServicerState.COMMAND_NOMINAL for t in range(last_command + 1, safe))
-    assert "deadline" in states[safe].command_reason or "no command" in states[safe].command_reason
+    # The last command the dynamics received (at period k) drives k → k+1; it holds it through k+1 and k+2 (its
+    # 2-period deadline) and applies the safe command from k+3, whose state (stamped with the period's end, k+4)
+    # says how old the command was: 30 ms, the first period past the deadline. Which command that was is the
+    # dynamics' to say: lockstep waits for a period's command only lockstep_timeout_s (0.5 s of wall time), so the
+    # OBDH's very last one, starved at the kill, may have come after its period (two CI runs: it came, or not).
+    assert states[safe].command_reason == "no joint command for 30 ms (deadline 20 ms)", states[safe].command_reason
+    received = safe - 4
+    assert received in (last_command - 1, last_command), (last_command, safe)  # at most the very last one was late
+    assert all(states[t].command_state == ServicerState.COMMAND_NOMINAL for t in range(received + 1, safe))
 
 
 def test_the_dashboard_killed_and_restarted_goes_unnoticed_by_the_mission(processes: ProcessGroup,
@@ -121,21 +111,25 @@ def test_the_dashboard_killed_and_restarted_goes_unnoticed_by_the_mission(proces
 
 def test_a_relay_outage_holds_the_obdh_and_the_ground_sees_the_link_go(processes: ProcessGroup, tmp_path: Path) -> None:
     run = tmp_path / "run"
-    outage = 'relay.outages="6:36"'  # quoted: YAML 1.1 reads 6:36 as 396 (base 60)
+    outage = 'relay.outages="3:33"'  # quoted: YAML 1.1 reads 3:33 as 213 (base 60)
+    # Half the default tumble: the default's left panel comes within ~20 mm of the servicer's bus 45 s into the run,
+    # and the OBDH's look-out, on watch through the hold, would rightly fly the base away (issue 18's evasion) 15 s
+    # before; this test is about the link.
     lab = processes.racoon("lab", "capture", "--out", str(run), "--quiet", "--set", outage,
+                           "--set", "target.omega_deg_s=[0.25,1.0,0.5]",
                            "--set", "until=time:40", "--set", "success={}")  # fmt: skip
     assert lab.wait(300) == 0, lab.output
     summary = json.loads((run / "summary.json").read_text())
     phases = summary["phases"]
     hold = next(p for p in phases if p["name"] == "hold")
-    assert 11.0 - 0.1 < hold["start"] < 11.5 and "link lost" in hold["reason"]  # down at 6 s, held 5 s later
+    assert 8.0 - 0.1 < hold["start"] < 8.5 and "link lost" in hold["reason"]  # down at 3 s, held 5 s later
     after = phases[phases.index(hold) + 1]
     assert after["reason"].startswith("guards clear"), phases
-    assert 35.9 <= after["start"] < 37.5  # the link back at 36 s (to a control period): the OBDH resumes
+    assert 32.9 <= after["start"] < 34.5  # the link back at 33 s (to a control period): the OBDH resumes
     link = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.up)
             for _, _, m in read_messages(run / "bag", ["/ground/link/status"])]  # fmt: skip
     down = next(t for t, up in link if not up)
-    assert 6.0 <= down <= 7.0  # the ground knows within 1 s
+    assert 3.0 <= down <= 4.0  # the ground knows within 1 s
     states = ticks(run / "bag", "/space/servicer/state")
     assert_unbroken(states, states[-1])  # the space side went on recording through the outage
 

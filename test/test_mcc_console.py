@@ -140,8 +140,10 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     write_key(key)
     # Lockstep keeps the run deterministic on this 2-core machine; the joystick's strokes are timed in
     # simulated seconds (test/programs/joy.py), and what they should do is reckoned from the simulated
-    # time each one spanned.
-    start_space_segment(processes, key)
+    # time each one spanned. A quarter of the default tumble: the strokes come 20–40 s into the run, and by 45 s the
+    # default's left panel comes within ~20 mm of the servicer's bus: the OBDH's look-out would fly the base away
+    # 15 s before (issue 18's evasion), in manual mode too. This test is about the operator's strokes.
+    start_space_segment(processes, key, dynamics_parameters=("target_omega_deg_s:=[0.125,0.5,0.25]",))
     wait_for_uplink(start_relay(processes))
     mcc = processes.start("mcc", [str(executable("racoon_mcc", "mcc")), "--ros-args", "-p", f"key_file:={key}"])
     mcc.wait_for(lambda line: "mcc up" in line, 30)
@@ -206,6 +208,9 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
                "the tool at rest after the second stroke's Joy stream stopped")  # fmt: skip
     observer.stop()
     tool_samples = samples()
+    # The teleop twists the OBDH executed (its acks, stamped on board): the last of stroke 2 is the dead man's zero.
+    executed = [e for e in observer.events() if e["event"] == "ack" and e["command"] == "teleop" and e["status"] == 0]
+    twists = [e["sim_time"] for e in executed if e["sim_time"] > silenced]
 
     def tool_at(t: float) -> dict:
         return min(tool_samples, key=lambda s: abs(s["sim_time"] - t))
@@ -239,8 +244,10 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     stopped = rest_after(silenced, tool_samples)
     assert stopped is not None
     travel = float(np.linalg.norm(np.subtract(tool_at(stopped)["tool_position"], tool_at(first)["tool_position"])))
-    # It moved (0.03 m/s for 1 s would be 30 mm), then stood still: within the dead man (0.5 s of wall time: ≤ 1 s
-    # simulated while lockstep runs below 2× real time, as stroke 1 assumes), the last twist's 0.4-s hold on board,
-    # the link (0.27 s) and the arm's settling (0.8 s) after the stream stopped.
+    # It moved (0.03 m/s for 1 s would be 30 mm), then stood still once the dead man's zero twist was on board:
+    # within the arm's settling (0.8 s). The dead man waits 0.5 s of the mcc's wall time, which lockstep turns into
+    # any simulated time (two CI runs: 1.6 and 2.8 s from the stream's stop to rest), so the bound starts at the
+    # zero's execution on board, an event, not at the stream's stop.
     assert travel > 0.003, mcc.output[-3000:]
-    assert stopped - silenced <= 1.0 + 0.4 + 0.27 + 0.8, (stopped, silenced)
+    assert twists, "no teleop twist executed after the Joy stream stopped: the dead man's zero never came"
+    assert stopped - twists[-1] <= 0.8, (stopped, twists[-1], silenced)

@@ -8,8 +8,9 @@ dynamics:
     hold_at_start: false          # hold time at zero until /dynamics/start (the lab's bringup releases it)
     control_rate_hz: 100.0        # thesis Ts = 0.01 s
     physics_rate_hz: 1000.0       # RK4 at 1 kHz inside each control period
-    flying_mode: free_flying      # free_floating | free_flying | auto_flying (thesis §2.1); the OBDH
-                                  # applies base torque only to detumble after capture (free-floating before)
+    flying_mode: auto_flying      # free_floating | free_flying | auto_flying (thesis §2.1); the OBDH
+                                  # thrusts only to evade the tumbling target (racoon_obdh.planning.evasion)
+                                  # and applies base torque to detumble after capture (free-floating else)
     base_force_limit: 20.0        # [N] per axis, auto-flying
     base_torque_limit: 2.0        # [N·m] per axis, free- and auto-flying
     initial_joint_position: [0.0, -1.5707963267948966, 0.0, 0.0, 0.0, 0.0, 0.0]  # θ0, folded

@@ -20,6 +20,13 @@ obdh:
     rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later
     wait_lookahead_s: 8.0           # [s] waiting, the arm is checked against the target predicted this far ahead
     max_repositions: 1              # joint paths to another standoff a capture may take (no window from here)
+    base_force_limit: 20.0          # [N] the thrusters (auto-flying), for an evasion only
+    evade_lookahead_s: 30.0         # [s] the target's predicted motion checked this far ahead against the stowed servicer
+    evade_check_interval_s: 1.0     # [s] … a look ahead this often
+    evade_checks_per_period: 4      # … this many of its half-second instants a period
+    evade_clearance_m: 0.03         # [m] closer than this (d_uf and 10 mm for the prediction): a collision course …
+    evade_lead_s: 15.0              # [s] … once this close in time: the base flies out of the target's reach
+    evade_margin_m: 0.3             # [m] … until the two bounding spheres are this far apart
     capture_position_m: 0.005       # close the gripper within 5 mm …
     capture_angle_deg: 1.0          # … 1° …
     capture_speed_mps: 0.005        # … and 5 mm/s of the capture point

@@ -13,6 +13,8 @@ judged by the scenario's own success checks. An envelope's inputs:
 - ``start_s: [low, high]``: when the operator sends the start telecommand, uniform;
 - ``sensor_seed: per_run``: the sensors' noise seed drawn per run (else the scenario's);
 - ``max_sim_s``: the runs' simulated-time limit (else the scenario's).
+- ``safe_hold_watch_s``: a run that ends in safe hold goes on this long (simulated s), so that what the
+  servicer evaded, or would have met, happens inside the run and its safety is measured.
 
 Writes ``DIR/campaign.json`` (every run, and the summary: captured with its 95 % Wilson interval,
 declined, unsafe), ``DIR/campaign.md`` (the tables a GNC review reads) and its figures. Runs on a local
@@ -49,7 +51,15 @@ from racoon_bringup import scenario as scenarios
 from racoon_bringup.summary import NUMERICAL_TOLERANCE
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_USAGE = 0, 1, 2
-ENVELOPE_KEYS = ("description", "tumble_rate_deg_s", "attitude_within_deg", "start_s", "sensor_seed", "max_sim_s")
+ENVELOPE_KEYS = (
+    "description",
+    "tumble_rate_deg_s",
+    "attitude_within_deg",
+    "start_s",
+    "sensor_seed",
+    "max_sim_s",
+    "safe_hold_watch_s",
+)
 D_UF_M = 0.02  # the planner's inner distance (thesis §4.3): closer than this to the target is unsafe
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 
@@ -67,6 +77,7 @@ class Envelope:
     start_s: tuple[float, float]
     sensor_seed_per_run: bool
     max_sim_s: float | None
+    safe_hold_watch_s: float | None = None
 
     @classmethod
     def of(cls, scenario: scenarios.Scenario, name: str) -> Envelope:
@@ -96,9 +107,13 @@ class Envelope:
         limit = spec.get("max_sim_s")
         if limit is not None and not (_number(limit) and limit > 0):
             raise CampaignError(f"envelope {name}: max_sim_s must be a positive number, not {limit!r}")
+        watch = spec.get("safe_hold_watch_s")
+        if watch is not None and not (_number(watch) and watch >= 0):
+            raise CampaignError(f"envelope {name}: safe_hold_watch_s must be a number ≥ 0, not {watch!r}")
         return cls(name, str(spec.get("description", "")), interval("tumble_rate_deg_s", None),
                    None if attitude is None else float(attitude), interval("start_s", (0.0, 0.0)) or (0.0, 0.0),
-                   seed == "per_run", None if limit is None else float(limit))  # fmt: skip
+                   seed == "per_run", None if limit is None else float(limit),
+                   None if watch is None else float(watch))  # fmt: skip
 
 
 def _number(value: object) -> bool:
@@ -159,6 +174,8 @@ def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int
         overrides.append(f"dynamics.sensor_seed={sensor_seed}")
     if envelope.max_sim_s is not None:
         overrides.append(f"max_sim_s={envelope.max_sim_s:g}")
+    if envelope.safe_hold_watch_s is not None:
+        overrides.append(f"safe_hold_watch_s={envelope.safe_hold_watch_s:g}")
     return Sample(index, seed, inputs, tuple(overrides), start)
 
 

@@ -26,7 +26,8 @@ from racoon_bringup.summary import CHECKS
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 NODE_SECTIONS = ("dynamics", "obdh", "relay", "dashboard")
 TARGET_KEYS = ("position", "orientation_rpy_deg", "velocity", "omega_deg_s")  # → dynamics target_<key>
-TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "max_sim_s", "record", "dashboard",
+TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "max_sim_s", "safe_hold_watch_s",
+             "record", "dashboard",
              "target", "script", "joy", "until", "success", "campaign", *NODE_SECTIONS}  # fmt: skip
 TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as true: steps use "when"
 UNTIL = ("state", "time", "joy_done")
@@ -84,6 +85,8 @@ class Scenario:
     real_time_factor: float = 1.0
     timeout_s: float = 300.0  # wall seconds before the lab gives up
     max_sim_s: float = 120.0  # simulated seconds before the lab ends the run
+    # A run that reaches safe hold goes on this long (simulated s): what the servicer evades is inside the run.
+    safe_hold_watch_s: float = 0.0
     record: bool = True
     dashboard: bool = True
     script: list[dict[str, Any]] = field(default_factory=list)
@@ -171,6 +174,7 @@ TYPES: dict[str, tuple[type, ...]] = {  # what each top-level entry must be (Non
     "name": (str,), "description": (str,), "pacing": (str,), "until": (str,), "record": (bool,),
     "dashboard": (bool, dict), "target": (dict,), "success": (dict,), "script": (list,), "joy": (list,),
     "real_time_factor": (int, float), "timeout_s": (int, float), "max_sim_s": (int, float), "campaign": (dict,),
+    "safe_hold_watch_s": (int, float),
     **{node: (dict,) for node in ("dynamics", "obdh", "relay")},
 }  # fmt: skip
 
@@ -244,6 +248,10 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
         if not isinstance(value, int | float) or value <= 0:
             raise ScenarioError(f"{origin}: {key} must be a positive number, not {value!r}")
         numbers[key] = float(value)
+    watch = document.get("safe_hold_watch_s", 0.0)
+    if not isinstance(watch, int | float) or not 0.0 <= watch < float("inf"):
+        raise ScenarioError(f"{origin}: safe_hold_watch_s must be a number ≥ 0, not {watch!r}")
+    numbers["safe_hold_watch_s"] = float(watch)
     parameters["dynamics"]["pacing"] = pacing
     parameters["dynamics"]["real_time_factor"] = numbers["real_time_factor"]
     return Scenario(
@@ -267,6 +275,7 @@ class Playback:
     transitions_at_send: int = 0  # the AMM's transition count the lab had seen when it sent the last step
     joy_origin: float | None = None
     joy_done_at: float | None = None
+    safe_hold_since: float | None = None  # when the AMM entered safe hold (None: not in it)
 
     def due(self, when: str, state: str, t: float, transitions: int) -> bool:
         """Whether a step's trigger holds: ``start``; ``state:S``, the AMM in S, entered since the last
@@ -292,7 +301,11 @@ def run_end(scenario: Scenario, play: Playback, t: float, state: str, transition
     if kind == "state" and not play.steps and transitions > play.transitions_at_send and value in state:
         return True, None  # reached after the script's last telecommand, not the state the run started in
     if any(f in state for f in FAILURE_STATES):
-        return True, f"the AMM ended in {state}"
+        play.safe_hold_since = t if play.safe_hold_since is None else play.safe_hold_since
+        if t >= play.safe_hold_since + scenario.safe_hold_watch_s - 1e-9:
+            return True, f"the AMM ended in {state}"
+    else:
+        play.safe_hold_since = None
     if kind == "time" and t >= float(value):
         return True, None
     return kind == "joy_done" and play.joy_done_at is not None and t >= play.joy_done_at + float(value), None

@@ -25,6 +25,9 @@ TOPICS = ("/space/obdh/mission_status", "/space/servicer/state", "/space/target/
           "/space/obdh/controller_status", "/ground/link/status")  # fmt: skip
 
 
+DECLINES = ("not_capturable", "collision_course")  # the AMM events that decline a capture
+
+
 def seconds(stamp: Any) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
@@ -187,8 +190,9 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         # Every contact is unplanned: the grasp's own pairs are not monitored once the target is held.
         "unplanned_contacts": run.contacts,
         "deepest_contact_m": run.deepest_contact,
-        # The AMM declined the capture (no capture window rehearsed in its bounded wait): why; None if it did not.
-        "decline_reason": next((p.reason for p in run.phases if p.event == "not_capturable"), None),
+        # The AMM declined the capture (no capture window rehearsed in its bounded wait, or the target on a collision
+        # course with the stowed servicer): why; None if it did not.
+        "decline_reason": next((p.reason for p in run.phases if p.event in DECLINES), None),
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips

@@ -31,6 +31,7 @@ campaign:                       # ./racoon campaign capture --envelope near|any 
     start_s: [0.0, 20.0]            # the operator's start telecommand, uniform
     sensor_seed: per_run            # the sensors' noise: a seed per run
     max_sim_s: 120
+    safe_hold_watch_s: 30           # a declined run goes on 30 s in safe hold: the evasion's outcome is in it
   any:
     description: the same tumbles from any attitude
     tumble_rate_deg_s: [0.0, 3.0]
@@ -38,3 +39,4 @@ campaign:                       # ./racoon campaign capture --envelope near|any 
     start_s: [0.0, 20.0]
     sensor_seed: per_run
     max_sim_s: 300
+    safe_hold_watch_s: 30

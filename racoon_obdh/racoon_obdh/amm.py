@@ -21,7 +21,8 @@ Tracking begins by waiting at the unfolded pose (``tracking.wait``) while the OB
 from there on the predicted fixture path (racoon_obdh.planning.capture_planning): ``window`` when it
 holds, go; ``reposition`` when it holds from another pose only (a joint path there, back through
 approach); ``not_capturable`` when none came within the bounded wait: decline — retreat, then safe
-hold, with the reason.
+hold, with the reason. ``collision_course``, from any state before the grasp: the tumbling target would come
+through the servicer even with its arm stowed; the base flies out of its reach while the arm retreats.
 
 Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
 whole machine is one table of transitions, which is at once what ``fire`` executes, what decides
@@ -92,6 +93,7 @@ RULES: tuple[Rule, ...] = (
     Rule(APPROACH, "unfolded", WAIT),
     Rule(WAIT, "window", ALIGN, mode=Mode.AUTONOMOUS),  # the capture rehearsed from here holds: go
     Rule(WAIT, "not_capturable", ABORTING, mode=Mode.AUTONOMOUS),  # no window in the bounded wait: decline
+    Rule(APPROACH, "not_capturable", ABORTING),  # started where the arm cannot reach (after an evasion): decline
     Rule(WAIT, "reposition", APPROACH, mode=Mode.AUTONOMOUS),  # a window from another pose: a joint path there
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
@@ -120,6 +122,10 @@ RULES: tuple[Rule, ...] = (
     *(Rule(source, "unplanned_contact", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
     Rule(ABORTING, "unplanned_contact", "same"),  # again while aborting: stop anew, then retreat from there
     Rule(ABORTING, "retreat_blocked", "same"),  # the retreat's path comes too close to the predicted target: wait
+    # The target would come through the stowed servicer (racoon_obdh.planning.evasion): the base flies out of its
+    # reach, the arm retreats — in any mode, from any state but with the target held.
+    *(Rule(source, "collision_course", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
+    *(Rule(source, "collision_course", "same") for source in (ABORTING, SAFE_HOLD)),
     Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),
     # In-flight parameters (racoon_obdh.onboard.IN_FLIGHT_PARAMETERS): not while aborting, nor once complete.
     *(

@@ -431,7 +431,11 @@ class ObdhNode(Node):
         state.gripper = ServicerState.GRIPPER_CLOSED if self.latched else ServicerState.GRIPPER_OPEN
         state.end_effector_pose = pose_msg(computer.kinematics.tool_pose())
         state.target_attached = computer.mission.holding_target
-        state.flying_mode = ServicerState.FREE_FLYING if command.base_wrench is not None else 0
+        wrench = command.base_wrench
+        if wrench is None:
+            state.flying_mode = ServicerState.FREE_FLOATING
+        else:  # thrust (an evasion) or the wheels' torque only (the detumble)
+            state.flying_mode = ServicerState.AUTO_FLYING if np.any(wrench[:3]) else ServicerState.FREE_FLYING
         frame.servicer = state
         frame.target = self.target_estimate_msg(stamp)
         frame.mission = mission_status_msg(computer.mission, stamp)

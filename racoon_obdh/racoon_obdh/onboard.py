@@ -5,10 +5,11 @@ encoders, base attitude and rate, the relative-navigation pose of the target whe
 gripper's latch sensor) and returns the joint torques, the gripper command and the base wrench;
 ``telecommand`` takes a verified operator command (racoon_obdh.telecommands verifies it first).
 
-Frames. The OBDH's world is the inertial frame at the servicer's centre of mass: with zero
-momentum that point does not move, so the base position follows from the joint angles and the
-base attitude. Base velocity follows from zero momentum too (eq. 5.5). The target's estimate lives
-in the same frame, from the base pose and the relative measurement.
+Frames. The OBDH's world is the inertial frame at the servicer's centre of mass at the start: with
+zero momentum that point does not move, so the base position follows from the joint angles and the
+base attitude. Base velocity follows from zero momentum too (eq. 5.5). Only the base's thrust moves
+the centre of mass (an evasion, below), and the OBDH dead-reckons it from the force it commands. The
+target's estimate lives in the same frame, from the base pose and the relative measurement.
 
 What each AMM state does (racoon_obdh.amm):
 
@@ -41,7 +42,14 @@ What each AMM state does (racoon_obdh.amm):
   hold freezes its clock, the resume continues it; back to station keeping at rest after its end.
 
 The target's bus and panels, placed from the estimate, give the NMPC its anti-collision dampers in
-every phase. Guards for the AMM each period: the target track (no relative-navigation fix for
+every phase. And in every phase until the grasp a look-out (racoon_obdh.planning.evasion) checks the
+target's predicted motion over ``evade_lookahead_s`` against the servicer with its arm stowed: where the
+target would come closer than ``evade_clearance_m`` (a panel through the bus, which no arm motion
+prevents) within ``evade_lead_s``, the base flies out of the target's reach with its thrusters
+(auto-flying, thesis §2.1) while the arm retreats (the AMM's ``collision_course``), and comes to rest
+there.
+
+Guards for the AMM each period: the target track (no relative-navigation fix for
 ``track_timeout_s`` while tracking), the lighting while tracking (the sun sensor reads nothing: the
 Earth's shadow; or the sun, against the estimated target, at a phase angle over
 ``max_phase_angle_deg``: the camera would see its dark side or look into the sun; thesis §2.3.2),
@@ -72,6 +80,16 @@ from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits, RepositionLimits
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
+from racoon_obdh.planning.evasion import (
+    CentreOfMass,
+    Course,
+    base_wrench,
+    bounding_radius,
+    collision_course,
+    evasion_force,
+    evasion_goal,
+    target_radius,
+)
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
@@ -167,7 +185,7 @@ class OnboardConfig:
     planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
     contact_stop_s: float = 0.5  # an unplanned contact: the arm held where it felt it this long, then the retreat
     retreat_clearance_m: float = 0.03  # a retreat path is flown only if it keeps this far from the predicted target
-    retreat_check_samples: int = 11  # … checked at this many instants along it (its start not judged)
+    retreat_check_samples: int = 41  # … checked at this many instants along it, 0.1 s apart (its start not judged)
     retreat_tries: int = 5  # blocked this often (a back-away leg each time): safe hold where the arm is
     retreat_checks_per_period: int = 4  # instants of the retreat checked a period (~0.3 ms each), the arm held
     capture_wait_s: float = 60.0  # no capture window rehearsed within this of the wait: decline (not capturable)
@@ -175,6 +193,13 @@ class OnboardConfig:
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
     max_repositions: int = 1  # joint paths to another standoff a capture may take (no window from here)
+    base_force_limit: float = 20.0  # [N] the thrusters (auto-flying), for an evasion only
+    evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
+    evade_check_interval_s: float = 1.0  # … a look ahead this often
+    evade_checks_per_period: int = 4  # … this many of its half-second instants a period
+    evade_clearance_m: float = 0.03  # closer than this (d_uf and 10 mm for the prediction): a collision course, …
+    evade_lead_s: float = 15.0  # … once this close in time, the base flies out of the target's reach (≲ 10 s for 1 m)
+    evade_margin_m: float = 0.3  # … until the two bounding spheres are this far apart
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -199,7 +224,12 @@ class OnboardConfig:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
         if not (isinstance(self.max_repositions, int) and self.max_repositions >= 0):
             raise ValueError(f"parameter max_repositions must be an integer ≥ 0, got {self.max_repositions!r}")
-        for name in ("retreat_tries", "retreat_checks_per_period", "rehearsal_steps_per_period"):
+        for name in (
+            "retreat_tries",
+            "retreat_checks_per_period",
+            "rehearsal_steps_per_period",
+            "evade_checks_per_period",
+        ):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"parameter {name} must be an integer ≥ 1, got {getattr(self, name)!r}")
         if not (isinstance(self.retreat_check_samples, int) and self.retreat_check_samples >= 2):
@@ -330,6 +360,18 @@ class OnboardComputer:
         self.target_model = target
         self.compound: pin.Model | None = None  # servicer + held target, built at the grasp
         self.compound_data: pin.Data | None = None
+        # The base's centre of mass, dead-reckoned from the thrust; the look-out for a collision course.
+        self.centre = CentreOfMass(float(sum(inertia.mass for inertia in servicer.model.inertias)))
+        self.target_reach_m = target_radius(target.obstacles)  # any part of the target, from its centre
+        self.evasion_goal: np.ndarray | None = None  # where the centre of mass flies to (None: not evading)
+        self.evaded: str | None = None  # when it flew out of the target's reach, and why (a new start declines then)
+        self.course_check: Generator[None, None, Course | None] | None = None  # the look ahead under way
+        self.course_reach_m = 0.0  # … the two bounding radii it was started with
+        self.course_arm = "stowed"  # … the arm in it: stowed, or where it is held
+        self.next_course_check = -math.inf
+        self.stowed_data = servicer.model.createData()
+        self.stowed_geometry_data = servicer.geometry.createData()
+        self.body_names = {index: name for name, index in servicer.link_geometry_ids.items()}
 
     # --- operator --------------------------------------------------------------------------------
 
@@ -398,9 +440,10 @@ class OnboardComputer:
         q[3:7] = quaternion_of(readings.base_rotation).coeffs()
         q[7:] = joints[:7]
         com = pin.centerOfMass(model, data, q)  # base at the origin: the CoM's offset from the base
-        q[:3] = -com
+        q[:3] = self.centre.position - com
         self.kinematics.update(q)
         v = np.concatenate([self.kinematics.base_velocity_map @ joints[7:], joints[7:]])
+        v[:3] += readings.base_rotation.T @ self.centre.velocity  # the whole servicer drifts with its centre of mass
         v[3:6] = readings.base_rate  # the gyro, in the base frame
         return q, v
 
@@ -450,6 +493,7 @@ class OnboardComputer:
             command = self._stabilise(time, q, v, readings, report)
         else:
             command = self._hold(q, v, readings, report)
+        command = self._keep_clear(time, q, command)
         self.nmpc_ran_last = report.diagnostics is not None
         report.min_distance_m = self.closest_distance
         if report.diagnostics is not None:
@@ -510,6 +554,9 @@ class OnboardComputer:
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
+                if self.evaded is not None:  # the arm cannot reach from out there: decline at once
+                    self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
+                                       f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
             self.window, self.rehearsing, self.last_rehearsal = None, None, None
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
@@ -904,6 +951,84 @@ class OnboardComputer:
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
                                f"{c.capture_wait_s:g} s of waiting; the last rehearsal: {why}")  # fmt: skip
         return command
+
+    def _keep_clear(self, time: float, q: np.ndarray, command: Command) -> Command:
+        """The look-out and the evasion (racoon_obdh.planning.evasion), until the target is held: on a collision
+        course the base flies to rest out of the target's reach; the thrust it takes moves the centre of mass
+        the OBDH dead-reckons."""
+        c = self.config
+        force = np.zeros(3)
+        if self.mission.holding_target or not self.estimator.initialised:
+            self.course_check = None
+        elif self.evasion_goal is not None:
+            offset = self.evasion_goal - self.centre.position
+            if float(np.linalg.norm(offset)) < 0.01 and float(np.linalg.norm(self.centre.velocity)) < 0.001:
+                self.evasion_goal = None  # out of the target's reach and at rest: the look-out resumes
+                self.next_course_check = time
+            else:
+                force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit, 0.5)
+        else:
+            self._look_out(time, q)
+        if np.any(force):
+            base = pin.XYZQUATToSE3(q[:7])
+            centre_in_base = base.rotation.T @ (self.centre.position - base.translation)
+            wrench, force = base_wrench(force, base.rotation, centre_in_base, c.base_torque_limit)
+            command.base_wrench = wrench
+        self.centre.advance(force, c.sample_time)
+        return command
+
+    def _look_out(self, time: float, q: np.ndarray) -> None:
+        """Every ``evade_check_interval_s``, where the target and the servicer's bounding spheres could meet within
+        ``evade_lookahead_s``, the target's predicted motion against the servicer, a few instants a period
+        (``collision_course``); a collision course found sets the evasion's goal and tells the AMM. The servicer
+        with its arm stowed, where the arm goes once it has retreated — but in safe hold and station keeping as
+        it is: there the arm stays (a retreat the target blocked may have left it unfolded)."""
+        c = self.config
+        if self.course_check is None:
+            if time < self.next_course_check:
+                return
+            self.next_course_check = time + c.evade_check_interval_s
+            target, twist, _, _ = self.estimator.predict(time)
+            held = self.mission.state in (amm.SAFE_HOLD, amm.STATION_KEEPING)
+            self.course_arm = "where it is held" if held else "stowed"
+            stowed = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
+            reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in stowed), self.centre.position)
+            distance = float(np.linalg.norm(target.translation - self.centre.position))
+            if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
+                return  # no attitude of the target reaches the servicer within the look ahead
+            times = time + np.arange(1, math.ceil(c.evade_lookahead_s / 0.5 - 1e-9) + 1) * 0.5
+            motion = (pose for pose, _ in self.estimator.motion_along(times, 0.05))
+            self.course_check = collision_course(stowed, self.target_shapes, motion, times, c.evade_clearance_m)
+            self.course_reach_m = reach
+        try:
+            for _ in range(c.evade_checks_per_period):
+                next(self.course_check)
+            return
+        except StopIteration as done:
+            self.course_check = None
+            found: Course | None = done.value
+        if found is None or found.time - time > c.evade_lead_s:  # clear, or time to look again (a capture may come)
+            return
+        target = self.estimator.predict(time)[0].translation
+        self.evasion_goal = evasion_goal(self.centre.position, target, self.course_reach_m, c.evade_margin_m)
+        flight = float(np.linalg.norm(self.evasion_goal - self.centre.position))
+        self.evaded = f"t={time:.1f} s: the target's {found.part} {found.time - time:.1f} s from the {found.body}"
+        self.mission.event("collision_course", time, f"not capturable from here: the target's {found.part} would pass "
+                           f"{found.gap_m * 1000:.0f} mm from the servicer's {found.body} (its arm "
+                           f"{self.course_arm}) in {found.time - time:.1f} s (< {c.evade_clearance_m * 1000:.0f} mm); "
+                           f"the base flies {flight:.2f} m away, out of its reach")  # fmt: skip
+
+    def servicer_shapes(self, q: np.ndarray, joints: np.ndarray) -> list[tuple[coal.CollisionGeometry, pin.SE3, str]]:
+        """The servicer's bus and arm, the arm at ``joints`` and the centre of mass where it is (zero momentum: the
+        base moves as the arm folds; its attitude is taken as it is): each shape, its world placement, its body."""
+        model, geometry = self.servicer.model, self.servicer.geometry
+        stowed = q.copy()
+        stowed[:3] = 0.0
+        stowed[7:] = joints
+        stowed[:3] = self.centre.position - pin.centerOfMass(model, self.stowed_data, stowed)
+        pin.updateGeometryPlacements(model, self.stowed_data, geometry, self.stowed_geometry_data, stowed)
+        return [(obj.geometry, self.stowed_geometry_data.oMg[index].copy(), self.body_names.get(index, obj.name))
+                for index, obj in enumerate(geometry.geometryObjects)]  # fmt: skip
 
     def _grasp(self, time: float, readings: Readings) -> int:
         """Close the gripper, then ask the latch sensor; a miss opens it again (the AMM retries)."""

@@ -52,6 +52,32 @@ def test_waiting_for_a_capture_window_goes_or_declines_and_retreats() -> None:
     assert manual.command("grasp").accepted  # … who may close the gripper from the wait
 
 
+@pytest.mark.parametrize("where", ["station_keeping", "approach", "wait", "close_in", "manual", "paused", "hold"])
+def test_a_collision_course_aborts_from_every_state_before_the_grasp_and_stays_in_safe_hold(where: str) -> None:
+    manager = MissionManager()
+    if where != "station_keeping":
+        manager.command("start")
+    if where in ("wait", "close_in", "manual", "paused", "hold"):
+        manager.event("unfolded", 4.0)
+    if where == "close_in":
+        manager.event("window", 4.6)
+        manager.event("aligned", 8.0)
+    if where == "manual":
+        manager.command("set_mode", {"mode": "manual"})
+    if where == "paused":
+        manager.command("soft_stop")
+    if where == "hold":
+        manager.watch(Guards(target_tracked=False), 5.0)
+    course = manager.event("collision_course", 9.0, "not capturable from here: the target's panel left would pass")
+    assert course is not None and course.target == amm.ABORTING  # the arm retreats, whatever the mode
+    assert manager.event("collision_course", 9.5) is not None and manager.state == amm.ABORTING
+    manager.event("retreated", 13.0)
+    assert manager.event("collision_course", 14.0) is not None and manager.state == amm.SAFE_HOLD
+    # The arm cannot reach from where the base flew to: a new start is accepted and declined at once.
+    manager.command("start")
+    assert manager.event("not_capturable", 15.0).target == amm.ABORTING
+
+
 def test_a_transition_names_its_event_and_the_telecommand_arguments_that_fired_it() -> None:
     manager = MissionManager()
     transition = manager.command("manoeuvre", {"path": "ring"}, 1.0).transition
