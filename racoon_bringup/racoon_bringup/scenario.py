@@ -194,6 +194,8 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     for key in ("name", "description"):
         if not isinstance(document.get(key), str):
             raise ScenarioError(f"{origin}: {key} must be a string")
+    if not document["name"].strip():  # it names the run's summary and its campaign (YAML reads `>` as "")
+        raise ScenarioError(f"{origin}: name must not be empty")
     parameters: dict[str, dict[str, Any]] = {}
     for node in NODE_SECTIONS:
         section = document.get(node, {}) or {}

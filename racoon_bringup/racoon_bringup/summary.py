@@ -179,6 +179,7 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
     """The run's numbers (``summary.json`` before the success checks)."""
     stamps = sorted(run.servicer)
     capture = next((p for p in run.phases if p.name.startswith("robotic_operations.capture")), None)
+    first_abort = next((p for p in run.phases if p.name == "aborting"), None)
     summary: dict[str, Any] = {
         "scenario": scenario,
         "phases": [{"name": p.name, "start": p.start, "end": p.end, "reason": p.reason} for p in run.phases],
@@ -191,8 +192,9 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         "unplanned_contacts": run.contacts,
         "deepest_contact_m": run.deepest_contact,
         # The AMM declined the capture (no capture window rehearsed in its bounded wait, or the target on a collision
-        # course with the stowed servicer): why; None if it did not.
-        "decline_reason": next((p.reason for p in run.phases if p.event in DECLINES), None),
+        # course with the servicer): why; None if it did not — if something else made it abort first (a collision
+        # course seen later, in safe hold, is no decline of the capture).
+        "decline_reason": first_abort.reason if first_abort is not None and first_abort.event in DECLINES else None,
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips

@@ -270,23 +270,28 @@ def test_a_tumble_bringing_a_panel_through_the_servicer_makes_the_base_fly_out_o
     prevents that. Now the look-out sees the panel coming through the stowed servicer within 15 s, the base flies
     out of the target's reach while the arm retreats, and the run, watched 30 s on in safe hold, has no contact.
     The OBDH dead-reckoned the flight from its thrust: it knows where the servicer is."""
-    run = capture_run("target.omega_deg_s=[-1.4314,-1.0373,-0.5897]", "safe_hold_watch_s=30",
+    run = capture_run("target.omega_deg_s=[-1.4314,-1.0373,-0.5897]", "safe_hold_watch_s=30", "max_sim_s=120",
                       "target.orientation_rpy_deg=[179.556,-21.954,96.654]", start_s=5.99)  # fmt: skip
     simulator = run.simulator
     model, data = simulator.model, simulator.model.createData()
     started_at = pin.centerOfMass(model, data, simulator.q).copy()
-    summary = run.run().summary
+    result = run.run()
+    summary = result.summary
     course = next(t for t in run.computer.mission.history if t.event == "collision_course")
     assert course.reason.startswith("not capturable from here: the target's panel")
     assert "the base flies" in course.reason
     assert summary["decline_reason"] == course.reason and summary["final_state"] == amm.SAFE_HOLD
     assert summary["unplanned_contacts"] == 0 and summary["torque_saturated_periods"] == 0
-    assert summary["simulated_s"] >= course.time + 30.0  # past the instant the panel would have come through
+    # The run was watched its 30 s in safe hold (past the instant the panel would have come through), not cut short.
+    safe_hold = next(p for p in summary["phases"] if p["name"] == amm.SAFE_HOLD)
+    assert result.failure == "the AMM ended in safe_hold" and summary["simulated_s"] >= safe_hold["start"] + 30.0 - 0.01
     flown = pin.centerOfMass(model, data, simulator.q) - started_at
     assert np.linalg.norm(flown) > 1.0  # the base flew …
-    np.testing.assert_allclose(run.computer.centre.position, flown, atol=0.01)  # … as the OBDH reckoned it
-    target_reach = run.computer.target_reach_m
-    assert np.linalg.norm(simulator.target.position - started_at - flown) > target_reach + 1.0  # out of reach
+    np.testing.assert_allclose(run.computer.centre.position, flown, atol=0.01)  # … as the OBDH reckoned it …
+    separation = np.linalg.norm(simulator.target.position - started_at - flown)
+    assert separation > run.computer.course_reach_m + 0.3 - 0.01  # … out of the target's reach …
+    # … without turning the servicer: the torque r × f that went with the thrust (a wrong sign spins it ~9 deg/s).
+    assert math.degrees(float(np.linalg.norm(simulator.base_twist_world()[3:]))) < 0.1
 
 
 def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:

@@ -95,6 +95,12 @@ def test_fuzzed_overrides_load_or_are_refused(path: str, value: str) -> None:
     assert loaded.name and loaded.pacing in ("lockstep", "realtime")
 
 
+@pytest.mark.parametrize("value", ["''", ">", "' '"])
+def test_an_empty_name_is_refused(value: str) -> None:
+    with pytest.raises(ScenarioError, match="name must not be empty"):
+        load("capture", [f"name={value}"])
+
+
 def test_a_document_is_not_changed_by_a_refused_override() -> None:
     document = {"name": "n", "description": "d"}
     with pytest.raises(ScenarioError):

@@ -67,3 +67,7 @@ def test_a_declined_capture_gives_its_reason_and_no_other_run_does() -> None:
     assert summarise(RunRecord(phases=phases), "capture", np.ones(7), 1.0)["decline_reason"] == reason
     aborted = [*phases[:2], Phase("aborting", 10.0, 14.0, "telecommand abort; retreat", "abort"), phases[3]]
     assert summarise(RunRecord(phases=aborted), "capture", np.ones(7), 1.0)["decline_reason"] is None
+    # A collision course seen after another abort (the base flies away from safe hold) declined no capture.
+    course = Phase("safe_hold", 20.0, None, "not capturable from here: the target's panel left …", "collision_course")
+    later = [*aborted, course]
+    assert summarise(RunRecord(phases=later), "capture", np.ones(7), 1.0)["decline_reason"] is None

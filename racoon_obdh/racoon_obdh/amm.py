@@ -123,8 +123,11 @@ RULES: tuple[Rule, ...] = (
     Rule(ABORTING, "unplanned_contact", "same"),  # again while aborting: stop anew, then retreat from there
     Rule(ABORTING, "retreat_blocked", "same"),  # the retreat's path comes too close to the predicted target: wait
     # The target would come through the stowed servicer (racoon_obdh.planning.evasion): the base flies out of its
-    # reach, the arm retreats — in any mode, from any state but with the target held.
-    *(Rule(source, "collision_course", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
+    # reach, the arm retreats — in any mode, from any state until the target is held.
+    *(
+        Rule(source, "collision_course", ABORTING)
+        for source in (APPROACH, f"{OPERATIONS}.tracking.*", CAPTURE, MANOEUVRE, HOLD, PAUSED, STATION_KEEPING)
+    ),
     *(Rule(source, "collision_course", "same") for source in (ABORTING, SAFE_HOLD)),
     Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),
     # In-flight parameters (racoon_obdh.onboard.IN_FLIGHT_PARAMETERS): not while aborting, nor once complete.

@@ -83,6 +83,7 @@ from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obsta
 from racoon_obdh.planning.evasion import (
     CentreOfMass,
     Course,
+    at_rest,
     base_wrench,
     bounding_radius,
     collision_course,
@@ -103,6 +104,9 @@ TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
 AT_THE_FIXTURE = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)  # an abort from these backs the tool off first
 INTERRUPTIONS = (amm.PAUSED, amm.HOLD)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
+LOOK_AHEAD_S = 0.5  # [s] the target's predicted motion is checked at instants this far apart …
+PREDICTION_STEP_S = 0.05  # [s] … its model integrated in steps of this (the waiting arm's sweep, the look-out)
+COMMAND_HELD_PERIODS = 2  # the dynamics holds a command this long (its deadline_periods), then commands no thrust
 
 
 # What the operator may change in flight (telecommand set_parameter), with the accepted range.
@@ -199,7 +203,8 @@ class OnboardConfig:
     evade_checks_per_period: int = 4  # … this many of its half-second instants a period
     evade_clearance_m: float = 0.03  # closer than this (d_uf and 10 mm for the prediction): a collision course, …
     evade_lead_s: float = 15.0  # … once this close in time, the base flies out of the target's reach (≲ 10 s for 1 m)
-    evade_margin_m: float = 0.3  # … until the two bounding spheres are this far apart
+    evade_margin_m: float = 0.3  # … until the two bounding spheres are this far apart, on a braking curve …
+    evade_speed_gain: float = 0.5  # [1/s] … and a velocity loop that ends it at rest
 
     def __post_init__(self) -> None:
         """Raise ValueError naming the first bad value (they come from ROS parameters)."""
@@ -361,7 +366,9 @@ class OnboardComputer:
         self.compound: pin.Model | None = None  # servicer + held target, built at the grasp
         self.compound_data: pin.Data | None = None
         # The base's centre of mass, dead-reckoned from the thrust; the look-out for a collision course.
-        self.centre = CentreOfMass(float(sum(inertia.mass for inertia in servicer.model.inertias)))
+        self.centre = CentreOfMass(float(pin.computeTotalMass(servicer.model)))
+        self.thrust = np.zeros(3)  # [N, world] the base force last commanded …
+        self.thrust_since = math.nan  # … at this time (nan: none yet)
         self.target_reach_m = target_radius(target.obstacles)  # any part of the target, from its centre
         self.evasion_goal: np.ndarray | None = None  # where the centre of mass flies to (None: not evading)
         self.evaded: str | None = None  # when it flew out of the target's reach, and why (a new start declines then)
@@ -369,8 +376,8 @@ class OnboardComputer:
         self.course_reach_m = 0.0  # … the two bounding radii it was started with
         self.course_arm = "stowed"  # … the arm in it: stowed, or where it is held
         self.next_course_check = -math.inf
-        self.stowed_data = servicer.model.createData()
-        self.stowed_geometry_data = servicer.geometry.createData()
+        self.look_out_data = servicer.model.createData()  # the servicer as the look-out places it
+        self.look_out_geometry_data = servicer.geometry.createData()
         self.body_names = {index: name for name, index in servicer.link_geometry_ids.items()}
 
     # --- operator --------------------------------------------------------------------------------
@@ -439,13 +446,18 @@ class OnboardComputer:
         q = pin.neutral(model)
         q[3:7] = quaternion_of(readings.base_rotation).coeffs()
         q[7:] = joints[:7]
-        com = pin.centerOfMass(model, data, q)  # base at the origin: the CoM's offset from the base
-        q[:3] = self.centre.position - com
+        self.place_base(q, data)
         self.kinematics.update(q)
         v = np.concatenate([self.kinematics.base_velocity_map @ joints[7:], joints[7:]])
         v[:3] += readings.base_rotation.T @ self.centre.velocity  # the whole servicer drifts with its centre of mass
         v[3:6] = readings.base_rate  # the gyro, in the base frame
         return q, v
+
+    def place_base(self, q: np.ndarray, data: pin.Data) -> None:
+        """Put the base of ``q`` (attitude and joints given) where the centre of mass is: zero momentum keeps
+        it where the base's thrust alone moved it (eq. 5.5)."""
+        q[:3] = 0.0
+        q[:3] = self.centre.position - pin.centerOfMass(self.servicer.model, data, q)
 
     def target_estimate(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray] | None:
         """(target pose, twist, capture-point pose, twist) in the OBDH's world, or None before the first fix."""
@@ -456,6 +468,7 @@ class OnboardComputer:
     def step(self, time: float, readings: Readings) -> tuple[Command, PeriodReport]:
         self.time = time
         self.closest_distance = math.inf
+        self._reckon(time)
         q, v = self.configuration(readings)
         self.last_q = q
         base = pin.XYZQUATToSE3(q[:7])
@@ -644,7 +657,7 @@ class OnboardComputer:
     def _unplanned_contact(self, time: float, q: np.ndarray, bodies: tuple[str, ...]) -> None:
         """A contact the grasp did not make is a fault (issue 18): stop where the arm is (the dampers, on each
         link and the gripper, still push it out), say what touched, and retreat once stopped, along a path
-        checked against the predicted target (``retreat_obstruction``). Still touching after the stop, or
+        checked against the predicted target (``retreat_search``). Still touching after the stop, or
         touched again while retreating: the tool backs straight away from the target at once."""
         what = ", ".join(bodies)
         if self.mission.state != amm.ABORTING:
@@ -863,8 +876,8 @@ class OnboardComputer:
         sphere of ~2.5 m, the arm's reach is ~1 m, and then the arm must go now, while a retreat still clears it
         (the value: why) — then the capture rehearsed from ``start_s`` (the value: its Rehearsal)."""
         c = self.config
-        times = time + np.arange(1, self.sweep_samples + 1) * 0.5
-        poses = self.estimator.predict_path(times, 0.05)
+        times = time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S
+        poses = self.estimator.predict_path(times, PREDICTION_STEP_S)
         yield
         for when, target in zip(times, poses, strict=True):
             gap, link, part = self.capture_planner.clearance(q, target)
@@ -874,7 +887,7 @@ class OnboardComputer:
             yield
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
-        predict = functools.partial(estimator.motion_along, step=0.05)
+        predict = functools.partial(estimator.motion_along, step=PREDICTION_STEP_S)
         sigma = estimator.fixture_sigma_m()
         here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
         if here.capturable or self.repositions >= c.max_repositions:
@@ -894,7 +907,7 @@ class OnboardComputer:
 
     @property
     def sweep_samples(self) -> int:
-        return math.ceil(self.config.wait_lookahead_s / 0.5 - 1e-9)
+        return math.ceil(self.config.wait_lookahead_s / LOOK_AHEAD_S - 1e-9)
 
     def rehearsal_limits(self) -> RehearsalLimits:
         """What a rehearsed capture must keep: the OBDH's tolerances and reach margin, the dampers' σ_sr and d_uf."""
@@ -962,11 +975,12 @@ class OnboardComputer:
             self.course_check = None
         elif self.evasion_goal is not None:
             offset = self.evasion_goal - self.centre.position
-            if float(np.linalg.norm(offset)) < 0.01 and float(np.linalg.norm(self.centre.velocity)) < 0.001:
+            if at_rest(offset, self.centre.velocity):
                 self.evasion_goal = None  # out of the target's reach and at rest: the look-out resumes
                 self.next_course_check = time
             else:
-                force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit, 0.5)
+                force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit,
+                                      c.evade_speed_gain)  # fmt: skip
         else:
             self._look_out(time, q)
         if np.any(force):
@@ -974,8 +988,17 @@ class OnboardComputer:
             centre_in_base = base.rotation.T @ (self.centre.position - base.translation)
             wrench, force = base_wrench(force, base.rotation, centre_in_base, c.base_torque_limit)
             command.base_wrench = wrench
-        self.centre.advance(force, c.sample_time)
+        self.thrust = force
         return command
+
+    def _reckon(self, time: float) -> None:
+        """The centre of mass at ``time``: the last thrust commanded, held by the dynamics from then on for
+        ``COMMAND_HELD_PERIODS`` at most (a late period: its deadline, then no thrust), moved it."""
+        elapsed = 0.0 if math.isnan(self.thrust_since) else max(time - self.thrust_since, 0.0)
+        held = min(elapsed, COMMAND_HELD_PERIODS * self.config.sample_time)
+        self.centre.advance(self.thrust, held)
+        self.centre.advance(np.zeros(3), elapsed - held)
+        self.thrust_since = time
 
     def _look_out(self, time: float, q: np.ndarray) -> None:
         """Every ``evade_check_interval_s``, where the target and the servicer's bounding spheres could meet within
@@ -996,8 +1019,8 @@ class OnboardComputer:
             distance = float(np.linalg.norm(target.translation - self.centre.position))
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
-            times = time + np.arange(1, math.ceil(c.evade_lookahead_s / 0.5 - 1e-9) + 1) * 0.5
-            motion = (pose for pose, _ in self.estimator.motion_along(times, 0.05))
+            times = time + np.arange(1, math.ceil(c.evade_lookahead_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
+            motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
             self.course_check = collision_course(stowed, self.target_shapes, motion, times, c.evade_clearance_m)
             self.course_reach_m = reach
         try:
@@ -1009,7 +1032,8 @@ class OnboardComputer:
             found: Course | None = done.value
         if found is None or found.time - time > c.evade_lead_s:  # clear, or time to look again (a capture may come)
             return
-        target = self.estimator.predict(time)[0].translation
+        # Away from where the target will be at the course's instant (a drifting one is closer by then).
+        target = self.estimator.predict(found.time)[0].translation
         self.evasion_goal = evasion_goal(self.centre.position, target, self.course_reach_m, c.evade_margin_m)
         flight = float(np.linalg.norm(self.evasion_goal - self.centre.position))
         self.evaded = f"t={time:.1f} s: the target's {found.part} {found.time - time:.1f} s from the {found.body}"
@@ -1022,12 +1046,11 @@ class OnboardComputer:
         """The servicer's bus and arm, the arm at ``joints`` and the centre of mass where it is (zero momentum: the
         base moves as the arm folds; its attitude is taken as it is): each shape, its world placement, its body."""
         model, geometry = self.servicer.model, self.servicer.geometry
-        stowed = q.copy()
-        stowed[:3] = 0.0
-        stowed[7:] = joints
-        stowed[:3] = self.centre.position - pin.centerOfMass(model, self.stowed_data, stowed)
-        pin.updateGeometryPlacements(model, self.stowed_data, geometry, self.stowed_geometry_data, stowed)
-        return [(obj.geometry, self.stowed_geometry_data.oMg[index].copy(), self.body_names.get(index, obj.name))
+        placed = q.copy()
+        placed[7:] = joints
+        self.place_base(placed, self.look_out_data)
+        pin.updateGeometryPlacements(model, self.look_out_data, geometry, self.look_out_geometry_data, placed)
+        return [(obj.geometry, self.look_out_geometry_data.oMg[index].copy(), self.body_names.get(index, obj.name))
                 for index, obj in enumerate(geometry.geometryObjects)]  # fmt: skip
 
     def _grasp(self, time: float, readings: Readings) -> int:

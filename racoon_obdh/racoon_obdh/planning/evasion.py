@@ -1,10 +1,10 @@
 """Keeping the servicer out of the tumbling target's way: the base's collision course and its evasion.
 
 Beyond the thesis (issue 18): its servicer is free-floating until the capture, so nothing but the arm
-moves. But the default target's panels sweep a sphere of 2.5 m about its centre, and the servicer sits
-2.05 m from it with the fixture in the arm's reach: about some tumble axes a panel comes through the
-servicer's bus, which no arm motion prevents (two of twelve ``near`` campaign runs were hit so, 22 and
-34 s into the run). The OBDH therefore looks ahead (racoon_obdh.onboard, the ``evade_*`` parameters):
+moves. But the default target's panels reach 2.53 m from its centre, and the servicer's centre of mass
+sits 2.05 m from it with the fixture in the arm's reach: about some tumble axes a panel comes through
+the servicer's bus, which no arm motion prevents (two of twelve ``near`` campaign runs were hit so, 22
+and 44 s into the run). The OBDH therefore looks ahead (racoon_obdh.onboard, the ``evade_*`` parameters):
 the target where its estimator predicts it every half second over ``evade_lookahead_s`` against the
 servicer with its arm stowed (what is left once the arm has retreated), and where that comes closer
 than ``evade_clearance_m`` within ``evade_lead_s``, the base flies out of the target's reach with its
@@ -34,7 +34,8 @@ from racoon_obdh.planning.collision_avoidance import BodyShape, clearances, obst
 
 
 def bounding_radius(shapes: Iterable[tuple[coal.CollisionGeometry, pin.SE3]], centre: np.ndarray) -> float:
-    """The radius about ``centre`` of a sphere holding every shape at its placement (coal's AABB radius)."""
+    """The radius about ``centre`` of a sphere holding every shape at its placement (coal's AABB radius; each
+    shape's local AABB is computed, as coal does before a query)."""
     radius = 0.0
     for shape, placement in shapes:
         shape.computeLocalAABB()
@@ -71,6 +72,14 @@ def evasion_goal(servicer_centre: np.ndarray, target_centre: np.ndarray, reach_m
     distance = float(np.linalg.norm(away))
     direction = away / distance if distance > 1e-9 else np.array([0.0, 0.0, 1.0])
     return target_centre + direction * max(distance, reach_m + margin_m)
+
+
+AT_REST_M, AT_REST_MPS = 0.01, 0.001  # an evasion is over this close to its goal, this slow
+
+
+def at_rest(offset: np.ndarray, velocity: np.ndarray) -> bool:
+    """Whether the centre of mass is at the evasion's goal (``offset`` from it) and at rest."""
+    return float(np.linalg.norm(offset)) < AT_REST_M and float(np.linalg.norm(velocity)) < AT_REST_MPS
 
 
 def evasion_force(offset: np.ndarray, velocity: np.ndarray, mass: float, force_limit: float, speed_gain: float
