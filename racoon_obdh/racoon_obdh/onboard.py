@@ -1014,14 +1014,14 @@ class OnboardComputer:
             target, twist, _, _ = self.estimator.predict(time)
             held = self.mission.state in (amm.SAFE_HOLD, amm.STATION_KEEPING)
             self.course_arm = "where it is held" if held else "stowed"
-            stowed = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
-            reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in stowed), self.centre.position)
+            servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
+            reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)
             distance = float(np.linalg.norm(target.translation - self.centre.position))
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
             times = time + np.arange(1, math.ceil(c.evade_lookahead_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
             motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
-            self.course_check = collision_course(stowed, self.target_shapes, motion, times, c.evade_clearance_m)
+            self.course_check = collision_course(servicer, self.target_shapes, motion, times, c.evade_clearance_m)
             self.course_reach_m = reach
         try:
             for _ in range(c.evade_checks_per_period):
