@@ -20,7 +20,9 @@ obdh:
     rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later
     wait_lookahead_s: 8.0           # [s] waiting, the arm is checked against the target predicted this far ahead
     max_repositions: 1              # joint paths to another standoff a capture may take (no window from here)
-    base_force_limit: 20.0          # [N] the thrusters (auto-flying), for an evasion only
+    max_base_approaches: 1          # base flights to the fixture's standoff a capture may take (none from any pose)
+    base_approach_max_m: 0.6        # [m] … at most this far
+    base_force_limit: 20.0          # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: 30.0         # [s] the target's predicted motion checked this far ahead against the stowed servicer
     evade_check_interval_s: 1.0     # [s] … a look ahead this often
     evade_checks_per_period: 4      # … this many of its half-second instants a period

@@ -164,7 +164,7 @@ def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
     """The default tumble with the start 6 s late, no other pose allowed: from the unfolded pose the fixture is
     out of the arm's reach (the rehearsals run a joint into its limit or near a singularity) until the tumble
     brings it back; the OBDH waits there, then captures."""
-    result = capture_run("obdh.max_repositions=0", start_s=6.0).run()
+    result = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0).run()
     summary = result.summary
     assert result.success, result.checks
     wait = next(p for p in summary["phases"] if p["name"] == amm.WAIT)
@@ -188,9 +188,38 @@ def test_with_no_window_from_here_the_arm_flies_to_a_standoff_that_has_one_then_
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
 
 
+def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach() -> None:
+    """A near-static target turned ~25° from the default (`near`, seed 3, run 3): no window from the unfolded pose
+    nor from a standoff a joint path reaches. The base flies the wrist where the aligned tool needs it (the
+    thrusters, the arm held, in the wait), comes to rest there, and the capture rehearsed from there holds. The
+    dynamics moved the servicer's centre of mass by the flight the OBDH dead-reckoned (≤ 1 mm: the dead reckoning
+    is the OBDH's world), and it ends at rest."""
+    run = capture_run("target.omega_deg_s=[-0.1301169253492289, 0.014526012127390318, -0.10215178871417586]",
+                      "target.orientation_rpy_deg=[-172.65697064333503, 4.473630085319329, 114.08958798658672]",
+                      start_s=1.48)  # fmt: skip
+    simulator, computer = run.simulator, run.computer
+    model, data = simulator.model, simulator.model.createData()
+    start = pin.centerOfMass(model, data, simulator.q).copy()
+    run.run_until(run.in_state(amm.ALIGN), 40.0)
+    flown = pin.centerOfMass(model, data, simulator.q) - start
+    assert computer.base_approaches == 1 and computer.window is not None
+    assert float(np.linalg.norm(flown)) > 0.2
+    np.testing.assert_allclose(flown, computer.centre.position, atol=1e-3)
+    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-4  # at rest [m/s]
+    result = run.run()
+    summary = result.summary
+    assert result.success, result.checks
+    waits = [p for p in summary["phases"] if p["name"] == amm.WAIT]
+    assert waits[-1]["reason"].startswith("capture window rehearsed after a base approach: a 0.4"), waits
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
+
+
 def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_reason() -> None:
     """Waiting only (no other pose), 3 s: the window does not come in time. The AMM declines, retreats, holds."""
-    result = capture_run("obdh.capture_wait_s=3.0", "obdh.max_repositions=0", start_s=6.0).run()
+    result = capture_run(
+        "obdh.capture_wait_s=3.0", "obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0
+    ).run()
     summary = result.summary
     assert summary["final_state"] == amm.SAFE_HOLD
     reason = summary["decline_reason"]
@@ -202,7 +231,7 @@ def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_
 
 def test_a_pause_in_the_wait_does_not_count_against_its_bound() -> None:
     """Paused 1.5 s after 1 s of waiting: the wait's bound (``capture_wait_s`` from its start) moves on by the pause."""
-    run = capture_run("obdh.max_repositions=0", start_s=6.0)
+    run = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0)
     computer = run.computer
     run.run_until(run.in_state(amm.WAIT), 15.0)
     run.step()  # the wait's entry action: its start

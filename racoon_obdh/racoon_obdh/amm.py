@@ -95,6 +95,7 @@ RULES: tuple[Rule, ...] = (
     Rule(WAIT, "not_capturable", ABORTING, mode=Mode.AUTONOMOUS),  # no window in the bounded wait: decline
     Rule(APPROACH, "not_capturable", ABORTING),  # started where the arm cannot reach (after an evasion): decline
     Rule(WAIT, "reposition", APPROACH, mode=Mode.AUTONOMOUS),  # a window from another pose: a joint path there
+    Rule(WAIT, "base_approach", "same", mode=Mode.AUTONOMOUS),  # a window from the fixture's standoff: the base flies
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),

@@ -8,7 +8,8 @@ gripper's latch sensor) and returns the joint torques, the gripper command and t
 Frames. The OBDH's world is the inertial frame at the servicer's centre of mass at the start: with
 zero momentum that point does not move, so the base position follows from the joint angles and the
 base attitude. Base velocity follows from zero momentum too (eq. 5.5). Only the base's thrust moves
-the centre of mass (an evasion, below), and the OBDH dead-reckons it from the force it commands. The
+the centre of mass (an evasion, a base approach: below), and the OBDH dead-reckons it from the force it
+commands. The
 target's estimate lives in the same frame, from the base pose and the relative measurement.
 
 What each AMM state does (racoon_obdh.amm):
@@ -21,7 +22,11 @@ What each AMM state does (racoon_obdh.amm):
   whole capture from there on the predicted fixture path (racoon_obdh.planning.capture_planning,
   ``rehearsal_steps_per_period`` steps a period); go at the instant it rehearsed once it holds; with
   none from here, fly a joint path to another standoff whose rehearsal holds (``reposition``, back
-  through approach, at most ``max_repositions``); decline after ``capture_wait_s`` without a window, or
+  through approach, at most ``max_repositions``); with none from there either, fly the base with its
+  thrusters to where the wrist would be with the tool aligned at the fixture's standoff, the arm held,
+  and capture from there (``base_approach``, at most ``max_base_approaches`` of at most
+  ``base_approach_max_m``: the flight and the capture after it rehearsed and checked against the
+  predicted target first); decline after ``capture_wait_s`` without a window, or
   when the target would sweep the waiting arm (the AMM's ``not_capturable``: retreat, safe hold). Then
   the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
   estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
@@ -62,7 +67,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 
 import coal
@@ -78,7 +83,17 @@ from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
-from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits, RepositionLimits
+from racoon_obdh.planning.capture_planning import (
+    WRIST_JOINT,
+    BaseApproachLimits,
+    BaseFlight,
+    CapturePlanner,
+    PredictMotion,
+    Rehearsal,
+    RehearsalLimits,
+    RepositionLimits,
+    plan_base_approach,
+)
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.evasion import (
     CentreOfMass,
@@ -197,7 +212,9 @@ class OnboardConfig:
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
     max_repositions: int = 1  # joint paths to another standoff a capture may take (no window from here)
-    base_force_limit: float = 20.0  # [N] the thrusters (auto-flying), for an evasion only
+    max_base_approaches: int = 1  # base flights to the fixture's standoff a capture may take (none from any pose)
+    base_approach_max_m: float = 0.6  # … at most this far
+    base_force_limit: float = 20.0  # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
     evade_check_interval_s: float = 1.0  # … a look ahead this often
     evade_checks_per_period: int = 4  # … this many of its half-second instants a period
@@ -221,14 +238,16 @@ class OnboardConfig:
                     "retreat_check_samples",
                     "retreat_tries",
                     "max_repositions",
+                    "max_base_approaches",
                 )
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
-        if not (isinstance(self.max_repositions, int) and self.max_repositions >= 0):
-            raise ValueError(f"parameter max_repositions must be an integer ≥ 0, got {self.max_repositions!r}")
+        for name in ("max_repositions", "max_base_approaches"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
+                raise ValueError(f"parameter {name} must be an integer ≥ 0, got {getattr(self, name)!r}")
         for name in (
             "retreat_tries",
             "retreat_checks_per_period",
@@ -345,6 +364,8 @@ class OnboardComputer:
         self.waiting_since = math.nan  # the wait's start (nan: not waiting for this start yet)
         self.repositions = 0  # joint paths to another standoff flown for this start
         self.reposition_goal: np.ndarray | None = None  # … the joints at the last one's end
+        self.base_approaches = 0  # base flights to the fixture's standoff flown for this start
+        self.base_flight: BaseFlight | None = None  # … the one under way
         self.interrupted_at = 0.0  # when the last pause or hold began
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
@@ -453,11 +474,11 @@ class OnboardComputer:
         v[3:6] = readings.base_rate  # the gyro, in the base frame
         return q, v
 
-    def place_base(self, q: np.ndarray, data: pin.Data) -> None:
-        """Put the base of ``q`` (attitude and joints given) where the centre of mass is: zero momentum keeps
-        it where the base's thrust alone moved it (eq. 5.5)."""
+    def place_base(self, q: np.ndarray, data: pin.Data, centre: np.ndarray | None = None) -> None:
+        """Put the base of ``q`` (attitude and joints given) where the centre of mass is (or at ``centre``): zero
+        momentum keeps it where the base's thrust alone moved it (eq. 5.5)."""
         q[:3] = 0.0
-        q[:3] = self.centre.position - pin.centerOfMass(self.servicer.model, data, q)
+        q[:3] = (self.centre.position if centre is None else centre) - pin.centerOfMass(self.servicer.model, data, q)
 
     def target_estimate(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray] | None:
         """(target pose, twist, capture-point pose, twist) in the OBDH's world, or None before the first fix."""
@@ -567,6 +588,7 @@ class OnboardComputer:
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
+                self.base_approaches = 0
                 if self.evaded is not None:  # the arm cannot reach from out there: decline at once
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
@@ -574,8 +596,9 @@ class OnboardComputer:
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state == amm.ABORTING:
             contact = cause is not None and cause.event == "unplanned_contact"
-            # Near the fixture: tracking it, or waiting at a standoff a reposition flew to (0.15 m from it).
-            at_a_standoff = cause is not None and cause.source == amm.WAIT and self.repositions > 0
+            # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
+            moved = self.repositions + self.base_approaches > 0
+            at_a_standoff = cause is not None and cause.source == amm.WAIT and moved
             near_the_target = cause is not None and (cause.source in AT_THE_FIXTURE or at_a_standoff)
             self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
             moving_from = max(time, self.contact_stop_until)
@@ -890,20 +913,92 @@ class OnboardComputer:
         predict = functools.partial(estimator.motion_along, step=PREDICTION_STEP_S)
         sigma = estimator.fixture_sigma_m()
         here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
-        if here.capturable or self.repositions >= c.max_repositions:
+        if here.capturable:
             return here
-        # From another pose, then: where the fixture will be when a joint path gets the arm there, the path
-        # started late enough to be planned by then (the arm held here meanwhile).
-        later = self.time + math.ceil(self.reposition_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
-        there = yield from self.capture_planner.reposition(q, later, predict, estimator.capture_motion, sigma)
-        return there if there.capturable else dataclasses.replace(here, reason=f"{here.reason}; from another pose: "
-                                                                  f"{there.reason}")  # fmt: skip
+        reasons = [here.reason]
+        if self.repositions < c.max_repositions:
+            # From another pose, then: where the fixture will be when a joint path gets the arm there, the path
+            # started late enough to be planned by then (the arm held here meanwhile).
+            later = self.time + math.ceil(self.reposition_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+            there = yield from self.capture_planner.reposition(q, later, predict, estimator.capture_motion, sigma)
+            if there.capturable:
+                return there
+            reasons.append(f"from another pose: {there.reason}")
+        if self.base_approaches < c.max_base_approaches:
+            later = self.time + math.ceil(self.approach_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+            there = yield from self._base_approach(q, later, predict, sigma)
+            if there.capturable:
+                return there
+            reasons.append(f"after a base approach: {there.reason}")
+        return dataclasses.replace(here, reason="; ".join(reasons))
+
+    def _base_approach(self, q: np.ndarray, start_s: float, predict: PredictMotion,
+                       sigma: Callable[[float], float]) -> Generator[None, None, Rehearsal]:  # fmt: skip
+        """The capture after a base flight from ``start_s`` that brings the waiting tool to the fixture's standoff
+        (``plan_base_approach``; the arm held): the flight checked against the predicted target, the servicer as
+        it flies (its bus, its arm held) at ``BaseApproachLimits.path_samples`` instants, then what the look-out
+        will check where it ends (the servicer with its arm stowed, over ``evade_lookahead_s``), then the capture
+        rehearsed from there."""
+        c = self.config
+        limits = BaseApproachLimits(max_shift_m=c.base_approach_max_m)
+        kinematics = self.planner_kinematics
+        kinematics.update(q)
+        wrist = kinematics.data.oMi[self.servicer.model.getJointId(WRIST_JOINT)].translation.copy()
+        flight = plan_base_approach(kinematics.tool_pose().copy(), wrist, start_s, predict,
+                                    self.estimator.capture_motion, c.capture_gains, self.base_acceleration_limit(q),
+                                    limits)  # fmt: skip
+        if isinstance(flight, str):
+            return Rehearsal(False, flight, start_s)
+        yield
+        instants = start_s + np.linspace(0.0, flight.path.duration, limits.path_samples + 1)[1:]
+        for when, (pose, _) in zip(instants, predict(instants), strict=True):
+            centre = self.centre.position + flight.path(when - start_s)[0]
+            shapes = self.servicer_shapes(q, q[7:], centre)
+            needed = self.dampers.distance_unsafe + 3.0 * sigma(when)
+            course = yield from collision_course(shapes, self.target_shapes, [pose], [when], needed)
+            if course is not None:
+                return Rehearsal(False, f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
+                                 f"the flying {course.body} {when - start_s:.1f} s into it", start_s)  # fmt: skip
+        arrived = q.copy()
+        arrived[:3] += flight.shift
+        centre = self.centre.position + flight.shift
+        times = flight.end_s + np.arange(1, math.ceil(c.evade_lookahead_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
+        motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
+        stowed = self.servicer_shapes(arrived, np.array(c.stowed_pose), centre)
+        course = yield from collision_course(stowed, self.target_shapes, motion, times, c.evade_clearance_m)
+        if course is not None:
+            return Rehearsal(False, f"there, the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
+                             f"the servicer's {course.body} (its arm stowed) {course.time - flight.end_s:.1f} s after "
+                             "the flight", start_s)  # fmt: skip
+        there = yield from self.capture_planner.rehearse(arrived, flight.end_s, predict, self.estimator.capture_motion,
+                                                         sigma)  # fmt: skip
+        length, duration = float(np.linalg.norm(flight.shift)), flight.path.duration
+        if not there.capturable:
+            return dataclasses.replace(there, reason=f"{there.reason} (a {length:.2f}-m flight)")
+        return dataclasses.replace(there, base_flight=flight, reason=f"a {length:.2f}-m base flight in "
+                                   f"{duration:.1f} s, then {there.reason}")  # fmt: skip
+
+    def base_acceleration_limit(self, q: np.ndarray) -> float:
+        """The centre of mass's acceleration a base approach may plan: 80 % of what the thrusters give (the
+        base's force limit, and the wheels' torque limit for the torque r × f that keeps the servicer from
+        turning; ``base_wrench``), with the arm held at ``q``."""
+        c = self.config
+        base = pin.XYZQUATToSE3(q[:7])
+        lever = float(np.linalg.norm(self.centre.position - base.translation))
+        force = min(c.base_force_limit, c.base_torque_limit / max(lever, 1e-6))
+        return 0.8 * force / self.centre.mass
 
     @property
     def reposition_steps(self) -> int:
         """The most ``next`` a reposition's search takes: the IK onto the standoff, its path's checks, the rehearsal."""
         reposition = RepositionLimits()
         return reposition.solve_steps + reposition.path_samples + self.capture_planner.limits.steps + 2
+
+    @property
+    def approach_steps(self) -> int:
+        """The most ``next`` a base approach's search takes: its flight's checks, the look-out's, the rehearsal."""
+        look_out = math.ceil(self.config.evade_lookahead_s / LOOK_AHEAD_S - 1e-9)
+        return BaseApproachLimits().path_samples * 2 + look_out + self.capture_planner.limits.steps + 4
 
     @property
     def sweep_samples(self) -> int:
@@ -933,7 +1028,8 @@ class OnboardComputer:
         lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
-        if self.window is None and self.rehearsing is None and self.estimator.initialised and due:
+        flying = self.base_flight is not None  # (resumed mid-flight: the search waits for the base at rest)
+        if self.window is None and self.rehearsing is None and self.estimator.initialised and due and not flying:
             self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
             try:
@@ -945,20 +1041,27 @@ class OnboardComputer:
                 if isinstance(found, str):  # the target would sweep the waiting arm
                     self.mission.event("not_capturable", time, f"not capturable from here: {found}")
                     return command
-                if found.capturable and found.start_s < time - 1e-9:  # rehearsed from an instant already gone
-                    late = f"rehearsed from t={found.start_s:.2f} s, done at t={time:.2f} s"
+                begins = found.start_s if found.base_flight is None else found.base_flight.start_s
+                if found.capturable and begins < time - 1e-9:  # rehearsed from an instant already gone
+                    late = f"rehearsed from t={begins:.2f} s, done at t={time:.2f} s"
                     self.last_rehearsal = dataclasses.replace(found, capturable=False, reason=late)
                 elif found.capturable:
                     self.window = found
                 else:
                     self.last_rehearsal = found
+        flight = None if self.window is None else self.window.base_flight
+        if flight is not None and self.base_flight is None and time >= flight.start_s - 1e-9:
+            self.base_flight = flight  # the thrust: ``_keep_clear``
+            self.base_approaches += 1
+            self.mission.event("base_approach", time, f"capture window rehearsed after a base approach: "
+                               f"{self.window.reason}")  # fmt: skip
         if self.window is not None and time >= self.window.start_s - 1e-9:
             if self.window.reposition is not None:
                 self.mission.event("reposition", time, f"capture window rehearsed from another pose: "
                                    f"{self.window.reason}")  # fmt: skip
             else:
                 self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
-        elif self.window is None and time - self.waiting_since >= c.capture_wait_s - 1e-9:
+        elif self.window is None and not flying and time - self.waiting_since >= c.capture_wait_s - 1e-9:
             last = self.last_rehearsal
             why = last.reason if last is not None else "none finished yet"
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
@@ -971,9 +1074,14 @@ class OnboardComputer:
         the OBDH dead-reckons."""
         c = self.config
         force = np.zeros(3)
+        if self.base_flight is not None and time >= self.base_flight.end_s - 1e-9:
+            self.base_flight = None  # at rest where the capture was rehearsed from
+        if self.base_flight is not None:  # planned and checked: flown to its end, whatever the state
+            force = self.base_flight.force(time, c.sample_time, self.centre.mass)
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
+            self.base_flight, force = None, np.zeros(3)  # the evasion's velocity loop takes over, from the flight's
             offset = self.evasion_goal - self.centre.position
             if at_rest(offset, self.centre.velocity):
                 self.evasion_goal = None  # out of the target's reach and at rest: the look-out resumes
@@ -1042,13 +1150,15 @@ class OnboardComputer:
                            f"{self.course_arm}) in {found.time - time:.1f} s (< {c.evade_clearance_m * 1000:.0f} mm); "
                            f"the base flies {flight:.2f} m away, out of its reach")  # fmt: skip
 
-    def servicer_shapes(self, q: np.ndarray, joints: np.ndarray) -> list[tuple[coal.CollisionGeometry, pin.SE3, str]]:
-        """The servicer's bus and arm, the arm at ``joints`` and the centre of mass where it is (zero momentum: the
-        base moves as the arm folds; its attitude is taken as it is): each shape, its world placement, its body."""
+    def servicer_shapes(self, q: np.ndarray, joints: np.ndarray, centre: np.ndarray | None = None
+                        ) -> list[tuple[coal.CollisionGeometry, pin.SE3, str]]:  # fmt: skip
+        """The servicer's bus and arm, the arm at ``joints`` and the centre of mass at ``centre`` (None: where it
+        is; zero momentum: the base moves as the arm folds; its attitude is taken as it is): each shape, its world
+        placement, its body."""
         model, geometry = self.servicer.model, self.servicer.geometry
         placed = q.copy()
         placed[7:] = joints
-        self.place_base(placed, self.look_out_data)
+        self.place_base(placed, self.look_out_data, centre)
         pin.updateGeometryPlacements(model, self.look_out_data, geometry, self.look_out_geometry_data, placed)
         return [(obj.geometry, self.look_out_geometry_data.oMg[index].copy(), self.body_names.get(index, obj.name))
                 for index, obj in enumerate(geometry.geometryObjects)]  # fmt: skip

@@ -15,7 +15,16 @@ import pytest
 from racoon_dynamics.core import DynamicsConfig
 from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
 from racoon_obdh.onboard import THETA_1, OnboardConfig
-from racoon_obdh.planning.capture_planning import CapturePlanner, Rehearsal, RehearsalLimits
+from racoon_obdh.planning.capture_planning import (
+    WRIST_JOINT,
+    BaseApproachLimits,
+    BaseFlight,
+    CapturePlanner,
+    Rehearsal,
+    RehearsalLimits,
+    plan_base_approach,
+)
+from racoon_obdh.planning.evasion import CentreOfMass
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import Quintic
 from racoon_obdh.target_estimation import TargetEstimator
@@ -190,3 +199,84 @@ def test_a_fixture_on_the_far_side_has_no_standoff_in_reach(servicer, target) ->
                                                  estimator.capture_motion))  # fmt: skip
     assert not there.capturable and there.reposition is None
     assert there.reason == "no joints put the tool at the standoff"  # the IK stalls, the arm stretched
+
+
+# A near-static target turned ~25° from the default (a `near` campaign sample, seed 3, run 3): its fixture's
+# approach axis is 69° from the waiting tool's, and neither the unfolded pose nor a joint path to the standoff
+# reaches it (σ_min 0.02 on the way; the IK stalls).
+TURNED_RPY = (-172.65697064333503, 4.473630085319329, 114.08958798658672)
+TURNED_TUMBLE = (-0.1301169253492289, 0.014526012127390318, -0.10215178871417586)
+SLOW_ACCELERATION = 0.8 * 20.0 / 522.0  # the OBDH's: 80 % of 20 N on the 522-kg servicer
+
+
+def base_approach(servicer: ServicerModel, planner: CapturePlanner, q: np.ndarray, start_s: float,
+                  estimator: TargetEstimator, **limits: float) -> BaseFlight | str:  # fmt: skip
+    planner.kinematics.update(q)
+    wrist = planner.kinematics.data.oMi[servicer.model.getJointId(WRIST_JOINT)].translation.copy()
+    return plan_base_approach(planner.kinematics.tool_pose().copy(), wrist, start_s, estimator.predict_motion,
+                              estimator.capture_motion, OnboardConfig().capture_gains, SLOW_ACCELERATION,
+                              BaseApproachLimits(**limits))  # fmt: skip
+
+
+def test_a_base_approach_opens_a_window_no_pose_of_the_arm_has(servicer, target) -> None:
+    """The base flies the wrist to where the aligned tool at the standoff needs it; from there the capture holds."""
+    planner, q = planner_with(servicer, target), unfolded(servicer)
+    estimator = estimator_of(servicer, target, TURNED_TUMBLE, TURNED_RPY)
+    here, _ = rehearse(planner, q, APPROACH_END_S, estimator)
+    assert not here.capturable and "singularity" in here.reason
+    there, _ = run_to_the_end(planner.reposition(q, APPROACH_END_S, estimator.predict_motion,
+                                                 estimator.capture_motion))  # fmt: skip
+    assert not there.capturable
+    flight = base_approach(servicer, planner, q, APPROACH_END_S, estimator)
+    assert isinstance(flight, BaseFlight), flight
+    assert 0.2 < float(np.linalg.norm(flight.shift)) < 0.6
+    # Rest to rest, within the acceleration it was planned for (the quintic's peak, sampled finely).
+    _, start_rate, start_acceleration = flight.path(0.0)
+    _, end_rate, end_acceleration = flight.path(flight.path.duration)
+    assert np.abs(np.concatenate([start_rate, start_acceleration, end_rate, end_acceleration])).max() < 1e-9
+    peak = max(np.linalg.norm(flight.path(t)[2]) for t in np.linspace(0.0, flight.path.duration, 2001))
+    assert peak <= SLOW_ACCELERATION * (1 + 1e-6)
+    moved = unfolded(servicer)
+    moved[:3] += flight.shift
+    after, _ = rehearse(planner, moved, flight.end_s, estimator)
+    assert after.capturable, after.reason
+    assert after.min_singular_value >= 0.1 and after.min_margin_deg >= 20.0
+
+
+def test_a_base_flight_flown_period_by_period_ends_at_rest_where_it_was_planned(servicer, target) -> None:
+    """The force held each 10-ms period (``BaseFlight.force``) is what the dynamics applies and the OBDH
+    dead-reckons (``CentreOfMass``): the centre of mass ends ``shift`` away (≤ 1e-6 m) and at rest (≤ 1e-9 m/s)."""
+    planner = planner_with(servicer, target)
+    estimator = estimator_of(servicer, target, TURNED_TUMBLE, TURNED_RPY)
+    flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
+    assert isinstance(flight, BaseFlight)
+    centre, dt = CentreOfMass(522.0), 0.01
+    for k in range(math.ceil(flight.path.duration / dt - 1e-9)):
+        force = flight.force(flight.start_s + k * dt, dt, centre.mass)
+        assert np.linalg.norm(force) <= 0.8 * 20.0 * (1 + 1e-6)
+        centre.advance(force, dt)
+    np.testing.assert_allclose(centre.position, flight.shift, atol=1e-6)
+    np.testing.assert_allclose(centre.velocity, 0.0, atol=1e-9)
+
+
+def test_a_base_approach_farther_than_its_bound_is_refused(servicer, target) -> None:
+    rpy = np.add(DynamicsConfig().target_orientation_rpy_deg, (0.0, 0.0, 180.0))  # the fixture faces away
+    estimator = estimator_of(servicer, target, (0.0, 0.0, 0.0), tuple(rpy))
+    planner = planner_with(servicer, target)
+    flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
+    assert isinstance(flight, str) and re.match(r"the base would have to fly [\d.]+ m at least \(> 0.6 m", flight), flight
+
+
+def test_a_rehearsal_keeps_the_centre_of_mass_where_it_is(servicer, target) -> None:
+    """Servicer and target moved together (the base flown before): the same capture, the same verdict."""
+    planner, q = planner_with(servicer, target), unfolded(servicer)
+    estimator = estimator_of(servicer, target, DEFAULT_TUMBLE)
+    here, _ = rehearse(planner, q, APPROACH_END_S, estimator)
+    offset = np.array([0.4, -0.3, 0.2])
+    moved = q.copy()
+    moved[:3] += offset
+    estimator.filter.x[:3] += offset
+    there, _ = rehearse(planner, moved, APPROACH_END_S, estimator)
+    assert here.capturable and there.capturable
+    assert there.align_s == here.align_s and there.close_in_s == here.close_in_s
+    assert abs(there.min_clearance_m - here.min_clearance_m) < 1e-6

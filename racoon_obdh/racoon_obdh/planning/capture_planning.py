@@ -96,6 +96,7 @@ class Rehearsal:
     max_torque_ratio: float = 0.0  # near the fixture
     steps: int = 0
     reposition: Quintic | None = None  # first this joint path from the start (``reposition``), then the capture
+    base_flight: BaseFlight | None = None  # first the base flown there (``plan_base_approach``), then the capture
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,85 @@ class RepositionLimits:
     duration_s: float = 4.0  # the joint quintic there (the thesis's unfolding takes 4 s)
     solve_steps: int = 200  # closed-loop IK steps onto the standoff (0.05 s each; ~190 seen through a singularity)
     path_samples: int = 16  # instants of the quintic checked against the predicted target
+
+
+# A rest-to-rest quintic over T peaks at |s̈| = (10 / √3) d / T² (at t = T/2 ∓ T/(2√3)).
+QUINTIC_PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class BaseFlight:
+    """The servicer carried by its base's thrusters (auto-flying, thesis §2.1) by ``shift`` [m, world], rest to
+    rest along a quintic (eq. 5.55, in translation) from ``start_s``; the arm held meanwhile."""
+
+    start_s: float
+    path: Quintic  # the centre of mass's displacement from where it was at the start
+
+    @property
+    def shift(self) -> np.ndarray:
+        return self.path(self.path.duration)[0]
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.path.duration
+
+    def force(self, time: float, dt: float, mass: float) -> np.ndarray:
+        """The force [N, world] held over [time, time + dt] that gives the path's velocity change over it: the
+        velocities then match at every period's start, and the flight ends at rest, ``shift`` away."""
+        before = self.path(time - self.start_s)[1]
+        after = self.path(time + dt - self.start_s)[1]
+        return mass * (after - before) / dt
+
+
+@dataclass(frozen=True)
+class BaseApproachLimits:
+    """How far and how fast a base approach flies."""
+
+    max_shift_m: float = 0.6  # the fixture's standoff farther than this from the waiting tool: no approach
+    min_duration_s: float = 4.0  # the quickest flight
+    duration_step_s: float = 0.25  # the flight's durations tried, this far apart
+    path_samples: int = 16  # instants of the flight checked against the predicted target
+
+
+def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict: PredictMotion,
+                       capture_of: CaptureMotion, gains: CaptureGains, acceleration_limit: float,
+                       limits: BaseApproachLimits | None = None) -> BaseFlight | str:  # fmt: skip
+    """Beyond the thesis (issue 18): the base flight from ``start_s`` after which the waiting arm's wrist (at
+    ``wrist``, world; the tool at ``tool``) is where it would be with the tool aligned at the fixture's standoff
+    — ``standoff`` m in front of the capture point on its approach axis, the tool's approach axis turned onto
+    the capture frame's the shortest way (what the align subtask, eq. 5.56, asks) — at the instant the flight
+    ends; or why there is none. The arm then turns the tool about a wrist already in place, from the pose the
+    capture starts from everywhere (moving the tool itself to the standoff instead leaves the wrist to swing
+    through the turn, into a stretched arm: σ_min 0.03 seen at 69°). The flight's length and duration depend
+    on each other (the arrival moves the fixture; the peak acceleration bounds the duration): the quickest
+    whose peak acceleration stays within ``acceleration_limit``."""
+    approach = limits or BaseApproachLimits()
+    axis = gains.approach_axis
+    wrist_in_tool = tool.rotation.T @ (np.asarray(wrist, dtype=float) - tool.translation)
+
+    def needed_s(length: float) -> float:
+        return max(approach.min_duration_s, math.sqrt(QUINTIC_PEAK_ACCELERATION * length / acceleration_limit))
+
+    # The quickest flight: the first duration, on a grid up to what the longest shift needs, whose own shift
+    # can be flown in it (the fixture moves on meanwhile: a longer flight meets it elsewhere).
+    durations = np.arange(approach.min_duration_s, needed_s(approach.max_shift_m) + approach.duration_step_s,
+                          approach.duration_step_s)  # fmt: skip
+    closest = math.inf
+    for duration, (target, target_twist) in zip(durations, predict(start_s + durations), strict=True):
+        capture, _ = capture_of(target, target_twist)
+        approach_axis = capture.rotation[:, axis]
+        turn = pin.Quaternion.FromTwoVectors(tool.rotation[:, axis], approach_axis).matrix()
+        standoff = capture.translation - gains.standoff * approach_axis
+        shift = standoff + turn @ tool.rotation @ wrist_in_tool - wrist
+        length = float(np.linalg.norm(shift))
+        closest = min(closest, length)
+        if length <= approach.max_shift_m and needed_s(length) <= duration + 1e-9:
+            return BaseFlight(start_s, Quintic.between(np.zeros(3), shift, float(duration)))
+    return (f"the base would have to fly {closest:.2f} m at least (> {approach.max_shift_m:g} m a base approach "
+            "flies)")  # fmt: skip
+
+
+WRIST_JOINT = "joint_6"  # the wrist a base approach places (racoon_obdh.planning.capture_planning.plan_base_approach)
 
 
 class CapturePlanner:
@@ -210,12 +290,13 @@ class CapturePlanner:
 
     def _advance(self, q: np.ndarray, joint_rate: np.ndarray, dt: float) -> np.ndarray:
         """q after ``dt`` at ``joint_rate``, the base moving with the arm at zero momentum (eq. 5.5; the kinematics
-        updated at q), the centre of mass kept at the origin."""
+        updated at q), the centre of mass kept where it is."""
         model = self.servicer.model
+        centre = pin.centerOfMass(model, self.dynamics_data, q).copy()
         self.kinematics.update(q)
         v = np.concatenate([self.kinematics.base_velocity_map @ joint_rate, joint_rate])
         moved = pin.integrate(model, q, v * dt)
-        moved[:3] -= pin.centerOfMass(model, self.dynamics_data, moved)
+        moved[:3] -= pin.centerOfMass(model, self.dynamics_data, moved) - centre
         return moved
 
     def rehearse(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
@@ -234,6 +315,7 @@ class CapturePlanner:
         model = servicer.model
         settle_steps = math.ceil(limits.settle_s / dt - 1e-9)
         q = np.array(q, dtype=float)
+        centre = pin.centerOfMass(model, self.dynamics_data, q).copy()  # where zero momentum keeps it
         rate = np.zeros(servicer.model.nv - 6)
         phase, phase_start, settled = "align", start_s, 0
         align_s, capture_at = math.nan, math.nan
@@ -314,7 +396,7 @@ class CapturePlanner:
             rate = new_rate
             v = np.concatenate([self.kinematics.base_velocity_map @ rate, rate])
             q = pin.integrate(model, q, v * dt)
-            q[:3] -= pin.centerOfMass(model, self.dynamics_data, q)  # zero momentum: the centre of mass stays put
+            q[:3] -= pin.centerOfMass(model, self.dynamics_data, q) - centre  # zero momentum: it stays put
             yield
         return verdict(False, "the rehearsal ran out of time", limits.steps)
 
