@@ -39,3 +39,4 @@ obdh:
     max_grasp_retries: 2            # failed grasps before safe hold
     planning_steps_per_period: 20   # a manoeuvre is planned this many steps (~0.1 ms each) a period, the arm held
     stabilised_rate_deg_s: 0.05     # detumbled below this compound rate: complete
+    hold_bandwidth: 1.0             # [rad/s] the compound's joints held, critically damped, on its inertia

@@ -45,6 +45,7 @@ ALIGN = f"{OPERATIONS}.tracking.align"
 CLOSE_IN = f"{OPERATIONS}.tracking.close_in"
 CAPTURE = f"{OPERATIONS}.capture"
 MANOEUVRE = f"{OPERATIONS}.manoeuvre"
+STANDBY = f"{OPERATIONS}.standby"  # the arm stowed while the target's predicted motion would sweep the waiting one
 STABILISATION = f"{OPERATIONS}.stabilisation"
 STATION_KEEPING = "station_keeping"
 PAUSED = "paused"
@@ -54,8 +55,8 @@ ABORTING = "aborting"
 SAFE_HOLD = "safe_hold"
 COMPLETE = "complete"
 
-STATES = (STATION_KEEPING, APPROACH, WAIT, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, MANOEUVRE, PAUSED, HOLD, ABORTING,
-          SAFE_HOLD, COMPLETE)  # fmt: skip
+STATES = (STATION_KEEPING, APPROACH, WAIT, STANDBY, ALIGN, CLOSE_IN, CAPTURE, STABILISATION, MANOEUVRE, PAUSED, HOLD,
+          ABORTING, SAFE_HOLD, COMPLETE)  # fmt: skip
 
 
 class Mode(enum.IntEnum):
@@ -96,6 +97,13 @@ RULES: tuple[Rule, ...] = (
     Rule(APPROACH, "not_capturable", ABORTING),  # started where the arm cannot reach (after an evasion): decline
     Rule(WAIT, "reposition", APPROACH, mode=Mode.AUTONOMOUS),  # a window from another pose: a joint path there
     Rule(WAIT, "base_approach", "same", mode=Mode.AUTONOMOUS),  # a window from the fixture's standoff: the base flies
+    # The target would sweep the waiting arm: stow it along a checked path and wait, within the wait's bound, until
+    # the unfolded arm would stay clear; then unfold again (issue 18: wait at a safe distance).
+    Rule(WAIT, "target_sweeps", STANDBY, mode=Mode.AUTONOMOUS),
+    Rule(STANDBY, "retreated", "same"),  # stowed: the standby waits
+    Rule(STANDBY, "retreat_blocked", "same"),
+    Rule(STANDBY, "swept_by", APPROACH, mode=Mode.AUTONOMOUS),
+    Rule(STANDBY, "not_capturable", ABORTING),  # the wait's bound: decline
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),
@@ -127,7 +135,7 @@ RULES: tuple[Rule, ...] = (
     # reach, the arm retreats — in any mode, from any state until the target is held.
     *(
         Rule(source, "collision_course", ABORTING)
-        for source in (APPROACH, f"{OPERATIONS}.tracking.*", CAPTURE, MANOEUVRE, HOLD, PAUSED, STATION_KEEPING)
+        for source in (APPROACH, f"{OPERATIONS}.tracking.*", STANDBY, CAPTURE, MANOEUVRE, HOLD, PAUSED, STATION_KEEPING)
     ),
     *(Rule(source, "collision_course", "same") for source in (ABORTING, SAFE_HOLD)),
     Rule(f"{OPERATIONS}.tracking.*", "teleop", "same", telecommand=True, mode=Mode.MANUAL),

@@ -200,7 +200,7 @@ class OnboardConfig:
     stabilised_rate_deg_s: float = 0.05
     detumble_gain: float = 500.0  # [N·m·s/rad] base torque per rate of the compound (~1000 kg·m²)
     base_torque_limit: float = 2.0
-    hold_bandwidth: float = 2.0  # [rad/s] joints held, critically damped, on the compound's inertia
+    hold_bandwidth: float = 1.0  # [rad/s] joints held, critically damped, on the compound's inertia (see _compound_hold)
     planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
     contact_stop_s: float = 0.5  # an unplanned contact: the arm held where it felt it this long, then the retreat
     retreat_clearance_m: float = 0.03  # a retreat path is flown only if it keeps this far from the predicted target
@@ -366,6 +366,9 @@ class OnboardComputer:
         self.reposition_goal: np.ndarray | None = None  # … the joints at the last one's end
         self.base_approaches = 0  # base flights to the fixture's standoff flown for this start
         self.base_flight: BaseFlight | None = None  # … the one under way
+        self.stowed = False  # the standby's (or the abort's) retreat has ended
+        self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
+        self.next_sweep_check = -math.inf
         self.interrupted_at = 0.0  # when the last pause or hold began
         self.qp_fallbacks = 0
         self.nmpc_ran_last = False
@@ -518,6 +521,8 @@ class OnboardComputer:
             command = self._fly_manoeuvre(time, q, v, report)
         elif state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS:
             command = self._wait_for_window(time, q, v, readings, report)
+        elif state == amm.STANDBY:
+            command = self._stand_by(time, q, v, readings, report)
         elif state in TRACKING and self.estimator.initialised:
             if state == amm.WAIT:  # the operator flies (manual): the wait starts over, from there, once autonomous
                 self.waiting_since, self.rehearsing, self.window, self.last_rehearsal = math.nan, None, None, None
@@ -583,7 +588,8 @@ class OnboardComputer:
                     self.trajectory_start + self.trajectory.duration - self.interrupted_at if self.trajectory else 0.0
                 )
                 self._plan(time, q, self.reposition_goal, max(1.0, left))
-            elif cause is not None and cause.source in INTERRUPTIONS:  # resumed unfolding: from here, as before
+            elif cause is not None and (cause.source in INTERRUPTIONS or cause.event == "swept_by"):
+                # Resumed unfolding, or unfolding again after a standby (the same wait's bound): from here.
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
@@ -594,7 +600,9 @@ class OnboardComputer:
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
             self.window, self.rehearsing, self.last_rehearsal = None, None, None
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
-        elif state == amm.ABORTING:
+        elif state in (amm.ABORTING, amm.STANDBY):  # (the standby stows the arm as a retreat does)
+            self.stowed = False
+            self.sweep_check, self.next_sweep_check = None, time
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             moved = self.repositions + self.base_approaches > 0
@@ -899,15 +907,9 @@ class OnboardComputer:
         sphere of ~2.5 m, the arm's reach is ~1 m, and then the arm must go now, while a retreat still clears it
         (the value: why) — then the capture rehearsed from ``start_s`` (the value: its Rehearsal)."""
         c = self.config
-        times = time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S
-        poses = self.estimator.predict_path(times, PREDICTION_STEP_S)
-        yield
-        for when, target in zip(times, poses, strict=True):
-            gap, link, part = self.capture_planner.clearance(q, target)
-            if gap < c.retreat_clearance_m:
-                return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
-                        f"{when - time:.1f} s (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
-            yield
+        swept = yield from self._sweep(time, q, time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S)
+        if swept is not None:
+            return swept
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
         predict = functools.partial(estimator.motion_along, step=PREDICTION_STEP_S)
@@ -988,6 +990,64 @@ class OnboardComputer:
         force = min(c.base_force_limit, c.base_torque_limit / max(lever, 1e-6))
         return 0.8 * force / self.centre.mass
 
+    def _sweep(self, time: float, q: np.ndarray, times: np.ndarray) -> Generator[None, None, str | None]:
+        """Whether the target, where the estimator predicts it at ``times``, comes closer than
+        ``retreat_clearance_m`` to the arm at ``q`` (why, or None), an instant per ``next``."""
+        c = self.config
+        poses = self.estimator.predict_path(times, PREDICTION_STEP_S)
+        yield
+        for when, target in zip(times, poses, strict=True):
+            gap, link, part = self.capture_planner.clearance(q, target)
+            if gap < c.retreat_clearance_m:
+                return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
+                        f"{when - time:.1f} s (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
+            yield
+        return None
+
+    def _stand_by(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
+                  ) -> Command:  # fmt: skip
+        """The standby: the arm stowed along a checked path (the abort's retreat), then held while the target
+        sweeps by; every ``rehearsal_interval_s``, the unfolded arm (where unfolding from here puts it) checked
+        against the target predicted over ``standby_clear_s``, a few instants a period: clear,
+        unfold again (``swept_by``); the wait's ``capture_wait_s`` over, decline (``not_capturable``)."""
+        c = self.config
+        if not self.stowed:
+            command = self._abort(time, q, v, readings, report)
+            last = self.mission.history[-1]
+            if last.event == "retreated" and last.source == amm.STANDBY:
+                self.stowed, self.hold_position = True, q[7:].copy()
+            return command
+        command = self._hold(q, v, readings, report)
+        if time - self.waiting_since >= c.capture_wait_s - 1e-9:
+            self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
+                               f"{c.capture_wait_s:g} s of waiting (the target sweeping the unfolded arm since "
+                               f"t={self.mission.history[-1].time:.1f} s)")  # fmt: skip
+            return command
+        if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised:
+            self.next_sweep_check = time + c.rehearsal_interval_s
+            unfolded = q.copy()
+            unfolded[7:] = c.unfolded_pose
+            self.place_base(unfolded, self.look_out_data)
+            ahead = math.ceil(self.standby_clear_s / LOOK_AHEAD_S - 1e-9)
+            self.sweep_check = self._sweep(time, unfolded, time + np.arange(1, ahead + 1) * LOOK_AHEAD_S)
+        if self.sweep_check is not None:
+            try:
+                for _ in range(c.rehearsal_steps_per_period):
+                    next(self.sweep_check)
+            except StopIteration as done:
+                self.sweep_check = None
+                if done.value is None:
+                    self.mission.event("swept_by", time, f"the unfolded arm would keep "
+                                       f"{c.retreat_clearance_m * 1000:.0f} mm from the target for "
+                                       f"{self.standby_clear_s:g} s: unfold again")  # fmt: skip
+        return command
+
+    @property
+    def standby_clear_s(self) -> float:
+        """How long the unfolded arm must stay clear of the target for the standby to end: the unfolding, then
+        twice the wait's look ahead (a capture's rehearsal takes about that; a panel's sweep is slow)."""
+        return self.config.unfold_duration + 2.0 * self.config.wait_lookahead_s
+
     @property
     def reposition_steps(self) -> int:
         """The most ``next`` a reposition's search takes: the IK onto the standoff, its path's checks, the rehearsal."""
@@ -1038,8 +1098,8 @@ class OnboardComputer:
             except StopIteration as done:
                 self.rehearsing = None
                 found: str | Rehearsal = done.value
-                if isinstance(found, str):  # the target would sweep the waiting arm
-                    self.mission.event("not_capturable", time, f"not capturable from here: {found}")
+                if isinstance(found, str):  # the target would sweep the waiting arm: stow it until it has gone by
+                    self.mission.event("target_sweeps", time, f"{found}: the arm stows until it has gone by")
                     return command
                 begins = found.start_s if found.base_flight is None else found.base_flight.start_s
                 if found.capturable and begins < time - 1e-9:  # rehearsed from an instant already gone
@@ -1113,14 +1173,16 @@ class OnboardComputer:
         ``evade_lookahead_s``, the target's predicted motion against the servicer, a few instants a period
         (``collision_course``); a collision course found sets the evasion's goal and tells the AMM. The servicer
         with its arm stowed, where the arm goes once it has retreated — but in safe hold and station keeping as
-        it is: there the arm stays (a retreat the target blocked may have left it unfolded)."""
+        it is: there the arm stays (a retreat the target blocked may have left it unfolded); so in the standby once
+        its retreat has ended."""
         c = self.config
         if self.course_check is None:
             if time < self.next_course_check:
                 return
             self.next_course_check = time + c.evade_check_interval_s
             target, twist, _, _ = self.estimator.predict(time)
-            held = self.mission.state in (amm.SAFE_HOLD, amm.STATION_KEEPING)
+            state = self.mission.state
+            held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or (state == amm.STANDBY and self.stowed)
             self.course_arm = "where it is held" if held else "stowed"
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
             reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)

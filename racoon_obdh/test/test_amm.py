@@ -52,13 +52,42 @@ def test_waiting_for_a_capture_window_goes_or_declines_and_retreats() -> None:
     assert manual.command("grasp").accepted  # … who may close the gripper from the wait
 
 
-@pytest.mark.parametrize("where", ["station_keeping", "approach", "wait", "close_in", "manual", "paused", "hold"])
+def test_a_target_sweeping_the_waiting_arm_stows_it_until_it_has_gone_by() -> None:
+    """The standby: stowed (its retreat's events stay in it), then unfolded again and waiting, or declined."""
+    manager = MissionManager()
+    manager.command("start")
+    manager.event("unfolded", 4.0)
+    assert manager.event("base_approach", 4.5, "capture window rehearsed after a base approach").target == amm.WAIT
+    sweeps = manager.event("target_sweeps", 5.0, "the target's panel right would pass 29 mm from the waiting gripper")
+    assert sweeps is not None and sweeps.target == amm.STANDBY
+    assert manager.event("retreat_blocked", 5.2).target == amm.STANDBY
+    assert manager.event("retreated", 9.0).target == amm.STANDBY  # stowed: still standing by
+    assert manager.event("window", 9.5) is None and manager.event("unfolded", 9.6) is None
+    assert manager.event("swept_by", 20.0).target == amm.APPROACH
+    assert manager.event("unfolded", 24.0).target == amm.WAIT
+    manager.event("target_sweeps", 30.0)
+    assert manager.command("soft_stop").accepted and manager.state == amm.PAUSED
+    assert manager.command("resume").accepted and manager.state == amm.STANDBY
+    declined = manager.event("not_capturable", 64.0, "not capturable from here: no capture window in 60 s")
+    assert declined.target == amm.ABORTING
+    manual = MissionManager()
+    manual.command("start")
+    manual.event("unfolded", 4.0)
+    manual.command("set_mode", {"mode": "manual"})
+    assert manual.event("target_sweeps", 5.0) is None  # the operator flies the arm in manual mode
+
+
+@pytest.mark.parametrize(
+    "where", ["station_keeping", "approach", "wait", "standby", "close_in", "manual", "paused", "hold"]
+)
 def test_a_collision_course_aborts_from_every_state_before_the_grasp_and_stays_in_safe_hold(where: str) -> None:
     manager = MissionManager()
     if where != "station_keeping":
         manager.command("start")
-    if where in ("wait", "close_in", "manual", "paused", "hold"):
+    if where in ("wait", "standby", "close_in", "manual", "paused", "hold"):
         manager.event("unfolded", 4.0)
+    if where == "standby":
+        manager.event("target_sweeps", 4.5)
     if where == "close_in":
         manager.event("window", 4.6)
         manager.event("aligned", 8.0)

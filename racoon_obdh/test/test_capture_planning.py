@@ -264,7 +264,8 @@ def test_a_base_approach_farther_than_its_bound_is_refused(servicer, target) -> 
     estimator = estimator_of(servicer, target, (0.0, 0.0, 0.0), tuple(rpy))
     planner = planner_with(servicer, target)
     flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
-    assert isinstance(flight, str) and re.match(r"the base would have to fly [\d.]+ m at least \(> 0.6 m", flight), flight
+    assert isinstance(flight, str), flight
+    assert re.match(r"the base would have to fly [\d.]+ m at least \(> 0.6 m", flight), flight
 
 
 def test_a_rehearsal_keeps_the_centre_of_mass_where_it_is(servicer, target) -> None:
