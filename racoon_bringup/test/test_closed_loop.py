@@ -215,6 +215,39 @@ def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach
     assert summary["torque_saturated_periods"] == 0
 
 
+def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:
+    """`near`, seed 3, run 7 (1.37 °/s): 14 s into the wait a panel would pass the waiting arm. The arm stows
+    (standby) along the abort's checked retreat; the look-out, now checking the arm where it is held, finds the
+    panel coming through the stowed servicer and the base flies out of its reach. Declined; nothing touched."""
+    result = capture_run("target.omega_deg_s=[0.46296019833939267, -0.23873140278810676, 1.2659178754517129]",
+                         "target.orientation_rpy_deg=[155.5975809726952, -15.8817058868412, 85.74155026204693]",
+                         "safe_hold_watch_s=30.0", "max_sim_s=120", start_s=13.07).run()  # fmt: skip
+    summary = result.summary
+    phases = [(p["name"], p["reason"]) for p in summary["phases"]]
+    standby = [reason for name, reason in phases if name == amm.STANDBY]
+    assert standby[0].endswith("the arm stows until it has gone by"), phases
+    assert re.match(r"the target's panel \w+ would pass \d+ mm from the waiting \w+ in [\d.]+ s", standby[0])
+    assert standby[1].startswith("retreated: ") and standby[1].endswith("from the stowed pose"), standby
+    assert summary["decline_reason"].startswith("not capturable from here: the target's panel left would pass ")
+    assert "(its arm where it is held)" in summary["decline_reason"]
+    assert summary["final_state"] == amm.SAFE_HOLD
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+
+
+def test_a_fast_capture_is_held_and_the_compound_settles() -> None:
+    """`near`, seed 3, run 5 (2.78 °/s): captured, then the compound hold (1 rad/s) keeps the joints and the wheels
+    detumble it well within the run (at 2 rad/s the demanded torque was 20–80 times the limits, the scaled hold let
+    the arm float, and it had not settled 94 s after the grasp)."""
+    result = capture_run("target.omega_deg_s=[-2.6705641209052944, 0.42246330211121025, 0.6480253372869397]",
+                         "target.orientation_rpy_deg=[-175.83582727446804, -16.34230181580961, 74.02901574014614]",
+                         "max_sim_s=120", start_s=10.77).run()  # fmt: skip
+    summary = result.summary
+    assert result.success, result.checks
+    settled = next(p for p in summary["phases"] if p["name"] == amm.COMPLETE)
+    grasped = next(p for p in summary["phases"] if p["name"] == amm.STABILISATION)
+    assert settled["start"] - grasped["start"] < 60.0, summary["phases"]
+
+
 def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_reason() -> None:
     """Waiting only (no other pose), 3 s: the window does not come in time. The AMM declines, retreats, holds."""
     result = capture_run(
