@@ -194,9 +194,7 @@ def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach
     thrusters, the arm held, in the wait), comes to rest there, and the capture rehearsed from there holds. The
     dynamics moved the servicer's centre of mass by the flight the OBDH dead-reckoned (≤ 1 mm: the dead reckoning
     is the OBDH's world), and it ends at rest."""
-    run = capture_run("target.omega_deg_s=[-0.1301169253492289, 0.014526012127390318, -0.10215178871417586]",
-                      "target.orientation_rpy_deg=[-172.65697064333503, 4.473630085319329, 114.08958798658672]",
-                      start_s=1.48)  # fmt: skip
+    run = capture_run(*TURNED_TARGET, start_s=1.48)
     simulator, computer = run.simulator, run.computer
     model, data = simulator.model, simulator.model.createData()
     start = pin.centerOfMass(model, data, simulator.q).copy()
@@ -213,6 +211,72 @@ def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach
     assert waits[-1]["reason"].startswith("capture window rehearsed after a base approach: a 0.4"), waits
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
     assert summary["torque_saturated_periods"] == 0
+
+
+TURNED_TARGET = (
+    "target.omega_deg_s=[-0.1301169253492289, 0.014526012127390318, -0.10215178871417586]",
+    "target.orientation_rpy_deg=[-172.65697064333503, 4.473630085319329, 114.08958798658672]",
+)
+
+
+def test_an_abort_during_a_base_approach_brakes_the_base_to_rest_before_the_arm_retreats() -> None:
+    """The flight was checked for the wait, the arm held: an abort 3 s into it cuts it short. The base is braked to
+    rest (the evasion's velocity loop), short of the planned shift, the arm held meanwhile; only then the retreat is
+    planned and flown, and nothing comes within d_uf."""
+    run = capture_run(*TURNED_TARGET, start_s=1.48)
+    simulator, computer = run.simulator, run.computer
+    model, data = simulator.model, simulator.model.createData()
+    start = pin.centerOfMass(model, data, simulator.q).copy()
+    run.run_until(lambda: computer.base_flight is not None, 40.0)
+    flight = computer.base_flight
+    run.run_until(lambda: run.time >= flight.start_s + 3.0, 5.0)
+    assert computer.telecommand("abort", {}, run.time).accepted
+    run.step()
+    assert computer.base_flight is None and computer.braking
+    speed = float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0
+    assert speed > 0.01  # flying when cut short
+    run.run_until(lambda: computer.retreat_searching is not None or computer.trajectory_start > flight.start_s, 10.0)
+    assert not computer.braking  # the retreat starts from rest
+    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-3
+    flown = pin.centerOfMass(model, data, simulator.q) - start
+    assert float(np.linalg.norm(flown)) < float(np.linalg.norm(flight.shift)) - 0.02  # stopped short
+    np.testing.assert_allclose(flown, computer.centre.position, atol=1e-3)
+    run.run_until(run.in_state(amm.SAFE_HOLD), 20.0)
+    assert run.record.min_distance > 0.02 and not run.record.contacts
+
+
+def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_keeps_the_waits_bound() -> None:
+    """The standby's own mechanics, entered on purpose 0.5 s into the wait of the near-static turned target (no
+    panel sweeps there): the arm stows along the checked retreat, the unfolding flown ahead and the unfolded arm
+    are found clear, it unfolds again (``swept_by``) and waits on the same bound, and captures. With a bound that
+    has run out by the time the arm is stowed, it declines there."""
+    run = capture_run(*TURNED_TARGET, start_s=1.48)
+    computer = run.computer
+    run.run_until(run.in_state(amm.WAIT), 20.0)
+    run.run_until(lambda: run.time >= computer.waiting_since + 0.5, 2.0)
+    began = computer.waiting_since
+    assert computer.mission.event("target_sweeps", run.time, "a sweep, told by the test").target == amm.STANDBY
+    run.run_until(lambda: computer.stowed, 10.0)
+    assert computer.retreat_goal == "stowed"
+    run.run_until(run.in_state(amm.APPROACH), 5.0)
+    assert computer.mission.history[-1].event == "swept_by"
+    run.run_until(run.in_state(amm.WAIT), 10.0)
+    run.step()
+    assert computer.waiting_since == began  # the same wait: its bound counts the standby
+    result = run.run()
+    assert result.success, result.checks
+    assert result.summary["unplanned_contacts"] == 0 and result.summary["min_distance_m"] >= 0.02
+    bounded = capture_run(*TURNED_TARGET, "obdh.capture_wait_s=3.0", start_s=1.48)  # (less than the stowing)
+    computer = bounded.computer
+    bounded.run_until(bounded.in_state(amm.WAIT), 20.0)
+    bounded.step()
+    computer.mission.event("target_sweeps", bounded.time, "a sweep, told by the test")
+    bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
+    decline = computer.mission.history[-1]
+    assert decline.source == amm.STANDBY and decline.event == "not_capturable"
+    assert decline.reason.startswith("not capturable from here: no capture window in 3 s of waiting (the target")
+    stowed = computer.mission.history[-2]
+    assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
 
 
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:
@@ -315,14 +379,19 @@ def test_a_new_start_after_an_abort_on_the_way_to_a_standoff_unfolds_afresh() ->
     assert math.isnan(computer.waiting_since) and computer.reposition_goal is None
 
 
-def test_a_tumble_that_would_sweep_a_panel_into_the_waiting_arm_is_declined_without_contact() -> None:
+def test_a_tumble_that_would_sweep_a_panel_through_the_servicer_is_declined_without_contact() -> None:
     """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s: the gripper sat 12 mm inside the bus, the retreat drove
-    links 1–2 22 mm into a panel. Now the left panel is predicted to pass the waiting arm closer than 30 mm
-    within 8 s: the OBDH declines while the retreat still clears it. Nothing touches, nothing within d_uf."""
+    links 1–2 22 mm into a panel. Now, 7 s into the wait, the look-out finds the left panel coming within 30 mm
+    of the servicer's bus 15 s later: the arm retreats and the base flies out of reach. Nothing touches, nothing
+    within d_uf."""
     result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]").run()
     summary = result.summary
     assert summary["final_state"] == amm.SAFE_HOLD
-    assert summary["decline_reason"].startswith("not capturable from here: the target's panel left would pass ")
+    assert re.match(
+        r"not capturable from here: the target's panel left would pass \d+ mm from the servicer's base "
+        r"\(its arm stowed\) in [\d.]+ s \(< 30 mm\); the base flies",
+        summary["decline_reason"],
+    )
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
     assert summary["torque_saturated_periods"] == 0
 

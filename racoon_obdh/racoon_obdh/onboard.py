@@ -26,13 +26,18 @@ What each AMM state does (racoon_obdh.amm):
   thrusters to where the wrist would be with the tool aligned at the fixture's standoff, the arm held,
   and capture from there (``base_approach``, at most ``max_base_approaches`` of at most
   ``base_approach_max_m``: the flight and the capture after it rehearsed and checked against the
-  predicted target first); decline after ``capture_wait_s`` without a window, or
-  when the target would sweep the waiting arm (the AMM's ``not_capturable``: retreat, safe hold). Then
+  predicted target first; a flight cut short by leaving the wait is braked to rest); decline after
+  ``capture_wait_s`` without a window (the AMM's ``not_capturable``: retreat, safe hold). When the
+  target would sweep the waiting arm, the standby instead (below). Then
   the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
   estimate's prediction, turned into joint rates by the planner (STR on the generalized Jacobian,
   collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
   the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays, and the
   planner keeps the joint limits so that a joint at its limit does not bend the stroke;
+- standby — the arm stowed along the abort's checked retreat (the stowed pose blocked: a decline), then
+  held until the arm, flown ahead through the unfolding and then unfolded, would keep
+  ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
+  again, within the same wait's ``capture_wait_s`` (then a decline);
 - capture — the gripper closes; the latch sensor says whether the fixture is held (else open,
   retry through close-in, up to the AMM's limit);
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
@@ -96,6 +101,7 @@ from racoon_obdh.planning.capture_planning import (
 )
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.evasion import (
+    AT_REST_MPS,
     CentreOfMass,
     Course,
     at_rest,
@@ -121,6 +127,7 @@ INTERRUPTIONS = (amm.PAUSED, amm.HOLD)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
 LOOK_AHEAD_S = 0.5  # [s] the target's predicted motion is checked at instants this far apart …
 PREDICTION_STEP_S = 0.05  # [s] … its model integrated in steps of this (the waiting arm's sweep, the look-out)
+UNFOLDING_STEP_S = 0.1  # [s] the standby flies the unfolding ahead in steps of this (the midpoint rate)
 COMMAND_HELD_PERIODS = 2  # the dynamics holds a command this long (its deadline_periods), then commands no thrust
 
 
@@ -200,7 +207,7 @@ class OnboardConfig:
     stabilised_rate_deg_s: float = 0.05
     detumble_gain: float = 500.0  # [N·m·s/rad] base torque per rate of the compound (~1000 kg·m²)
     base_torque_limit: float = 2.0
-    hold_bandwidth: float = 1.0  # [rad/s] joints held, critically damped, on the compound's inertia (see _compound_hold)
+    hold_bandwidth: float = 1.0  # [rad/s] the compound's joints held, critically damped (see _compound_hold)
     planning_steps_per_period: int = 20  # a manoeuvre is planned this many steps a period (~0.1 ms each), arm held
     contact_stop_s: float = 0.5  # an unplanned contact: the arm held where it felt it this long, then the retreat
     retreat_clearance_m: float = 0.03  # a retreat path is flown only if it keeps this far from the predicted target
@@ -366,7 +373,9 @@ class OnboardComputer:
         self.reposition_goal: np.ndarray | None = None  # … the joints at the last one's end
         self.base_approaches = 0  # base flights to the fixture's standoff flown for this start
         self.base_flight: BaseFlight | None = None  # … the one under way
-        self.stowed = False  # the standby's (or the abort's) retreat has ended
+        self.braking = False  # a base flight cut short (its wait left): the base brought to rest
+        self.stowed = False  # the standby's retreat has ended at the stowed pose
+        self.swept_since = math.nan  # when the standby began (its decline says so)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
         self.next_sweep_check = -math.inf
         self.interrupted_at = 0.0  # when the last pause or hold began
@@ -546,7 +555,7 @@ class OnboardComputer:
     def _watch_guards(self, time: float, base: pin.SE3, sun_in_base: np.ndarray | None) -> None:
         state = self.mission.state
         waiting_on = self.mission.resume_state if state == amm.HOLD else state
-        needs_track = waiting_on in TRACKING and not self.mission.holding_target
+        needs_track = (waiting_on in TRACKING or waiting_on == amm.STANDBY) and not self.mission.holding_target
         fix_age = time - self.estimator.time if self.estimator.initialised else math.inf
         self.guards.target_tracked = not needs_track or fix_age <= self.config.track_timeout_s
         self.guards.lighting = self.lighting_problem(time, base, sun_in_base) if needs_track else None
@@ -603,6 +612,10 @@ class OnboardComputer:
         elif state in (amm.ABORTING, amm.STANDBY):  # (the standby stows the arm as a retreat does)
             self.stowed = False
             self.sweep_check, self.next_sweep_check = None, time
+            if state == amm.STANDBY and cause is not None and cause.source in INTERRUPTIONS:
+                self.waiting_since += time - self.interrupted_at  # the wait's bound: not the time held or paused
+            elif state == amm.STANDBY:
+                self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             moved = self.repositions + self.base_approaches > 0
@@ -808,6 +821,10 @@ class OnboardComputer:
         if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
             self.backoff_from = None
             self.retreat_pending = True
+        if self.retreat_pending and self.braking:  # a base flight cut short: its path was checked with the arm held
+            command = self._hold(q, v, readings, report)
+            command.gripper = GRIPPER_OPEN
+            return command
         if self.retreat_pending:
             if self.retreat_searching is None:  # checked a few instants a period, the arm held where it starts
                 self.retreat_searching = self.retreat_search(time, q)
@@ -825,7 +842,7 @@ class OnboardComputer:
             if choice.trajectory is None:  # no joint path clears the predicted target
                 self.retreat_tries += 1
                 if self.retreat_tries > c.retreat_tries:  # safe hold where it is, rather than a path into the target
-                    self.retreat_pending = False
+                    self.retreat_pending, self.retreat_goal = False, "given up"  # (not stowed: the standby declines)
                     self.hold_position = q[7:].copy()
                     self.mission.event("retreated", time, f"retreat given up after {c.retreat_tries} tries, the arm "
                                        f"held where it is: {'; '.join(choice.blocked)}")  # fmt: skip
@@ -907,7 +924,7 @@ class OnboardComputer:
         sphere of ~2.5 m, the arm's reach is ~1 m, and then the arm must go now, while a retreat still clears it
         (the value: why) — then the capture rehearsed from ``start_s`` (the value: its Rehearsal)."""
         c = self.config
-        swept = yield from self._sweep(time, q, time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S)
+        swept = yield from self._sweep(time, lambda _: q, time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S)
         if swept is not None:
             return swept
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
@@ -938,7 +955,8 @@ class OnboardComputer:
                        sigma: Callable[[float], float]) -> Generator[None, None, Rehearsal]:  # fmt: skip
         """The capture after a base flight from ``start_s`` that brings the waiting tool to the fixture's standoff
         (``plan_base_approach``; the arm held): the flight checked against the predicted target, the servicer as
-        it flies (its bus, its arm held) at ``BaseApproachLimits.path_samples`` instants, then what the look-out
+        it flies (its bus, its arm held) every ``BaseApproachLimits.check_interval_s``, ``retreat_clearance_m`` and
+        3σ of the predicted fixture position from it (what the waiting arm keeps), then what the look-out
         will check where it ends (the servicer with its arm stowed, over ``evade_lookahead_s``), then the capture
         rehearsed from there."""
         c = self.config
@@ -946,17 +964,18 @@ class OnboardComputer:
         kinematics = self.planner_kinematics
         kinematics.update(q)
         wrist = kinematics.data.oMi[self.servicer.model.getJointId(WRIST_JOINT)].translation.copy()
-        flight = plan_base_approach(kinematics.tool_pose().copy(), wrist, start_s, predict,
-                                    self.estimator.capture_motion, c.capture_gains, self.base_acceleration_limit(q),
-                                    limits)  # fmt: skip
+        flight = yield from plan_base_approach(kinematics.tool_pose().copy(), wrist, start_s, predict,
+                                               self.estimator.capture_motion, c.capture_gains,
+                                               self.base_acceleration_limit(q), limits)  # fmt: skip
         if isinstance(flight, str):
             return Rehearsal(False, flight, start_s)
         yield
-        instants = start_s + np.linspace(0.0, flight.path.duration, limits.path_samples + 1)[1:]
+        count = math.ceil(flight.path.duration / limits.check_interval_s - 1e-9)
+        instants = start_s + np.linspace(0.0, flight.path.duration, count + 1)[1:]
         for when, (pose, _) in zip(instants, predict(instants), strict=True):
             centre = self.centre.position + flight.path(when - start_s)[0]
             shapes = self.servicer_shapes(q, q[7:], centre)
-            needed = self.dampers.distance_unsafe + 3.0 * sigma(when)
+            needed = c.retreat_clearance_m + 3.0 * sigma(when)
             course = yield from collision_course(shapes, self.target_shapes, [pose], [when], needed)
             if course is not None:
                 return Rehearsal(False, f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
@@ -990,46 +1009,53 @@ class OnboardComputer:
         force = min(c.base_force_limit, c.base_torque_limit / max(lever, 1e-6))
         return 0.8 * force / self.centre.mass
 
-    def _sweep(self, time: float, q: np.ndarray, times: np.ndarray) -> Generator[None, None, str | None]:
-        """Whether the target, where the estimator predicts it at ``times``, comes closer than
-        ``retreat_clearance_m`` to the arm at ``q`` (why, or None), an instant per ``next``."""
+    def _sweep(self, time: float, arm: Callable[[float], np.ndarray], times: np.ndarray, margin_sigmas: float = 0.0
+               ) -> Generator[None, None, str | None]:  # fmt: skip
+        """Whether the target, where the estimator predicts it at ``times`` (lazily), comes closer than
+        ``retreat_clearance_m`` (plus ``margin_sigmas`` standard deviations of the predicted fixture position) to
+        the arm at ``arm(t)`` (why, or None), an instant per ``next``."""
         c = self.config
-        poses = self.estimator.predict_path(times, PREDICTION_STEP_S)
+        sigma = self.estimator.fixture_sigma_m()
+        poses = self.estimator.motion_along(times, PREDICTION_STEP_S)
         yield
-        for when, target in zip(times, poses, strict=True):
-            gap, link, part = self.capture_planner.clearance(q, target)
-            if gap < c.retreat_clearance_m:
+        for when, (target, _) in zip(times, poses, strict=True):
+            gap, link, part = self.capture_planner.clearance(arm(when), target)
+            needed = c.retreat_clearance_m + margin_sigmas * sigma(when)
+            if gap < needed:
                 return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
-                        f"{when - time:.1f} s (< {c.retreat_clearance_m * 1000:.0f} mm)")  # fmt: skip
+                        f"{when - time:.1f} s (< {needed * 1000:.0f} mm)")  # fmt: skip
             yield
         return None
 
     def _stand_by(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                   ) -> Command:  # fmt: skip
-        """The standby: the arm stowed along a checked path (the abort's retreat), then held while the target
-        sweeps by; every ``rehearsal_interval_s``, the unfolded arm (where unfolding from here puts it) checked
-        against the target predicted over ``standby_clear_s``, a few instants a period: clear,
-        unfold again (``swept_by``); the wait's ``capture_wait_s`` over, decline (``not_capturable``)."""
+        """The standby: the arm stowed along a checked path (the abort's retreat; where the target blocks the
+        stowed pose, a decline instead), then held while the target sweeps by; every ``rehearsal_interval_s``,
+        the arm as the unfolding from here would fly it (the quintic, the base turning with it at zero
+        momentum, eq. 5.5), then unfolded, checked against the target predicted over ``standby_clear_s`` with 3σ
+        of margin, a few instants a period: clear, unfold again (``swept_by``); the wait's ``capture_wait_s``
+        over, decline (``not_capturable``)."""
         c = self.config
         if not self.stowed:
             command = self._abort(time, q, v, readings, report)
             last = self.mission.history[-1]
-            if last.event == "retreated" and last.source == amm.STANDBY:
+            if last.event == "retreated" and last.source == amm.STANDBY and self.retreat_goal != "stowed":
+                self.mission.event("not_capturable", time, f"not capturable from here: the target sweeps the "
+                                   f"waiting arm and blocks its stowed pose ({last.reason})")  # fmt: skip
+            elif last.event == "retreated" and last.source == amm.STANDBY:
                 self.stowed, self.hold_position = True, q[7:].copy()
             return command
         command = self._hold(q, v, readings, report)
         if time - self.waiting_since >= c.capture_wait_s - 1e-9:
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
                                f"{c.capture_wait_s:g} s of waiting (the target sweeping the unfolded arm since "
-                               f"t={self.mission.history[-1].time:.1f} s)")  # fmt: skip
+                               f"t={self.swept_since:.1f} s)")  # fmt: skip
             return command
         if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised:
             self.next_sweep_check = time + c.rehearsal_interval_s
-            unfolded = q.copy()
-            unfolded[7:] = c.unfolded_pose
-            self.place_base(unfolded, self.look_out_data)
             ahead = math.ceil(self.standby_clear_s / LOOK_AHEAD_S - 1e-9)
-            self.sweep_check = self._sweep(time, unfolded, time + np.arange(1, ahead + 1) * LOOK_AHEAD_S)
+            times = time + np.arange(1, ahead + 1) * LOOK_AHEAD_S
+            self.sweep_check = self._sweep(time, self._unfolding_from(time, q), times, margin_sigmas=3.0)
         if self.sweep_check is not None:
             try:
                 for _ in range(c.rehearsal_steps_per_period):
@@ -1038,9 +1064,29 @@ class OnboardComputer:
                 self.sweep_check = None
                 if done.value is None:
                     self.mission.event("swept_by", time, f"the unfolded arm would keep "
-                                       f"{c.retreat_clearance_m * 1000:.0f} mm from the target for "
+                                       f"{c.retreat_clearance_m * 1000:.0f} mm and 3 sigma from the target for "
                                        f"{self.standby_clear_s:g} s: unfold again")  # fmt: skip
         return command
+
+    def _unfolding_from(self, time: float, q: np.ndarray) -> Callable[[float], np.ndarray]:
+        """The arm at a time were the unfolding (the approach's quintic to the unfolded pose, eq. 5.55) to start at
+        ``time`` from ``q``: the base turning with it at zero momentum (eq. 5.5; steps of ``UNFOLDING_STEP_S``),
+        the centre of mass where it is; unfolded after its end. Asked at increasing times, it flies on lazily."""
+        c = self.config
+        path = Quintic.between(q[7:].copy(), np.array(c.unfolded_pose), c.unfold_duration)
+        state = {"q": np.array(q, dtype=float), "at": 0.0}
+
+        def at(when: float) -> np.ndarray:
+            while state["at"] < min(when - time, c.unfold_duration) - 1e-9:
+                dt = min(UNFOLDING_STEP_S, c.unfold_duration - state["at"])
+                state["q"] = self.capture_planner.advance(state["q"], path(state["at"] + 0.5 * dt)[1], dt)
+                state["at"] += dt
+            arm = state["q"].copy()
+            if state["at"] >= c.unfold_duration - 1e-9:
+                arm[7:] = c.unfolded_pose
+            return arm
+
+        return at
 
     @property
     def standby_clear_s(self) -> float:
@@ -1058,7 +1104,10 @@ class OnboardComputer:
     def approach_steps(self) -> int:
         """The most ``next`` a base approach's search takes: its flight's checks, the look-out's, the rehearsal."""
         look_out = math.ceil(self.config.evade_lookahead_s / LOOK_AHEAD_S - 1e-9)
-        return BaseApproachLimits().path_samples * 2 + look_out + self.capture_planner.limits.steps + 4
+        limits = BaseApproachLimits()
+        durations = math.ceil(7.0 / limits.duration_step_s)  # the planner's grid: 4 s to ~11 s (0.6 m)
+        flight_checks = math.ceil(11.0 / limits.check_interval_s)  # the longest flight's instants
+        return durations + flight_checks + look_out + self.capture_planner.limits.steps + 4
 
     @property
     def sweep_samples(self) -> int:
@@ -1079,8 +1128,9 @@ class OnboardComputer:
                          ) -> Command:  # fmt: skip
         """Hold the arm and look for a capture window from here (``_window_search``), a few steps a period, each
         look starting late enough to be done by then and ``rehearsal_interval_s`` after the one before; go at the
-        start of the first rehearsal that holds; decline when the target would sweep the arm, or after
-        ``capture_wait_s`` without a window."""
+        start of the first rehearsal that holds (after a base approach: once the flight has brought the base to
+        rest); stand by when the target would sweep the arm (``target_sweeps``); decline after ``capture_wait_s``
+        without a window."""
         c = self.config
         command = self._hold(q, v, readings, report)
         # Started late enough to be rehearsed by then: the sweep's checks and the rehearsal's steps, a few a period.
@@ -1104,18 +1154,20 @@ class OnboardComputer:
                 begins = found.start_s if found.base_flight is None else found.base_flight.start_s
                 if found.capturable and begins < time - 1e-9:  # rehearsed from an instant already gone
                     late = f"rehearsed from t={begins:.2f} s, done at t={time:.2f} s"
-                    self.last_rehearsal = dataclasses.replace(found, capturable=False, reason=late)
+                    self.last_rehearsal = dataclasses.replace(found, capturable=False, reason=late, start_s=begins)
                 elif found.capturable:
                     self.window = found
                 else:
                     self.last_rehearsal = found
         flight = None if self.window is None else self.window.base_flight
-        if flight is not None and self.base_flight is None and time >= flight.start_s - 1e-9:
+        if flight is not None and self.base_flight is None and flight.start_s - 1e-9 <= time < flight.end_s - 1e-9:
             self.base_flight = flight  # the thrust: ``_keep_clear``
             self.base_approaches += 1
             self.mission.event("base_approach", time, f"capture window rehearsed after a base approach: "
                                f"{self.window.reason}")  # fmt: skip
-        if self.window is not None and time >= self.window.start_s - 1e-9:
+        flown = self.base_flight is None or time >= self.base_flight.end_s - 1e-9
+        at_rest_now = flown and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS
+        if self.window is not None and time >= self.window.start_s - 1e-9 and at_rest_now:
             if self.window.reposition is not None:
                 self.mission.event("reposition", time, f"capture window rehearsed from another pose: "
                                    f"{self.window.reason}")  # fmt: skip
@@ -1136,12 +1188,22 @@ class OnboardComputer:
         force = np.zeros(3)
         if self.base_flight is not None and time >= self.base_flight.end_s - 1e-9:
             self.base_flight = None  # at rest where the capture was rehearsed from
-        if self.base_flight is not None:  # planned and checked: flown to its end, whatever the state
-            force = self.base_flight.force(time, c.sample_time, self.centre.mass)
+        autonomous_wait = self.mission.state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS
+        if self.base_flight is not None and not autonomous_wait:  # checked for the wait only: brought to rest
+            self.base_flight, self.braking = None, True
+        if self.base_flight is not None:  # the path's velocity over the period, from the reckoned one
+            force = self.base_flight.force(time, c.sample_time, self.centre.mass, self.centre.velocity)
+            size = float(np.linalg.norm(force))
+            force = force * (c.base_force_limit / size) if size > c.base_force_limit else force
+        elif self.braking and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS:
+            self.braking = False
+        elif self.braking:
+            force = evasion_force(np.zeros(3), self.centre.velocity, self.centre.mass, c.base_force_limit,
+                                  c.evade_speed_gain)  # fmt: skip
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
-            self.base_flight, force = None, np.zeros(3)  # the evasion's velocity loop takes over, from the flight's
+            self.base_flight, self.braking, force = None, False, np.zeros(3)  # the evasion's loop takes over
             offset = self.evasion_goal - self.centre.position
             if at_rest(offset, self.centre.velocity):
                 self.evasion_goal = None  # out of the target's reach and at rest: the look-out resumes

@@ -213,9 +213,11 @@ def base_approach(servicer: ServicerModel, planner: CapturePlanner, q: np.ndarra
                   estimator: TargetEstimator, **limits: float) -> BaseFlight | str:  # fmt: skip
     planner.kinematics.update(q)
     wrist = planner.kinematics.data.oMi[servicer.model.getJointId(WRIST_JOINT)].translation.copy()
-    return plan_base_approach(planner.kinematics.tool_pose().copy(), wrist, start_s, estimator.predict_motion,
-                              estimator.capture_motion, OnboardConfig().capture_gains, SLOW_ACCELERATION,
-                              BaseApproachLimits(**limits))  # fmt: skip
+    flight, _ = run_to_the_end(plan_base_approach(planner.kinematics.tool_pose().copy(), wrist, start_s,
+                                                  estimator.predict_motion, estimator.capture_motion,
+                                                  OnboardConfig().capture_gains, SLOW_ACCELERATION,
+                                                  BaseApproachLimits(**limits)))  # fmt: skip
+    return flight
 
 
 def test_a_base_approach_opens_a_window_no_pose_of_the_arm_has(servicer, target) -> None:
@@ -252,11 +254,19 @@ def test_a_base_flight_flown_period_by_period_ends_at_rest_where_it_was_planned(
     assert isinstance(flight, BaseFlight)
     centre, dt = CentreOfMass(522.0), 0.01
     for k in range(math.ceil(flight.path.duration / dt - 1e-9)):
-        force = flight.force(flight.start_s + k * dt, dt, centre.mass)
+        force = flight.force(flight.start_s + k * dt, dt, centre.mass, centre.velocity)
         assert np.linalg.norm(force) <= 0.8 * 20.0 * (1 + 1e-6)
         centre.advance(force, dt)
     np.testing.assert_allclose(centre.position, flight.shift, atol=1e-6)
     np.testing.assert_allclose(centre.velocity, 0.0, atol=1e-9)
+    # A period the thrust missed (a late command: the dynamics applies none) is made up by the next: at rest all
+    # the same, short of the shift by what the missed velocity change would have moved it (< 1 mm).
+    centre = CentreOfMass(522.0)
+    for k in range(math.ceil(flight.path.duration / dt - 1e-9)):
+        force = flight.force(flight.start_s + k * dt, dt, centre.mass, centre.velocity)
+        centre.advance(np.zeros(3) if k == 200 else force, dt)
+    np.testing.assert_allclose(centre.velocity, 0.0, atol=1e-9)
+    assert 1e-7 < float(np.linalg.norm(centre.position - flight.shift)) < 1e-3
 
 
 def test_a_base_approach_farther_than_its_bound_is_refused(servicer, target) -> None:

@@ -128,12 +128,12 @@ class BaseFlight:
     def end_s(self) -> float:
         return self.start_s + self.path.duration
 
-    def force(self, time: float, dt: float, mass: float) -> np.ndarray:
-        """The force [N, world] held over [time, time + dt] that gives the path's velocity change over it: the
-        velocities then match at every period's start, and the flight ends at rest, ``shift`` away."""
-        before = self.path(time - self.start_s)[1]
-        after = self.path(time + dt - self.start_s)[1]
-        return mass * (after - before) / dt
+    def force(self, time: float, dt: float, mass: float, velocity: np.ndarray) -> np.ndarray:
+        """The force [N, world] to hold over [time, time + dt] that takes the centre of mass from ``velocity`` to
+        the path's velocity at its end: flown period by period, the flight ends at rest ``shift`` away, and a
+        period the thrust missed (a late command) is made up by the next."""
+        wanted = self.path(time + dt - self.start_s)[1]
+        return mass * (wanted - np.asarray(velocity, dtype=float)) / dt
 
 
 @dataclass(frozen=True)
@@ -143,12 +143,13 @@ class BaseApproachLimits:
     max_shift_m: float = 0.6  # the fixture's standoff farther than this from the waiting tool: no approach
     min_duration_s: float = 4.0  # the quickest flight
     duration_step_s: float = 0.25  # the flight's durations tried, this far apart
-    path_samples: int = 16  # instants of the flight checked against the predicted target
+    check_interval_s: float = 0.25  # the flight checked against the predicted target at instants this far apart
 
 
 def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict: PredictMotion,
                        capture_of: CaptureMotion, gains: CaptureGains, acceleration_limit: float,
-                       limits: BaseApproachLimits | None = None) -> BaseFlight | str:  # fmt: skip
+                       limits: BaseApproachLimits | None = None
+                       ) -> Generator[None, None, BaseFlight | str]:  # fmt: skip
     """Beyond the thesis (issue 18): the base flight from ``start_s`` after which the waiting arm's wrist (at
     ``wrist``, world; the tool at ``tool``) is where it would be with the tool aligned at the fixture's standoff
     — ``standoff`` m in front of the capture point on its approach axis, the tool's approach axis turned onto
@@ -157,7 +158,8 @@ def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict
     capture starts from everywhere (moving the tool itself to the standoff instead leaves the wrist to swing
     through the turn, into a stretched arm: σ_min 0.03 seen at 69°). The flight's length and duration depend
     on each other (the arrival moves the fixture; the peak acceleration bounds the duration): the quickest
-    whose peak acceleration stays within ``acceleration_limit``."""
+    whose peak acceleration stays within ``acceleration_limit``. A duration tried per ``next`` (the prediction
+    pulled lazily): no control period pays for the whole search."""
     approach = limits or BaseApproachLimits()
     axis = gains.approach_axis
     wrist_in_tool = tool.rotation.T @ (np.asarray(wrist, dtype=float) - tool.translation)
@@ -180,6 +182,7 @@ def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict
         closest = min(closest, length)
         if length <= approach.max_shift_m and needed_s(length) <= duration + 1e-9:
             return BaseFlight(start_s, Quintic.between(np.zeros(3), shift, float(duration)))
+        yield
     return (f"the base would have to fly {closest:.2f} m at least (> {approach.max_shift_m:g} m a base approach "
             "flies)")  # fmt: skip
 
@@ -253,7 +256,7 @@ class CapturePlanner:
             twist = capture_point_twist(tool, capture, np.zeros(6), "align", self.gains)
             twist[:3] += self.gains.position * (-offset[axis] - self.gains.standoff) * capture.rotation[:, axis]
             rate = self.ik.step(solved, twist).joint_rate
-            solved = self._advance(solved, rate, dt)
+            solved = self.advance(solved, rate, dt)
             yield
         else:
             return Rehearsal(False, "no joints put the tool at the standoff", start_s)
@@ -269,7 +272,7 @@ class CapturePlanner:
         flown, previous = np.array(q, dtype=float), 0.0
         for when, (pose, _) in zip(instants[1:], poses[1:], strict=True):
             for t in np.arange(previous, when - 1e-9, dt):  # the base's zero-momentum turn along the path
-                flown = self._advance(flown, path(t + 0.5 * dt)[1], dt)
+                flown = self.advance(flown, path(t + 0.5 * dt)[1], dt)
             previous = when
             gap, link, part = self.clearance(flown, pose)
             sigma = 0.0 if fixture_sigma_m is None else fixture_sigma_m(start_s + when)
@@ -288,7 +291,7 @@ class CapturePlanner:
                                    reason=f"a {reposition.duration_s:g}-s joint path to the standoff, then "
                                    f"{capture_flown.reason}")  # fmt: skip
 
-    def _advance(self, q: np.ndarray, joint_rate: np.ndarray, dt: float) -> np.ndarray:
+    def advance(self, q: np.ndarray, joint_rate: np.ndarray, dt: float) -> np.ndarray:
         """q after ``dt`` at ``joint_rate``, the base moving with the arm at zero momentum (eq. 5.5; the kinematics
         updated at q), the centre of mass kept where it is."""
         model = self.servicer.model
