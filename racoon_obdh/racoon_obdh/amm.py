@@ -100,6 +100,7 @@ RULES: tuple[Rule, ...] = (
     # The target would sweep the waiting arm: stow it along a checked path and wait, within the wait's bound, until
     # the unfolded arm would stay clear; then unfold again (issue 18: wait at a safe distance).
     Rule(WAIT, "target_sweeps", STANDBY, mode=Mode.AUTONOMOUS),
+    Rule(APPROACH, "target_sweeps", STANDBY, mode=Mode.AUTONOMOUS),  # the unfolding arm, flown ahead, would be swept
     Rule(STANDBY, "retreated", "same"),  # stowed: the standby waits
     Rule(STANDBY, "retreat_blocked", "same"),
     Rule(STANDBY, "swept_by", APPROACH, mode=Mode.AUTONOMOUS),

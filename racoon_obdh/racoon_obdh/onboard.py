@@ -127,6 +127,19 @@ INTERRUPTIONS = (amm.PAUSED, amm.HOLD)
 HOLDING_STATES = (amm.STATION_KEEPING, amm.PAUSED, amm.HOLD, amm.SAFE_HOLD)
 LOOK_AHEAD_S = 0.5  # [s] the target's predicted motion is checked at instants this far apart …
 PREDICTION_STEP_S = 0.05  # [s] … its model integrated in steps of this (the waiting arm's sweep, the look-out)
+MOVING_CHECK_S = 0.1  # [s] an arm flown ahead along its path is checked at instants this far apart (a panel and
+# an unfolding gripper pass each other at ~0.5 m/s: at 0.5 s apart, the `near` campaign saw a pass missed)
+
+
+def check_instants(time: float, moving_s: float, horizon_s: float) -> np.ndarray:
+    """The instants after ``time`` a check looks at: every ``MOVING_CHECK_S`` while the arm moves (``moving_s``),
+    then every ``LOOK_AHEAD_S`` up to ``horizon_s``."""
+    moving = np.arange(1, math.ceil(moving_s / MOVING_CHECK_S - 1e-9) + 1) * MOVING_CHECK_S
+    moving = moving[moving <= horizon_s + 1e-9]
+    still = np.arange(1, math.ceil(horizon_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
+    return time + np.concatenate([moving, still[still > (moving[-1] if len(moving) else 0.0) + 1e-9]])
+
+
 UNFOLDING_STEP_S = 0.1  # [s] the standby flies the unfolding ahead in steps of this (the midpoint rate)
 COMMAND_HELD_PERIODS = 2  # the dynamics holds a command this long (its deadline_periods), then commands no thrust
 
@@ -521,6 +534,8 @@ class OnboardComputer:
         report = PeriodReport(state)
         if state == amm.APPROACH:
             command = self._follow_trajectory(time, q, v, report, "unfolded")
+            if self.mission.mode == amm.Mode.AUTONOMOUS:
+                self._watch_the_approach(time, q)
         elif state == amm.ABORTING:
             command = self._abort(time, q, v, readings, report)
         elif state == amm.MANOEUVRE and self.planning is not None:
@@ -608,6 +623,7 @@ class OnboardComputer:
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
             self.window, self.rehearsing, self.last_rehearsal = None, None, None
+            self.sweep_check, self.next_sweep_check = None, time
             self.keep_out.set_obstacles([])  # a capture has only the target to avoid
         elif state in (amm.ABORTING, amm.STANDBY):  # (the standby stows the arm as a retreat does)
             self.stowed = False
@@ -1053,8 +1069,7 @@ class OnboardComputer:
             return command
         if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised:
             self.next_sweep_check = time + c.rehearsal_interval_s
-            ahead = math.ceil(self.standby_clear_s / LOOK_AHEAD_S - 1e-9)
-            times = time + np.arange(1, ahead + 1) * LOOK_AHEAD_S
+            times = check_instants(time, c.unfold_duration, self.standby_clear_s)
             self.sweep_check = self._sweep(time, self._unfolding_from(time, q), times, margin_sigmas=3.0)
         if self.sweep_check is not None:
             try:
@@ -1070,23 +1085,51 @@ class OnboardComputer:
 
     def _unfolding_from(self, time: float, q: np.ndarray) -> Callable[[float], np.ndarray]:
         """The arm at a time were the unfolding (the approach's quintic to the unfolded pose, eq. 5.55) to start at
-        ``time`` from ``q``: the base turning with it at zero momentum (eq. 5.5; steps of ``UNFOLDING_STEP_S``),
-        the centre of mass where it is; unfolded after its end. Asked at increasing times, it flies on lazily."""
+        ``time`` from ``q`` (``_flown_ahead``)."""
         c = self.config
-        path = Quintic.between(q[7:].copy(), np.array(c.unfolded_pose), c.unfold_duration)
-        state = {"q": np.array(q, dtype=float), "at": 0.0}
+        return self._flown_ahead(time, q, Quintic.between(q[7:].copy(), np.array(c.unfolded_pose), c.unfold_duration))
+
+    def _flown_ahead(self, time: float, q: np.ndarray, path: Quintic, elapsed: float = 0.0
+                     ) -> Callable[[float], np.ndarray]:  # fmt: skip
+        """The arm at a time were it to fly the joint ``path`` on from ``elapsed`` into it at ``time``, from
+        ``q``: the base turning with it at zero momentum (eq. 5.5; steps of ``UNFOLDING_STEP_S``), the centre of
+        mass where it is; at the path's end after it. Asked at increasing times, it flies on lazily."""
+        state = {"q": np.array(q, dtype=float), "at": elapsed}
 
         def at(when: float) -> np.ndarray:
-            while state["at"] < min(when - time, c.unfold_duration) - 1e-9:
-                dt = min(UNFOLDING_STEP_S, c.unfold_duration - state["at"])
+            while state["at"] < min(elapsed + when - time, path.duration) - 1e-9:
+                dt = min(UNFOLDING_STEP_S, path.duration - state["at"])
                 state["q"] = self.capture_planner.advance(state["q"], path(state["at"] + 0.5 * dt)[1], dt)
                 state["at"] += dt
             arm = state["q"].copy()
-            if state["at"] >= c.unfold_duration - 1e-9:
-                arm[7:] = c.unfolded_pose
+            if state["at"] >= path.duration - 1e-9:
+                arm[7:] = path(path.duration)[0]
             return arm
 
         return at
+
+    def _watch_the_approach(self, time: float, q: np.ndarray) -> None:
+        """The arm unfolding (or flying to a standoff) checked like the waiting one: every
+        ``rehearsal_interval_s``, flown ahead along its path against the target predicted over
+        ``wait_lookahead_s``, a few instants a period; a sweep coming stands by (``target_sweeps``). The
+        `near` campaign saw an unfolding after a standby run into a panel (0.2 mm) with nothing watching."""
+        c = self.config
+        if self.trajectory is None or not self.estimator.initialised:
+            return
+        if self.sweep_check is None and time >= self.next_sweep_check:
+            self.next_sweep_check = time + c.rehearsal_interval_s
+            left = max(self.trajectory.duration - (time - self.trajectory_start), 0.0)
+            times = check_instants(time, left, c.wait_lookahead_s)
+            ahead = self._flown_ahead(time, q, self.trajectory, time - self.trajectory_start)
+            self.sweep_check = self._sweep(time, ahead, times)
+        if self.sweep_check is not None:
+            try:
+                for _ in range(c.rehearsal_steps_per_period):
+                    next(self.sweep_check)
+            except StopIteration as done:
+                self.sweep_check = None
+                if done.value is not None:
+                    self.mission.event("target_sweeps", time, f"{done.value}: the arm stows until it has gone by")
 
     @property
     def standby_clear_s(self) -> float:
@@ -1235,8 +1278,10 @@ class OnboardComputer:
         ``evade_lookahead_s``, the target's predicted motion against the servicer, a few instants a period
         (``collision_course``); a collision course found sets the evasion's goal and tells the AMM. The servicer
         with its arm stowed, where the arm goes once it has retreated — but in safe hold and station keeping as
-        it is: there the arm stays (a retreat the target blocked may have left it unfolded); so in the standby once
-        its retreat has ended."""
+        it is: there the arm stays (a retreat the target blocked may have left it unfolded); and so while aborting
+        or standing by, unless the arm is flying its retreat to the stowed pose (a blocked retreat, a given-up one
+        or one to the unfolded pose leaves it where it is: the `near` campaign saw a panel come within 4 mm of such
+        an arm while the look-out checked the stowed one)."""
         c = self.config
         if self.course_check is None:
             if time < self.next_course_check:
@@ -1244,7 +1289,11 @@ class OnboardComputer:
             self.next_course_check = time + c.evade_check_interval_s
             target, twist, _, _ = self.estimator.predict(time)
             state = self.mission.state
-            held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or (state == amm.STANDBY and self.stowed)
+            # Retreating: the arm as it is, unless it is flying its retreat to the stowed pose (a blocked or
+            # given-up retreat, or one to the unfolded pose, leaves it where it is).
+            stowing = not self.retreat_pending and self.retreat_goal == "stowed" and time >= self.backoff_until
+            retreating = state in (amm.ABORTING, amm.STANDBY) and not (stowing or self.stowed)
+            held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or retreating
             self.course_arm = "where it is held" if held else "stowed"
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
             reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)

@@ -143,7 +143,7 @@ class BaseApproachLimits:
     max_shift_m: float = 0.6  # the fixture's standoff farther than this from the waiting tool: no approach
     min_duration_s: float = 4.0  # the quickest flight
     duration_step_s: float = 0.25  # the flight's durations tried, this far apart
-    check_interval_s: float = 0.25  # the flight checked against the predicted target at instants this far apart
+    check_interval_s: float = 0.1  # the flight checked against the predicted target at instants this far apart
 
 
 def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict: PredictMotion,
