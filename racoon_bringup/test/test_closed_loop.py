@@ -281,8 +281,8 @@ def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_keeps_the_
 
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:
     """`near`, seed 3, run 7 (1.37 °/s): 14 s into the wait a panel would pass the waiting arm. The arm stows
-    (standby) along the abort's checked retreat; the look-out, now checking the arm where it is held, finds the
-    panel coming through the stowed servicer and the base flies out of its reach. Declined; nothing touched."""
+    (standby) along the abort's checked retreat; the look-out finds the panel coming through the stowed servicer
+    and the base flies out of its reach. Declined; nothing touched."""
     result = capture_run("target.omega_deg_s=[0.46296019833939267, -0.23873140278810676, 1.2659178754517129]",
                          "target.orientation_rpy_deg=[155.5975809726952, -15.8817058868412, 85.74155026204693]",
                          "safe_hold_watch_s=30.0", "max_sim_s=120", start_s=13.07).run()  # fmt: skip
@@ -293,7 +293,7 @@ def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_se
     assert re.match(r"the target's panel \w+ would pass \d+ mm from the waiting \w+ in [\d.]+ s", standby[0])
     assert standby[1].startswith("retreated: ") and standby[1].endswith("from the stowed pose"), standby
     assert summary["decline_reason"].startswith("not capturable from here: the target's panel left would pass ")
-    assert "(its arm where it is held)" in summary["decline_reason"]
+    assert "(its arm stowed)" in summary["decline_reason"]  # where the standby holds it
     assert summary["final_state"] == amm.SAFE_HOLD
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
 
@@ -512,9 +512,13 @@ def test_in_flight_parameters_are_checked_then_applied(tracking: MissionRunner) 
 
 def test_an_unplanned_contact_stops_the_arm_within_two_periods_and_says_what_touched() -> None:
     """Issue 18: the target drifting at 0.1 m/s into the unfolding arm (more than the dampers, which see the
-    target as it is each period, can flee). The contact skin feels it; the AMM aborts on it from whatever it
-    was doing, within two control periods, and the arm is held where it felt it before any retreat."""
+    target as it is each period, can flee), in manual mode: nothing watches the approach ahead (autonomous, the
+    approach's watch sees the drift coming and stands by). The contact skin feels it; the AMM aborts on it from
+    whatever it was doing, within two control periods, and the arm is held where it felt it before any
+    retreat."""
     run = capture_run("target.velocity=[0.0,-0.1,0.0]")
+    run.run_until(run.in_state(amm.APPROACH), 2.0)
+    assert run.computer.telecommand("set_mode", {"mode": "manual"}, run.time).accepted
     run.run_until(lambda: run.core.contact_events > 0, 10.0)
     touched = run.time  # the end of the period in which the simulator's bodies first touched
     period = run.computer.config.sample_time
