@@ -1071,17 +1071,24 @@ class OnboardComputer:
             self.next_sweep_check = time + c.rehearsal_interval_s
             times = check_instants(time, c.unfold_duration, self.standby_clear_s)
             self.sweep_check = self._sweep(time, self._unfolding_from(time, q), times, margin_sigmas=3.0)
-        if self.sweep_check is not None:
-            try:
-                for _ in range(c.rehearsal_steps_per_period):
-                    next(self.sweep_check)
-            except StopIteration as done:
-                self.sweep_check = None
-                if done.value is None:
-                    self.mission.event("swept_by", time, f"the unfolded arm would keep "
-                                       f"{c.retreat_clearance_m * 1000:.0f} mm and 3 sigma from the target for "
-                                       f"{self.standby_clear_s:g} s: unfold again")  # fmt: skip
+        finished, swept = self._run_sweep_check()
+        if finished and swept is None:
+            clear = f"{c.retreat_clearance_m * 1000:.0f} mm and 3 sigma from the target for {self.standby_clear_s:g} s"
+            self.mission.event("swept_by", time, f"the unfolded arm would keep {clear}: unfold again")
         return command
+
+    def _run_sweep_check(self) -> tuple[bool, str | None]:
+        """``rehearsal_steps_per_period`` more instants of the sweep check under way (the standby's, the
+        approach's): whether it has finished, and why the arm would be swept (None: clear, or not finished)."""
+        if self.sweep_check is None:
+            return False, None
+        try:
+            for _ in range(self.config.rehearsal_steps_per_period):
+                next(self.sweep_check)
+        except StopIteration as done:
+            self.sweep_check = None
+            return True, done.value
+        return False, None
 
     def _unfolding_from(self, time: float, q: np.ndarray) -> Callable[[float], np.ndarray]:
         """The arm at a time were the unfolding (the approach's quintic to the unfolded pose, eq. 5.55) to start at
@@ -1122,14 +1129,9 @@ class OnboardComputer:
             times = check_instants(time, left, c.wait_lookahead_s)
             ahead = self._flown_ahead(time, q, self.trajectory, time - self.trajectory_start)
             self.sweep_check = self._sweep(time, ahead, times)
-        if self.sweep_check is not None:
-            try:
-                for _ in range(c.rehearsal_steps_per_period):
-                    next(self.sweep_check)
-            except StopIteration as done:
-                self.sweep_check = None
-                if done.value is not None:
-                    self.mission.event("target_sweeps", time, f"{done.value}: the arm stows until it has gone by")
+        finished, swept = self._run_sweep_check()
+        if finished and swept is not None:
+            self.mission.event("target_sweeps", time, f"{swept}: the arm stows until it has gone by")
 
     @property
     def standby_clear_s(self) -> float:
