@@ -940,7 +940,7 @@ class OnboardComputer:
         sphere of ~2.5 m, the arm's reach is ~1 m, and then the arm must go now, while a retreat still clears it
         (the value: why) — then the capture rehearsed from ``start_s`` (the value: its Rehearsal)."""
         c = self.config
-        swept = yield from self._sweep(time, lambda _: q, time + np.arange(1, self.sweep_samples + 1) * LOOK_AHEAD_S)
+        swept = yield from self._sweep(time, lambda _: q, check_instants(time, 0.0, c.wait_lookahead_s))
         if swept is not None:
             return swept
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
@@ -999,7 +999,7 @@ class OnboardComputer:
         arrived = q.copy()
         arrived[:3] += flight.shift
         centre = self.centre.position + flight.shift
-        times = flight.end_s + np.arange(1, math.ceil(c.evade_lookahead_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
+        times = check_instants(flight.end_s, 0.0, c.evade_lookahead_s)
         motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
         stowed = self.servicer_shapes(arrived, np.array(c.stowed_pose), centre)
         course = yield from collision_course(stowed, self.target_shapes, motion, times, c.evade_clearance_m)
@@ -1302,7 +1302,7 @@ class OnboardComputer:
             distance = float(np.linalg.norm(target.translation - self.centre.position))
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
-            times = time + np.arange(1, math.ceil(c.evade_lookahead_s / LOOK_AHEAD_S - 1e-9) + 1) * LOOK_AHEAD_S
+            times = check_instants(time, 0.0, c.evade_lookahead_s)
             motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
             self.course_check = collision_course(servicer, self.target_shapes, motion, times, c.evade_clearance_m)
             self.course_reach_m = reach
