@@ -16,6 +16,7 @@ from racoon_bringup.scenario import load
 from racoon_obdh import amm
 from racoon_obdh.onboard import OnboardConfig
 from racoon_obdh.planning.capture_planning import Rehearsal
+from racoon_obdh.planning.evasion import AT_REST_RAD_S
 from racoon_obdh.teleop import TeleopTwist
 
 
@@ -190,25 +191,35 @@ def test_with_no_window_from_here_the_arm_flies_to_a_standoff_that_has_one_then_
 
 def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach() -> None:
     """A near-static target turned ~25° from the default (`near`, seed 3, run 3): no window from the unfolded pose
-    nor from a standoff a joint path reaches. The base flies the wrist where the aligned tool needs it (the
-    thrusters, the arm held, in the wait), comes to rest there, and the capture rehearsed from there holds. The
-    dynamics moved the servicer's centre of mass by the flight the OBDH dead-reckoned (≤ 1 mm: the dead reckoning
-    is the OBDH's world), and it ends at rest."""
+    nor from a standoff a joint path reaches. The thrusters and wheels turn and carry the whole servicer (the arm
+    held, in the wait) until the joint path to the capture pose after it will leave the tool on the fixture's
+    approach axis; it comes to rest there, flies the path, and the capture rehearsed from there holds. The
+    dynamics moved the servicer's centre of mass by what the OBDH dead-reckoned (≤ 1 mm: the dead reckoning is the
+    OBDH's world) and turned its base onto the flight's attitude (≤ 0.05°), and it ends at rest."""
     run = capture_run(*TURNED_TARGET, start_s=1.48)
     simulator, computer = run.simulator, run.computer
     model, data = simulator.model, simulator.model.createData()
     start = pin.centerOfMass(model, data, simulator.q).copy()
-    run.run_until(run.in_state(amm.ALIGN), 40.0)
+    run.run_until(lambda: computer.base_flight is not None, 40.0)
+    flight = computer.base_flight
+    assert math.degrees(float(np.linalg.norm(flight.turn))) > 10.0
+    run.run_until(lambda: computer.base_flight is None, flight.path.duration + 10.0)
+    assert run.time >= flight.end_s
     flown = pin.centerOfMass(model, data, simulator.q) - start
-    assert computer.base_approaches == 1 and computer.window is not None
     assert float(np.linalg.norm(flown)) > 0.2
     np.testing.assert_allclose(flown, computer.centre.position, atol=1e-3)
-    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-4  # at rest [m/s]
+    attitude = pin.XYZQUATToSE3(simulator.q[:7]).rotation
+    assert math.degrees(float(np.linalg.norm(pin.log3(flight.rotation(flight.end_s) @ attitude.T)))) < 0.05
+    momentum = simulator.servicer_momentum()
+    assert float(np.linalg.norm(momentum[:3])) / 522.0 < 1e-4  # at rest [m/s]
+    assert float(np.linalg.norm(momentum[3:])) / 120.0 < AT_REST_RAD_S  # and not turning [rad/s]
     result = run.run()
     summary = result.summary
     assert result.success, result.checks
-    waits = [p for p in summary["phases"] if p["name"] == amm.WAIT]
-    assert waits[-1]["reason"].startswith("capture window rehearsed after a base approach: a 0.4"), waits
+    reasons = [p["reason"] for p in summary["phases"] if p["name"] == amm.WAIT]
+    approach = r"capture window rehearsed after a base approach: a [\d.]+-m, \d+-deg base flight in [\d.]+ s and a "
+    assert any(re.match(approach + r"6-s joint path to the capture pose, then aligned", r) for r in reasons), reasons
+    assert computer.base_approaches == 1
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
     assert summary["torque_saturated_periods"] == 0
 

@@ -22,11 +22,12 @@ What each AMM state does (racoon_obdh.amm):
   whole capture from there on the predicted fixture path (racoon_obdh.planning.capture_planning,
   ``rehearsal_steps_per_period`` steps a period); go at the instant it rehearsed once it holds; with
   none from here, fly a joint path to another standoff whose rehearsal holds (``reposition``, back
-  through approach, at most ``max_repositions``); with none from there either, fly the base with its
-  thrusters to where the wrist would be with the tool aligned at the fixture's standoff, the arm held,
-  and capture from there (``base_approach``, at most ``max_base_approaches`` of at most
-  ``base_approach_max_m``: the flight and the capture after it rehearsed and checked against the
-  predicted target first; a flight cut short by leaving the wait is braked to rest); decline after
+  through approach, at most ``max_repositions``); with none from there either, fly and turn the whole
+  servicer with its thrusters and wheels, the arm held, until the waiting tool is at the fixture's
+  standoff and aligned with it, and capture from there (``base_approach``, at most
+  ``max_base_approaches`` of at most ``base_approach_max_m`` and ``base_approach_max_turn_deg``: the
+  flight and the capture after it rehearsed and checked against the predicted target first; a flight
+  cut short by leaving the wait is braked to rest, in translation and rotation); decline after
   ``capture_wait_s`` without a window (the AMM's ``not_capturable``: retreat, safe hold). When the
   target would sweep the waiting arm, the standby instead (below). Then
   the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
@@ -89,7 +90,8 @@ from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.capture_planning import (
-    WRIST_JOINT,
+    ATTITUDE_BANDWIDTH,
+    QUINTIC_PEAK_ACCELERATION,
     BaseApproachLimits,
     BaseFlight,
     CapturePlanner,
@@ -102,6 +104,7 @@ from racoon_obdh.planning.capture_planning import (
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
 from racoon_obdh.planning.evasion import (
     AT_REST_MPS,
+    AT_REST_RAD_S,
     CentreOfMass,
     Course,
     at_rest,
@@ -120,6 +123,10 @@ from racoon_obdh.teleop import TeleopTwist, parse_teleop
 
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), docs/architecture.md §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
+# Where the default capture (docs/architecture.md §6, the lockstep runner) has the arm once aligned at the standoff:
+# the pose a base approach brings the tool to the standoff with (σ_min there 0.2; joints ≥ 30° from their limits).
+THETA_CAPTURE = np.array([-1.9368, 1.1746, 0.2853, 1.2416, -0.0011, -1.1947, 1.5978])
+CAPTURE_POSE_TOLERANCE_RAD = 1e-3  # the waiting arm this close to the capture pose: no joint path to it
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
 AT_THE_FIXTURE = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)  # an abort from these backs the tool off first
@@ -197,6 +204,8 @@ class OnboardConfig:
     unfold_duration: float = 4.0
     unfolded_pose: tuple[float, ...] = tuple(THETA_1)
     stowed_pose: tuple[float, ...] = tuple(THETA_0)
+    capture_pose: tuple[float, ...] = tuple(THETA_CAPTURE)  # a base approach's arm at the standoff …
+    capture_pose_duration_s: float = 6.0  # … the joint path to it after the flight (joint 1 turns ~110°)
     retreat_duration: float = 4.0
     backoff_duration: float = 2.0  # abort from tracking: first back away from the fixture along the tool's z …
     backoff_speed_mps: float = 0.1  # … at this speed, by speed × duration (twice the time at most: a joint at its
@@ -233,7 +242,8 @@ class OnboardConfig:
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
     max_repositions: int = 1  # joint paths to another standoff a capture may take (no window from here)
     max_base_approaches: int = 1  # base flights to the fixture's standoff a capture may take (none from any pose)
-    base_approach_max_m: float = 0.6  # … at most this far
+    base_approach_max_m: float = 2.5  # … moving the centre of mass at most this far
+    base_approach_max_turn_deg: float = 90.0  # … and turning the servicer at most this much
     base_force_limit: float = 20.0  # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
     evade_check_interval_s: float = 1.0  # … a look ahead this often
@@ -263,6 +273,10 @@ class OnboardConfig:
                 and not (math.isfinite(value) and value > 0)
             ):
                 raise ValueError(f"parameter {name} must be a finite number > 0, got {value!r}")
+        if self.base_approach_max_turn_deg > 180.0:
+            raise ValueError(
+                f"parameter base_approach_max_turn_deg must be ≤ 180, got {self.base_approach_max_turn_deg}"
+            )
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
         for name in ("max_repositions", "max_base_approaches"):
@@ -556,7 +570,7 @@ class OnboardComputer:
             command = self._stabilise(time, q, v, readings, report)
         else:
             command = self._hold(q, v, readings, report)
-        command = self._keep_clear(time, q, command)
+        command = self._keep_clear(time, q, v, command)
         self.nmpc_ran_last = report.diagnostics is not None
         report.min_distance_m = self.closest_distance
         if report.diagnostics is not None:
@@ -960,7 +974,7 @@ class OnboardComputer:
                 return there
             reasons.append(f"from another pose: {there.reason}")
         if self.base_approaches < c.max_base_approaches:
-            later = self.time + math.ceil(self.approach_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+            later = self.time + math.ceil(self.approach_steps(q) / c.rehearsal_steps_per_period + 1) * c.sample_time
             there = yield from self._base_approach(q, later, predict, sigma)
             if there.capturable:
                 return there
@@ -969,36 +983,44 @@ class OnboardComputer:
 
     def _base_approach(self, q: np.ndarray, start_s: float, predict: PredictMotion,
                        sigma: Callable[[float], float]) -> Generator[None, None, Rehearsal]:  # fmt: skip
-        """The capture after a base flight from ``start_s`` that brings the waiting tool to the fixture's standoff
-        (``plan_base_approach``; the arm held): the flight checked against the predicted target, the servicer as
-        it flies (its bus, its arm held) every ``BaseApproachLimits.check_interval_s``, ``retreat_clearance_m`` and
-        3σ of the predicted fixture position from it (what the waiting arm keeps), then what the look-out
-        will check where it ends (the servicer with its arm stowed, over ``evade_lookahead_s``), then the capture
-        rehearsed from there."""
+        """The capture after a base flight from ``start_s`` and a joint path to ``capture_pose`` after it, which
+        bring the tool to the fixture's standoff, aligned with the capture frame, when the path ends
+        (``plan_base_approach`` with the tool where the path from here leaves it: zero momentum makes the path's
+        motion the same wherever the servicer flew): the flight checked against the predicted target, the servicer
+        as it flies (its bus, its arm held) every ``BaseApproachLimits.check_interval_s``, ``retreat_clearance_m``
+        and 3σ of the predicted fixture position from it (what the waiting arm keeps), then what the look-out
+        will check where it ends (the servicer with its arm stowed, over ``evade_lookahead_s``), then the joint path
+        flown ahead from there like the waiting arm's, then the capture rehearsed from its end."""
         c = self.config
-        limits = BaseApproachLimits(max_shift_m=c.base_approach_max_m)
+        limits = self.base_approach_limits
+        goal = np.array(c.capture_pose)
+        at_the_pose = float(np.abs(q[7:] - goal).max()) < CAPTURE_POSE_TOLERANCE_RAD
+        path = None if at_the_pose else Quintic.between(q[7:].copy(), goal, c.capture_pose_duration_s)
+        posed = q if path is None else self._flown_ahead(0.0, q, path)(path.duration)
+        after_s = 0.0 if path is None else path.duration
         kinematics = self.planner_kinematics
-        kinematics.update(q)
-        wrist = kinematics.data.oMi[self.servicer.model.getJointId(WRIST_JOINT)].translation.copy()
-        flight = yield from plan_base_approach(kinematics.tool_pose().copy(), wrist, start_s, predict,
-                                               self.estimator.capture_motion, c.capture_gains,
-                                               self.base_acceleration_limit(q), limits)  # fmt: skip
+        kinematics.update(posed)
+        base = pin.XYZQUATToSE3(q[:7])
+        linear, angular = self.base_acceleration_limits(q)
+        flight = yield from plan_base_approach(kinematics.tool_pose().copy(), self.centre.position, base.rotation,
+                                               start_s, predict, self.estimator.capture_motion, c.capture_gains,
+                                               linear, angular, limits, after_s)  # fmt: skip
         if isinstance(flight, str):
             return Rehearsal(False, flight, start_s)
         yield
         count = math.ceil(flight.path.duration / limits.check_interval_s - 1e-9)
         instants = start_s + np.linspace(0.0, flight.path.duration, count + 1)[1:]
         for when, (pose, _) in zip(instants, predict(instants), strict=True):
-            centre = self.centre.position + flight.path(when - start_s)[0]
-            shapes = self.servicer_shapes(q, q[7:], centre)
+            flown = self._flown_base(q, flight, when)
+            shapes = self.servicer_shapes(flown, q[7:], self.centre.position + flight.path(when - start_s)[0])
             needed = c.retreat_clearance_m + 3.0 * sigma(when)
             course = yield from collision_course(shapes, self.target_shapes, [pose], [when], needed)
             if course is not None:
                 return Rehearsal(False, f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
                                  f"the flying {course.body} {when - start_s:.1f} s into it", start_s)  # fmt: skip
-        arrived = q.copy()
-        arrived[:3] += flight.shift
         centre = self.centre.position + flight.shift
+        arrived = self._flown_base(q, flight, flight.end_s)
+        self.place_base(arrived, self.look_out_data, centre)
         times = check_instants(flight.end_s, 0.0, c.evade_lookahead_s)
         motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
         stowed = self.servicer_shapes(arrived, np.array(c.stowed_pose), centre)
@@ -1007,23 +1029,53 @@ class OnboardComputer:
             return Rehearsal(False, f"there, the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
                              f"the servicer's {course.body} (its arm stowed) {course.time - flight.end_s:.1f} s after "
                              "the flight", start_s)  # fmt: skip
-        there = yield from self.capture_planner.rehearse(arrived, flight.end_s, predict, self.estimator.capture_motion,
-                                                         sigma)  # fmt: skip
-        length, duration = float(np.linalg.norm(flight.shift)), flight.path.duration
+        length, turn = float(np.linalg.norm(flight.shift)), math.degrees(float(np.linalg.norm(flight.turn)))
+        flown = f"a {length:.2f}-m, {turn:.0f}-deg"
+        if path is not None:  # to the capture pose, flown ahead from where the flight ends
+            ahead = self._flown_ahead(flight.end_s, arrived, path)
+            times = check_instants(flight.end_s, path.duration, path.duration)
+            swept = yield from self._sweep(flight.end_s, ahead, times, margin_sigmas=3.0)
+            if swept is not None:
+                return Rehearsal(False, f"after {flown} flight, the path to the capture pose: {swept}", start_s)
+            arrived = ahead(flight.end_s + path.duration)
+        there = yield from self.capture_planner.rehearse(arrived, flight.end_s + after_s, predict,
+                                                         self.estimator.capture_motion, sigma)  # fmt: skip
         if not there.capturable:
-            return dataclasses.replace(there, reason=f"{there.reason} (a {length:.2f}-m flight)")
-        return dataclasses.replace(there, base_flight=flight, reason=f"a {length:.2f}-m base flight in "
-                                   f"{duration:.1f} s, then {there.reason}")  # fmt: skip
+            return dataclasses.replace(there, reason=f"{there.reason} (after {flown} flight)", start_s=start_s)
+        then = "" if path is None else f" and a {path.duration:g}-s joint path to the capture pose"
+        return dataclasses.replace(there, base_flight=flight, reposition=path, start_s=flight.end_s,
+                                   reason=f"{flown} base flight in {flight.path.duration:.1f} s{then}, then "
+                                   f"{there.reason}")  # fmt: skip
 
-    def base_acceleration_limit(self, q: np.ndarray) -> float:
-        """The centre of mass's acceleration a base approach may plan: 80 % of what the thrusters give (the
-        base's force limit, and the wheels' torque limit for the torque r × f that keeps the servicer from
-        turning; ``base_wrench``), with the arm held at ``q``."""
+    @property
+    def base_approach_limits(self) -> BaseApproachLimits:
+        c = self.config
+        return BaseApproachLimits(max_shift_m=c.base_approach_max_m, max_turn_deg=c.base_approach_max_turn_deg)
+
+    @staticmethod
+    def _flown_base(q: np.ndarray, flight: BaseFlight, when: float) -> np.ndarray:
+        """``q`` with the base's attitude the flight has at ``when`` (``place_base`` puts it at the centre of mass)."""
+        flown = np.array(q, dtype=float)
+        flown[3:7] = pin.Quaternion(flight.rotation(when)).coeffs()
+        return flown
+
+    def base_acceleration_limits(self, q: np.ndarray) -> tuple[float, float]:
+        """The centre of mass's acceleration [m/s²] and the servicer's angular acceleration [rad/s²] a base
+        approach may plan, with the arm held at ``q``: 80 % of what the thrusters and the wheels give, the wheels'
+        torque shared — 30 % of it for the torque r × f that keeps the force from turning the servicer
+        (``base_wrench``), 50 % for the turn about the axis of largest inertia — and 80 % of the force limit."""
         c = self.config
         base = pin.XYZQUATToSE3(q[:7])
         lever = float(np.linalg.norm(self.centre.position - base.translation))
-        force = min(c.base_force_limit, c.base_torque_limit / max(lever, 1e-6))
-        return 0.8 * force / self.centre.mass
+        force = min(0.8 * c.base_force_limit, 0.3 * c.base_torque_limit / max(lever, 1e-6))
+        largest = float(np.linalg.eigvalsh(self.locked_inertia(q)).max())
+        return force / self.centre.mass, 0.5 * c.base_torque_limit / largest
+
+    def locked_inertia(self, q: np.ndarray) -> np.ndarray:
+        """The servicer's rotational inertia about its centre of mass with the arm held at ``q`` [kg·m², world]
+        (Pinocchio's centroidal composite inertia)."""
+        pin.ccrba(self.servicer.model, self.look_out_data, q, np.zeros(self.servicer.model.nv))
+        return self.look_out_data.Ig.inertia.copy()
 
     def _sweep(self, time: float, arm: Callable[[float], np.ndarray], times: np.ndarray, margin_sigmas: float = 0.0
                ) -> Generator[None, None, str | None]:  # fmt: skip
@@ -1145,14 +1197,19 @@ class OnboardComputer:
         reposition = RepositionLimits()
         return reposition.solve_steps + reposition.path_samples + self.capture_planner.limits.steps + 2
 
-    @property
-    def approach_steps(self) -> int:
-        """The most ``next`` a base approach's search takes: its flight's checks, the look-out's, the rehearsal."""
+    def approach_steps(self, q: np.ndarray) -> int:
+        """The most ``next`` a base approach's search from ``q`` takes: its duration grid, its flight's checks,
+        the look-out's, the rehearsal."""
         look_out = math.ceil(self.config.evade_lookahead_s / LOOK_AHEAD_S - 1e-9)
-        limits = BaseApproachLimits()
-        durations = math.ceil(7.0 / limits.duration_step_s)  # the planner's grid: 4 s to ~11 s (0.6 m)
-        flight_checks = math.ceil(11.0 / limits.check_interval_s)  # the longest flight's instants
-        return durations + flight_checks + look_out + self.capture_planner.limits.steps + 4
+        limits = self.base_approach_limits
+        linear, angular = self.base_acceleration_limits(q)
+        longest = max(limits.min_duration_s,
+                      math.sqrt(QUINTIC_PEAK_ACCELERATION * limits.max_shift_m / linear),
+                      math.sqrt(QUINTIC_PEAK_ACCELERATION * math.radians(limits.max_turn_deg) / angular))  # fmt: skip
+        durations = math.ceil((longest - limits.min_duration_s) / limits.duration_step_s) + 2
+        flight_checks = math.ceil(longest / limits.check_interval_s)  # the longest flight's instants
+        path_checks = math.ceil(self.config.capture_pose_duration_s / MOVING_CHECK_S) + 1  # the arm's path after it
+        return durations + flight_checks + look_out + path_checks + self.capture_planner.limits.steps + 5
 
     @property
     def sweep_samples(self) -> int:
@@ -1210,8 +1267,7 @@ class OnboardComputer:
             self.base_approaches += 1
             self.mission.event("base_approach", time, f"capture window rehearsed after a base approach: "
                                f"{self.window.reason}")  # fmt: skip
-        flown = self.base_flight is None or time >= self.base_flight.end_s - 1e-9
-        at_rest_now = flown and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS
+        at_rest_now = self.base_flight is None and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS
         if self.window is not None and time >= self.window.start_s - 1e-9 and at_rest_now:
             if self.window.reposition is not None:
                 self.mission.event("reposition", time, f"capture window rehearsed from another pose: "
@@ -1225,13 +1281,18 @@ class OnboardComputer:
                                f"{c.capture_wait_s:g} s of waiting; the last rehearsal: {why}")  # fmt: skip
         return command
 
-    def _keep_clear(self, time: float, q: np.ndarray, command: Command) -> Command:
+    def _keep_clear(self, time: float, q: np.ndarray, v: np.ndarray, command: Command) -> Command:
         """The look-out and the evasion (racoon_obdh.planning.evasion), until the target is held: on a collision
         course the base flies to rest out of the target's reach; the thrust it takes moves the centre of mass
-        the OBDH dead-reckons."""
+        the OBDH dead-reckons. A base approach's flight (``BaseFlight``: its force, and its torque from the star
+        tracker's attitude and the gyro's rate) is over once past its end at rest, in translation and rotation."""
         c = self.config
-        force = np.zeros(3)
-        if self.base_flight is not None and time >= self.base_flight.end_s - 1e-9:
+        force, torque = np.zeros(3), np.zeros(3)
+        rotation = pin.XYZQUATToSE3(q[:7]).rotation
+        rate = rotation @ v[3:6]  # [rad/s, world]
+        speed, spin = float(np.linalg.norm(self.centre.velocity)), float(np.linalg.norm(rate))
+        still = speed < AT_REST_MPS and spin < AT_REST_RAD_S
+        if self.base_flight is not None and time >= self.base_flight.end_s - 1e-9 and still:
             self.base_flight = None  # at rest where the capture was rehearsed from
         autonomous_wait = self.mission.state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS
         if self.base_flight is not None and not autonomous_wait:  # checked for the wait only: brought to rest
@@ -1240,11 +1301,13 @@ class OnboardComputer:
             force = self.base_flight.force(time, c.sample_time, self.centre.mass, self.centre.velocity)
             size = float(np.linalg.norm(force))
             force = force * (c.base_force_limit / size) if size > c.base_force_limit else force
-        elif self.braking and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS:
+            torque = self.base_flight.torque(time, self.locked_inertia(q), rotation, rate)
+        elif self.braking and still:
             self.braking = False
         elif self.braking:
             force = evasion_force(np.zeros(3), self.centre.velocity, self.centre.mass, c.base_force_limit,
                                   c.evade_speed_gain)  # fmt: skip
+            torque = -2.0 * ATTITUDE_BANDWIDTH * self.locked_inertia(q) @ rate
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
@@ -1258,10 +1321,10 @@ class OnboardComputer:
                                       c.evade_speed_gain)  # fmt: skip
         else:
             self._look_out(time, q)
-        if np.any(force):
+        if np.any(force) or np.any(torque):
             base = pin.XYZQUATToSE3(q[:7])
             centre_in_base = base.rotation.T @ (self.centre.position - base.translation)
-            wrench, force = base_wrench(force, base.rotation, centre_in_base, c.base_torque_limit)
+            wrench, force = base_wrench(force, base.rotation, centre_in_base, c.base_torque_limit, torque)
             command.base_wrench = wrench
         self.thrust = force
         return command

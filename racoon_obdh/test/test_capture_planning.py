@@ -14,9 +14,8 @@ import pytest
 
 from racoon_dynamics.core import DynamicsConfig
 from racoon_dynamics.models import ServicerModel, TargetModel, load_servicer, load_target
-from racoon_obdh.onboard import THETA_1, OnboardConfig
+from racoon_obdh.onboard import THETA_1, THETA_CAPTURE, OnboardConfig
 from racoon_obdh.planning.capture_planning import (
-    WRIST_JOINT,
     BaseApproachLimits,
     BaseFlight,
     CapturePlanner,
@@ -26,7 +25,7 @@ from racoon_obdh.planning.capture_planning import (
 )
 from racoon_obdh.planning.evasion import CentreOfMass
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
-from racoon_obdh.planning.trajectories import Quintic
+from racoon_obdh.planning.trajectories import CaptureErrors, Quintic
 from racoon_obdh.target_estimation import TargetEstimator
 
 
@@ -206,22 +205,63 @@ def test_a_fixture_on_the_far_side_has_no_standoff_in_reach(servicer, target) ->
 # reaches it (σ_min 0.02 on the way; the IK stalls).
 TURNED_RPY = (-172.65697064333503, 4.473630085319329, 114.08958798658672)
 TURNED_TUMBLE = (-0.1301169253492289, 0.014526012127390318, -0.10215178871417586)
-SLOW_ACCELERATION = 0.8 * 20.0 / 522.0  # the OBDH's: 80 % of 20 N on the 522-kg servicer
+SLOW_ACCELERATION = 0.8 * 20.0 / 522.0  # 80 % of 20 N on the 522-kg servicer
+SLOW_TURN = 0.5 * 2.0 / 155.0  # half the wheels' 2 N·m on its largest inertia [rad/s²]
 
 
 def base_approach(servicer: ServicerModel, planner: CapturePlanner, q: np.ndarray, start_s: float,
-                  estimator: TargetEstimator, **limits: float) -> BaseFlight | str:  # fmt: skip
+                  estimator: TargetEstimator, arrive_after_s: float = 0.0, **limits: float
+                  ) -> BaseFlight | str:  # fmt: skip
     planner.kinematics.update(q)
-    wrist = planner.kinematics.data.oMi[servicer.model.getJointId(WRIST_JOINT)].translation.copy()
-    flight, _ = run_to_the_end(plan_base_approach(planner.kinematics.tool_pose().copy(), wrist, start_s,
+    centre = pin.centerOfMass(servicer.model, servicer.model.createData(), q)
+    flight, _ = run_to_the_end(plan_base_approach(planner.kinematics.tool_pose().copy(), centre,
+                                                  pin.XYZQUATToSE3(q[:7]).rotation, start_s,
                                                   estimator.predict_motion, estimator.capture_motion,
-                                                  OnboardConfig().capture_gains, SLOW_ACCELERATION,
-                                                  BaseApproachLimits(**limits)))  # fmt: skip
+                                                  OnboardConfig().capture_gains, SLOW_ACCELERATION, SLOW_TURN,
+                                                  BaseApproachLimits(**limits), arrive_after_s))  # fmt: skip
     return flight
 
 
-def test_a_base_approach_opens_a_window_no_pose_of_the_arm_has(servicer, target) -> None:
-    """The base flies the wrist to where the aligned tool at the standoff needs it; from there the capture holds."""
+def carried(servicer: ServicerModel, q: np.ndarray, flight: BaseFlight) -> np.ndarray:
+    """``q`` moved as the whole servicer by the flight: turned about its centre of mass, that carried by the shift."""
+    model, data = servicer.model, servicer.model.createData()
+    centre = pin.centerOfMass(model, data, q).copy()
+    moved = q.copy()
+    moved[3:7] = pin.Quaternion(pin.exp3(flight.turn) @ pin.XYZQUATToSE3(q[:7]).rotation).coeffs()
+    moved[:3] = 0.0
+    moved[:3] = centre + flight.shift - pin.centerOfMass(model, data, moved)
+    return moved
+
+
+def test_a_base_approach_lands_the_tool_on_the_fixtures_approach_axis(servicer, target) -> None:
+    """The whole servicer turned and carried, the arm held: where the flight ends (the prediction exact here), the
+    waiting tool's approach axis is the fixture's and the tool is on it, between the standoff and 0.3 m beyond
+    (≤ 1e-6 m, 1e-5 deg); rest to rest in both quintics, within the accelerations it was planned for."""
+    planner, q = planner_with(servicer, target), unfolded(servicer)
+    estimator = estimator_of(servicer, target, TURNED_TUMBLE, TURNED_RPY)
+    flight = base_approach(servicer, planner, q, APPROACH_END_S, estimator)
+    assert isinstance(flight, BaseFlight), flight
+    assert math.degrees(float(np.linalg.norm(flight.turn))) > 10.0
+    for quintic, limit in ((flight.path, SLOW_ACCELERATION), (flight.spin, SLOW_TURN)):
+        _, start_rate, start_acceleration = quintic(0.0)
+        _, end_rate, end_acceleration = quintic(quintic.duration)
+        assert np.abs(np.concatenate([start_rate, start_acceleration, end_rate, end_acceleration])).max() < 1e-9
+        peak = max(np.linalg.norm(quintic(t)[2]) for t in np.linspace(0.0, quintic.duration, 2001))
+        assert peak <= limit * (1 + 1e-6)
+    planner.kinematics.update(carried(servicer, q, flight))
+    tool = planner.kinematics.tool_pose()
+    ((pose, twist),) = estimator.predict_motion([flight.end_s])
+    capture, _ = estimator.capture_motion(pose, twist)
+    errors = CaptureErrors.of(tool, capture, OnboardConfig().capture_gains.approach_axis)
+    assert errors.lateral < 1e-6 and errors.axis_angle_deg < 1e-5  # (acos near 1 resolves ~1e-6 deg in float64)
+    assert 0.15 - 1e-6 <= -errors.offset[2] <= 0.45 + 1e-6
+
+
+def test_a_base_approach_then_a_joint_path_to_the_capture_pose_opens_a_window_no_pose_of_the_arm_has(
+        servicer, target) -> None:  # fmt: skip
+    """The OBDH's base approach: the flight planned for the tool where the joint path to the capture pose after it
+    leaves it (zero momentum: the path moves the servicer the same wherever it flew), and the capture from there
+    holds, well conditioned, where neither the unfolded arm nor a joint path alone has one."""
     planner, q = planner_with(servicer, target), unfolded(servicer)
     estimator = estimator_of(servicer, target, TURNED_TUMBLE, TURNED_RPY)
     here, _ = rehearse(planner, q, APPROACH_END_S, estimator)
@@ -229,25 +269,23 @@ def test_a_base_approach_opens_a_window_no_pose_of_the_arm_has(servicer, target)
     there, _ = run_to_the_end(planner.reposition(q, APPROACH_END_S, estimator.predict_motion,
                                                  estimator.capture_motion))  # fmt: skip
     assert not there.capturable
-    flight = base_approach(servicer, planner, q, APPROACH_END_S, estimator)
+    path, dt = Quintic.between(q[7:].copy(), THETA_CAPTURE, 6.0), 0.05
+    posed = q.copy()
+    for k in range(120):
+        posed = planner.advance(posed, path((k + 0.5) * dt)[1], dt)
+    posed[7:] = THETA_CAPTURE
+    flight = base_approach(servicer, planner, posed, APPROACH_END_S, estimator, arrive_after_s=6.0)
     assert isinstance(flight, BaseFlight), flight
-    assert 0.2 < float(np.linalg.norm(flight.shift)) < 0.6
-    # Rest to rest, within the acceleration it was planned for (the quintic's peak, sampled finely).
-    _, start_rate, start_acceleration = flight.path(0.0)
-    _, end_rate, end_acceleration = flight.path(flight.path.duration)
-    assert np.abs(np.concatenate([start_rate, start_acceleration, end_rate, end_acceleration])).max() < 1e-9
-    peak = max(np.linalg.norm(flight.path(t)[2]) for t in np.linspace(0.0, flight.path.duration, 2001))
-    assert peak <= SLOW_ACCELERATION * (1 + 1e-6)
-    moved = unfolded(servicer)
-    moved[:3] += flight.shift
-    after, _ = rehearse(planner, moved, flight.end_s, estimator)
+    after, _ = rehearse(planner, carried(servicer, posed, flight), flight.end_s + 6.0, estimator)
     assert after.capturable, after.reason
     assert after.min_singular_value >= 0.1 and after.min_margin_deg >= 20.0
 
 
 def test_a_base_flight_flown_period_by_period_ends_at_rest_where_it_was_planned(servicer, target) -> None:
     """The force held each 10-ms period (``BaseFlight.force``) is what the dynamics applies and the OBDH
-    dead-reckons (``CentreOfMass``): the centre of mass ends ``shift`` away (≤ 1e-6 m) and at rest (≤ 1e-9 m/s)."""
+    dead-reckons (``CentreOfMass``): the centre of mass ends ``shift`` away (≤ 1e-6 m) and at rest (≤ 1e-9 m/s).
+    The torque (``BaseFlight.torque``) turns a rigid body of the servicer's inertia, from the attitude and rate it
+    has, onto the turn: within 1e-3 deg and 1e-5 rad/s 2 s after the end, within 80 % of the wheels' 2 N·m."""
     planner = planner_with(servicer, target)
     estimator = estimator_of(servicer, target, TURNED_TUMBLE, TURNED_RPY)
     flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
@@ -267,15 +305,27 @@ def test_a_base_flight_flown_period_by_period_ends_at_rest_where_it_was_planned(
         centre.advance(np.zeros(3) if k == 200 else force, dt)
     np.testing.assert_allclose(centre.velocity, 0.0, atol=1e-9)
     assert 1e-7 < float(np.linalg.norm(centre.position - flight.shift)) < 1e-3
+    inertia = np.diag([154.3, 154.8, 120.5])  # the servicer's, arm unfolded [kg·m²]
+    rotation, rate, peak = flight.start_rotation.copy(), np.zeros(3), 0.0
+    for k in range(math.ceil((flight.path.duration + 2.0) / dt)):
+        torque = flight.torque(flight.start_s + k * dt, inertia, rotation, rate)
+        peak = max(peak, float(np.abs(torque).max()))
+        for _ in range(10):  # the torque held over the period, 1-ms steps
+            rate = rate + np.linalg.solve(inertia, torque - np.cross(rate, inertia @ rate)) * 1e-3
+            rotation = pin.exp3(rate * 1e-3) @ rotation
+    assert peak <= 0.8 * 2.0
+    error = pin.log3(flight.rotation(flight.end_s) @ rotation.T)
+    assert math.degrees(float(np.linalg.norm(error))) < 1e-3 and float(np.linalg.norm(rate)) < 1e-5
 
 
-def test_a_base_approach_farther_than_its_bound_is_refused(servicer, target) -> None:
+def test_a_base_approach_beyond_its_bounds_is_refused(servicer, target) -> None:
     rpy = np.add(DynamicsConfig().target_orientation_rpy_deg, (0.0, 0.0, 180.0))  # the fixture faces away
     estimator = estimator_of(servicer, target, (0.0, 0.0, 0.0), tuple(rpy))
     planner = planner_with(servicer, target)
     flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
     assert isinstance(flight, str), flight
-    assert re.match(r"the base would have to fly [\d.]+ m at least \(> 0.6 m", flight), flight
+    match = re.match(r"the base would have to fly ([\d.]+) m and turn (\d+) deg at least \(> 2.5 m or 90 deg", flight)
+    assert match is not None and (float(match.group(1)) > 2.5 or int(match.group(2)) > 90), flight
 
 
 def test_a_rehearsal_keeps_the_centre_of_mass_where_it_is(servicer, target) -> None:

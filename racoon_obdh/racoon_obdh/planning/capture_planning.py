@@ -114,19 +114,30 @@ QUINTIC_PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)
 
 @dataclass(frozen=True)
 class BaseFlight:
-    """The servicer carried by its base's thrusters (auto-flying, thesis §2.1) by ``shift`` [m, world], rest to
-    rest along a quintic (eq. 5.55, in translation) from ``start_s``; the arm held meanwhile."""
+    """The servicer carried by its base's thrusters and wheels (auto-flying, thesis §2.1) as one rigid body, the
+    arm held: its centre of mass by ``shift`` [m, world] and its attitude turned about it by ``turn`` [rad, a
+    rotation vector in world axes], rest to rest along quintics (eq. 5.55) from ``start_s``."""
 
     start_s: float
     path: Quintic  # the centre of mass's displacement from where it was at the start
+    spin: Quintic  # the rotation vector, world axes, from 0 to ``turn`` (one axis: ω = its rate)
+    start_rotation: np.ndarray  # the base's attitude at the start (world)
 
     @property
     def shift(self) -> np.ndarray:
         return self.path(self.path.duration)[0]
 
     @property
+    def turn(self) -> np.ndarray:
+        return self.spin(self.spin.duration)[0]
+
+    @property
     def end_s(self) -> float:
         return self.start_s + self.path.duration
+
+    def rotation(self, time: float) -> np.ndarray:
+        """The base's attitude the flight has at ``time`` (world)."""
+        return pin.exp3(self.spin(time - self.start_s)[0]) @ self.start_rotation
 
     def force(self, time: float, dt: float, mass: float, velocity: np.ndarray) -> np.ndarray:
         """The force [N, world] to hold over [time, time + dt] that takes the centre of mass from ``velocity`` to
@@ -135,59 +146,89 @@ class BaseFlight:
         wanted = self.path(time + dt - self.start_s)[1]
         return mass * (wanted - np.asarray(velocity, dtype=float)) / dt
 
+    def torque(self, time: float, inertia: np.ndarray, rotation: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """The torque [N·m, world, about the centre of mass] that turns the servicer (locked ``inertia``, world axes)
+        along the flight from its measured attitude ``rotation`` and rate ``rate`` [rad/s, world]: the path's
+        angular acceleration fed forward and a PD loop on the attitude error (``ATTITUDE_BANDWIDTH``, critically
+        damped; the gyroscopic term ω × Iω is below 1e-3 N·m at these rates)."""
+        turned, turning, accelerating = self.spin(time - self.start_s)
+        error = pin.log3(pin.exp3(turned) @ self.start_rotation @ np.asarray(rotation).T)  # world axes
+        gain = ATTITUDE_BANDWIDTH
+        wanted = accelerating + 2.0 * gain * (turning - np.asarray(rate)) + gain**2 * error
+        return np.asarray(inertia) @ wanted
+
+
+ATTITUDE_BANDWIDTH = 1.0  # [rad/s] the base flight's attitude loop (BaseFlight.torque)
+
 
 @dataclass(frozen=True)
 class BaseApproachLimits:
     """How far and how fast a base approach flies."""
 
-    max_shift_m: float = 0.6  # the fixture's standoff farther than this from the waiting tool: no approach
+    max_shift_m: float = 2.5  # the servicer's centre of mass moved farther than this: no approach
+    max_turn_deg: float = 90.0  # … or the servicer turned more than this
+    max_extra_standoff_m: float = 0.3  # the tool ends on the approach axis, up to this much beyond the standoff
     min_duration_s: float = 4.0  # the quickest flight
     duration_step_s: float = 0.25  # the flight's durations tried, this far apart
     check_interval_s: float = 0.1  # the flight checked against the predicted target at instants this far apart
 
 
-def plan_base_approach(tool: pin.SE3, wrist: np.ndarray, start_s: float, predict: PredictMotion,
-                       capture_of: CaptureMotion, gains: CaptureGains, acceleration_limit: float,
-                       limits: BaseApproachLimits | None = None
+def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, start_s: float,
+                       predict: PredictMotion, capture_of: CaptureMotion, gains: CaptureGains,
+                       acceleration_limit: float, angular_acceleration_limit: float,
+                       limits: BaseApproachLimits | None = None, arrive_after_s: float = 0.0
                        ) -> Generator[None, None, BaseFlight | str]:  # fmt: skip
-    """Beyond the thesis (issue 18): the base flight from ``start_s`` after which the waiting arm's wrist (at
-    ``wrist``, world; the tool at ``tool``) is where it would be with the tool aligned at the fixture's standoff
-    — ``standoff`` m in front of the capture point on its approach axis, the tool's approach axis turned onto
-    the capture frame's the shortest way (what the align subtask, eq. 5.56, asks) — at the instant the flight
-    ends; or why there is none. The arm then turns the tool about a wrist already in place, from the pose the
-    capture starts from everywhere (moving the tool itself to the standoff instead leaves the wrist to swing
-    through the turn, into a stretched arm: σ_min 0.03 seen at 69°). The flight's length and duration depend
-    on each other (the arrival moves the fixture; the peak acceleration bounds the duration): the quickest
-    whose peak acceleration stays within ``acceleration_limit``. A duration tried per ``next`` (the prediction
-    pulled lazily): no control period pays for the whole search."""
+    """Beyond the thesis (issue 18): the base flight from ``start_s`` after which the waiting arm's tool (at
+    ``tool``, world; the servicer's centre of mass at ``centre``, its base's attitude ``rotation``) is aligned
+    with the fixture — on its approach axis, ``standoff`` to ``standoff + max_extra_standoff_m`` in front of the
+    capture point (the nearest to where it is), the approach axes matched (what the align subtask, eq. 5.56,
+    asks; the roll about the axis is the close-in's) — ``arrive_after_s`` after the flight ends (the tool given
+    where the arm's motion after the flight will have taken it); or why there is none. The whole servicer
+    moves, the arm held: turned about its centre of mass the shortest way that matches the approach axes, then
+    carried. From there the capture is the one an arm flies against a fixture placed for it (8 of 8 tumbles up
+    to 2.9 °/s captured so, the target placed in front of the unfolded tool), where a tool only carried there
+    must still turn up to 90° through the arm's singular region (σ_min 0.02, most of the `near` campaign's
+    windows that never came). The flight's size and duration depend on each other (the arrival moves the fixture; the
+    peak accelerations bound the duration): the quickest whose peak acceleration stays within
+    ``acceleration_limit`` and angular acceleration within ``angular_acceleration_limit``. A duration tried per
+    ``next`` (the prediction pulled lazily): no control period pays for the whole search."""
     approach = limits or BaseApproachLimits()
     axis = gains.approach_axis
-    wrist_in_tool = tool.rotation.T @ (np.asarray(wrist, dtype=float) - tool.translation)
+    centre = np.asarray(centre, dtype=float)
+    max_turn = math.radians(approach.max_turn_deg)
 
-    def needed_s(length: float) -> float:
-        return max(approach.min_duration_s, math.sqrt(QUINTIC_PEAK_ACCELERATION * length / acceleration_limit))
+    def needed_s(size: float, acceleration: float) -> float:
+        return math.sqrt(QUINTIC_PEAK_ACCELERATION * size / acceleration)
 
-    # The quickest flight: the first duration, on a grid up to what the longest shift needs, whose own shift
-    # can be flown in it (the fixture moves on meanwhile: a longer flight meets it elsewhere).
-    durations = np.arange(approach.min_duration_s, needed_s(approach.max_shift_m) + approach.duration_step_s,
-                          approach.duration_step_s)  # fmt: skip
-    closest = math.inf
-    for duration, (target, target_twist) in zip(durations, predict(start_s + durations), strict=True):
+    # The quickest flight: the first duration, on a grid up to what the largest one needs, whose own motion can
+    # be flown in it (the fixture moves on meanwhile: a longer flight meets it elsewhere).
+    longest = max(approach.min_duration_s, needed_s(approach.max_shift_m, acceleration_limit),
+                  needed_s(max_turn, angular_acceleration_limit))  # fmt: skip
+    durations = np.arange(approach.min_duration_s, longest + approach.duration_step_s, approach.duration_step_s)
+    smallest = (math.inf, math.inf)
+    for duration, (target, target_twist) in zip(durations, predict(start_s + durations + arrive_after_s), strict=True):
         capture, _ = capture_of(target, target_twist)
         approach_axis = capture.rotation[:, axis]
-        turn = pin.Quaternion.FromTwoVectors(tool.rotation[:, axis], approach_axis).matrix()
-        standoff = capture.translation - gains.standoff * approach_axis
-        shift = standoff + turn @ tool.rotation @ wrist_in_tool - wrist
-        length = float(np.linalg.norm(shift))
-        closest = min(closest, length)
-        if length <= approach.max_shift_m and needed_s(length) <= duration + 1e-9:
-            return BaseFlight(start_s, Quintic.between(np.zeros(3), shift, float(duration)))
+        rotation_by = pin.Quaternion.FromTwoVectors(tool.rotation[:, axis], approach_axis).matrix()
+        turned = centre + rotation_by @ (tool.translation - centre)  # the tool, the servicer turned about c
+        ahead = float((capture.translation - turned) @ approach_axis)  # how far in front of the capture point
+        distance = min(max(ahead, gains.standoff), gains.standoff + approach.max_extra_standoff_m)
+        shift = capture.translation - distance * approach_axis - turned
+        turn = pin.log3(rotation_by)
+        length, angle = float(np.linalg.norm(shift)), float(np.linalg.norm(turn))
+        smallest = min(smallest, (length, angle))
+        fits = length <= approach.max_shift_m and angle <= max_turn
+        if fits and max(needed_s(length, acceleration_limit), needed_s(angle, angular_acceleration_limit)) <= \
+                duration + 1e-9:  # fmt: skip
+            return BaseFlight(
+                start_s,
+                Quintic.between(np.zeros(3), shift, float(duration)),
+                Quintic.between(np.zeros(3), turn, float(duration)),
+                np.array(rotation, dtype=float),
+            )
         yield
-    return (f"the base would have to fly {closest:.2f} m at least (> {approach.max_shift_m:g} m a base approach "
-            "flies)")  # fmt: skip
-
-
-WRIST_JOINT = "joint_6"  # the wrist a base approach places (racoon_obdh.planning.capture_planning.plan_base_approach)
+    return (f"the base would have to fly {smallest[0]:.2f} m and turn {math.degrees(smallest[1]):.0f} deg at least "
+            f"(> {approach.max_shift_m:g} m or {approach.max_turn_deg:g} deg a base approach flies)")  # fmt: skip
 
 
 class CapturePlanner:

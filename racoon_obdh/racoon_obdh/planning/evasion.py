@@ -75,6 +75,7 @@ def evasion_goal(servicer_centre: np.ndarray, target_centre: np.ndarray, reach_m
 
 
 AT_REST_M, AT_REST_MPS = 0.01, 0.001  # an evasion is over this close to its goal, this slow
+AT_REST_RAD_S = 3e-4  # a base flight's turn is over this slow (the gyro's noise: 1.7e-5 rad/s)
 
 
 def at_rest(offset: np.ndarray, velocity: np.ndarray) -> bool:
@@ -97,12 +98,15 @@ def evasion_force(offset: np.ndarray, velocity: np.ndarray, mass: float, force_l
 
 
 def base_wrench(force_world: np.ndarray, base_rotation: np.ndarray, centre_in_base: np.ndarray,
-                torque_limit: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The base-frame wrench [f, n] that pushes the centre of mass with ``force_world`` and does not turn the
-    servicer (n = r × f: no torque about the centre of mass), scaled as a whole into the wheels' torque
+                torque_limit: float, torque_world: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The base-frame wrench [f, n] that pushes the centre of mass with ``force_world`` and turns the servicer
+    about it with ``torque_world`` (none: not at all; n = r × f + τ), scaled as a whole into the wheels' torque
     limit; and the force it applies, in the world."""
     force = base_rotation.T @ np.asarray(force_world, dtype=float)
     torque = cross(centre_in_base, force)
+    if torque_world is not None:
+        torque = torque + base_rotation.T @ np.asarray(torque_world, dtype=float)
     scale = min(1.0, torque_limit / max(float(np.abs(torque).max()), 1e-12))
     return np.concatenate([scale * force, scale * torque]), scale * np.asarray(force_world, dtype=float)
 
