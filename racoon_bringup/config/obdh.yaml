@@ -17,6 +17,7 @@ obdh:
     retreat_clearance_m: 0.03       # [m] a retreat is flown only if its path keeps this far from the predicted target
     capture_wait_s: 60.0            # [s] waiting at the unfolded pose: no capture window rehearsed this long, decline
     rehearsal_steps_per_period: 5   # steps of a capture's rehearsal (~0.7 ms each) a period, the arm held
+    rehearsal_reach_allowance_deg: 6.0  # [deg] a rehearsed capture keeps the abort's reach margin plus this (flown: ~3° closer seen)
     rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later
     wait_lookahead_s: 8.0           # [s] waiting, the arm is checked against the target predicted this far ahead
     max_repositions: 1              # joint paths to another standoff a capture may take (no window from here)

@@ -13,6 +13,7 @@ import pytest
 
 from racoon_bringup.runner import START_TO_APPROACH_S, MissionRunner, RunnerConfig
 from racoon_bringup.scenario import load
+from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
 from racoon_obdh.onboard import OnboardConfig
 from racoon_obdh.planning.capture_planning import Rehearsal
@@ -164,14 +165,23 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
 def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
     """The default tumble with the start 6 s late, no other pose allowed: from the unfolded pose the fixture is
     out of the arm's reach (the rehearsals run a joint into its limit or near a singularity) until the tumble
-    brings it back; the OBDH waits there, then captures."""
-    result = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0).run()
-    summary = result.summary
-    assert result.success, result.checks
+    brings it back; the OBDH waits there, then captures — a window whose joints keep only 2° from their limits,
+    taken here with the rehearsal's reach allowance off (the mechanism under test is the wait). With the
+    default allowance (6°: `near` run 63 was rehearsed 3° from a limit and flown into it), the same wait
+    declines with the joint margin as its reason."""
+    marginal = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0",
+                           "obdh.rehearsal_reach_allowance_deg=0.001", start_s=6.0).run()  # fmt: skip
+    summary = marginal.summary
+    assert marginal.success, marginal.checks
     wait = next(p for p in summary["phases"] if p["name"] == amm.WAIT)
     assert wait["end"] - wait["start"] > 3.0  # not the first rehearsal's: a window that came
     align = next(p for p in summary["phases"] if p["name"] == amm.ALIGN)
-    assert align["reason"].startswith("capture window rehearsed: aligned in ")
+    assert re.match(r"capture window rehearsed: aligned in .*; joints at least [2-7] deg from their limits",
+                    align["reason"]), align["reason"]  # fmt: skip
+    declined = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0).run()
+    assert not declined.success
+    assert not any(p["name"] == amm.ALIGN for p in declined.summary["phases"])
+    assert declined.summary["unplanned_contacts"] == 0 and declined.summary["min_distance_m"] >= 0.02
 
 
 def test_with_no_window_from_here_the_arm_flies_to_a_standoff_that_has_one_then_captures() -> None:
@@ -210,9 +220,8 @@ def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach
     np.testing.assert_allclose(flown, computer.centre.position, atol=1e-3)
     attitude = pin.XYZQUATToSE3(simulator.q[:7]).rotation
     assert math.degrees(float(np.linalg.norm(pin.log3(flight.rotation(flight.end_s) @ attitude.T)))) < 0.05
-    momentum = simulator.servicer_momentum()
-    assert float(np.linalg.norm(momentum[:3])) / 522.0 < 1e-4  # at rest [m/s]
-    assert float(np.linalg.norm(momentum[3:])) / 120.0 < AT_REST_RAD_S  # and not turning [rad/s]
+    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-4  # at rest [m/s]
+    assert turning_rate(simulator) < STILL_RAD_S  # and not turning [rad/s]
     result = run.run()
     summary = result.summary
     assert result.success, result.checks
@@ -224,6 +233,20 @@ def test_a_target_turned_out_of_the_arms_reach_is_captured_after_a_base_approach
     assert summary["torque_saturated_periods"] == 0
 
 
+def turning_rate(simulator: Simulator) -> float:
+    """The servicer's turning rate [rad/s], arm held: its angular momentum about its centre of mass through its
+    centroidal inertia (Pinocchio)."""
+    model, data = simulator.model, simulator.model.createData()
+    momentum = simulator.servicer_momentum()  # [p, L about the world origin]
+    pin.ccrba(model, data, simulator.q, simulator.v)
+    about_centre = momentum[3:] - np.cross(data.com[0], momentum[:3])
+    return float(np.linalg.norm(np.linalg.solve(data.Ig.inertia, about_centre)))
+
+
+# The OBDH judges the turn over on the gyro (AT_REST_RAD_S); the true rate then is within 3σ of its noise.
+STILL_RAD_S = AT_REST_RAD_S + 3.0 * math.radians(0.001) * math.sqrt(3.0)
+
+
 TURNED_TARGET = (
     "target.omega_deg_s=[-0.1301169253492289, 0.014526012127390318, -0.10215178871417586]",
     "target.orientation_rpy_deg=[-172.65697064333503, 4.473630085319329, 114.08958798658672]",
@@ -232,8 +255,8 @@ TURNED_TARGET = (
 
 def test_an_abort_during_a_base_approach_brakes_the_base_to_rest_before_the_arm_retreats() -> None:
     """The flight was checked for the wait, the arm held: an abort 3 s into it cuts it short. The base is braked to
-    rest (the evasion's velocity loop), short of the planned shift, the arm held meanwhile; only then the retreat is
-    planned and flown, and nothing comes within d_uf."""
+    rest (the evasion's velocity loop, and the servicer's angular momentum damped), short of the planned shift, the
+    arm held meanwhile; only then the retreat is planned and flown, and nothing comes within d_uf."""
     run = capture_run(*TURNED_TARGET, start_s=1.48)
     simulator, computer = run.simulator, run.computer
     model, data = simulator.model, simulator.model.createData()
@@ -247,8 +270,10 @@ def test_an_abort_during_a_base_approach_brakes_the_base_to_rest_before_the_arm_
     speed = float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0
     assert speed > 0.01  # flying when cut short
     run.run_until(lambda: computer.retreat_searching is not None or computer.trajectory_start > flight.start_s, 10.0)
-    assert not computer.braking  # the retreat starts from rest
+    assert not computer.braking  # the retreat starts from rest, in translation and rotation
     assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-3
+    assert math.degrees(float(np.linalg.norm(flight.turn))) > 10.0  # (it was turning when cut short)
+    assert turning_rate(simulator) < STILL_RAD_S
     flown = pin.centerOfMass(model, data, simulator.q) - start
     assert float(np.linalg.norm(flown)) < float(np.linalg.norm(flight.shift)) - 0.02  # stopped short
     np.testing.assert_allclose(flown, computer.centre.position, atol=1e-3)
@@ -457,7 +482,11 @@ def test_an_eclipse_while_tracking_holds_with_the_reason_and_sunlight_resumes() 
     run.run_until(lambda: run.computer.mission.state != amm.HOLD, 3.0)
     resumed = run.computer.mission.history[-1]
     assert resumed.event == "guards_clear" and resumed.target == amm.WAIT and 6.5 <= resumed.time < 6.7
-    run.run_until(run.in_state(amm.ALIGN), 2.0)  # a window rehearsed from there: the capture goes on
+    # A window rehearsed from there — here from a standoff a joint path reaches: the one from the unfolded pose keeps
+    # only 3° from a joint limit, less than the rehearsal's allowance, and flown it failed — and the capture goes on.
+    result = run.run()
+    assert result.success, result.checks
+    assert any(p["name"] == amm.ALIGN and p["start"] > resumed.time for p in result.summary["phases"])
 
 
 def test_the_sun_behind_the_target_is_a_lighting_problem_only_while_tracking(tracking: MissionRunner) -> None:

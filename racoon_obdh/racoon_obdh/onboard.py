@@ -124,9 +124,10 @@ from racoon_obdh.teleop import TeleopTwist, parse_teleop
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), docs/architecture.md §6
 THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0.0])
 # Where the default capture (docs/architecture.md §6, the lockstep runner) has the arm once aligned at the standoff:
-# the pose a base approach brings the tool to the standoff with (σ_min there 0.2; joints ≥ 30° from their limits).
+# the pose a base approach brings the tool to the standoff with (σ_min there 0.18; joints ≥ 30° from their limits).
 THETA_CAPTURE = np.array([-1.9368, 1.1746, 0.2853, 1.2416, -0.0011, -1.1947, 1.5978])
 CAPTURE_POSE_TOLERANCE_RAD = 1e-3  # the waiting arm this close to the capture pose: no joint path to it
+FLIGHT_SETTLE_S = 10.0  # a base flight not at rest this long after its end is braked instead
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
 AT_THE_FIXTURE = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)  # an abort from these backs the tool off first
@@ -220,6 +221,7 @@ class OnboardConfig:
     fresh_start_max_s: float = 1.0  # a first sensor frame later than this: (re)started mid-run → safe hold
     reach_margin_deg: float = 2.0  # tracking with a joint this close to its limit: the fixture is leaving reach …
     reach_periods: int = 50  # … for this many periods: abort and retreat (the AMM's out_of_reach)
+    rehearsal_reach_allowance_deg: float = 6.0  # a rehearsed capture keeps this much more (flown: ~3° closer seen)
     grasp_wait_s: float = 0.05  # the latch sensor answers within this after the gripper closed
     track_timeout_s: float = 2.0  # no navigation fix for this long while tracking: track lost
     max_phase_angle_deg: float = 90.0  # sun–target–camera angle over this while tracking: not lit (hold)
@@ -648,7 +650,7 @@ class OnboardComputer:
                 self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
-            moved = self.repositions + self.base_approaches > 0
+            moved = self.repositions + self.base_approaches > 0 and self.base_flight is None and not self.braking
             at_a_standoff = cause is not None and cause.source == amm.WAIT and moved
             near_the_target = cause is not None and (cause.source in AT_THE_FIXTURE or at_a_standoff)
             self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
@@ -742,11 +744,15 @@ class OnboardComputer:
             self._back_away_from_target(time)
 
     def _back_away_from_target(self, time: float) -> None:
-        """A back-off leg (``backoff_speed_mps`` for up to twice ``backoff_duration``) straight away from the
-        estimated target's centre; the retreat's paths are planned and checked again after it."""
+        """A back-off leg (``backoff_speed_mps`` for up to twice ``backoff_duration``) away from the estimated
+        target's centre and from the servicer's own bus (the bisector of the two directions: straight away from a
+        target above the servicer is down onto its bus, where the `near` campaign saw link 5 and the gripper touch
+        it); the retreat's paths are planned and checked again after it."""
         tool = self.kinematics.tool_pose().translation
         centre = self.estimator.predict(time)[0].translation if self.estimator.initialised else np.zeros(3)
-        away = tool - centre
+        bus = pin.XYZQUATToSE3(self.last_q[:7]).translation
+        directions = [d / float(np.linalg.norm(d)) for d in (tool - centre, tool - bus) if np.linalg.norm(d) > 1e-9]
+        away = np.sum(directions, axis=0) if directions else np.array([0.0, 0.0, 1.0])
         self.backoff_from = (tool.copy(), away / max(float(np.linalg.norm(away)), 1e-9))
         self.backoff_until = time + 2.0 * self.config.backoff_duration
         self.retreat_pending, self.retreat_searching = False, None  # checked again once the leg is done
@@ -851,7 +857,8 @@ class OnboardComputer:
         if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
             self.backoff_from = None
             self.retreat_pending = True
-        if self.retreat_pending and self.braking:  # a base flight cut short: its path was checked with the arm held
+        if self.retreat_pending and (self.braking or self.base_flight is not None):  # a base flight cut short (braked
+            # from this period's thrust on): its path was checked with the arm held
             command = self._hold(q, v, readings, report)
             command.gripper = GRIPPER_OPEN
             return command
@@ -996,8 +1003,13 @@ class OnboardComputer:
         goal = np.array(c.capture_pose)
         at_the_pose = float(np.abs(q[7:] - goal).max()) < CAPTURE_POSE_TOLERANCE_RAD
         path = None if at_the_pose else Quintic.between(q[7:].copy(), goal, c.capture_pose_duration_s)
-        posed = q if path is None else self._flown_ahead(0.0, q, path)(path.duration)
-        after_s = 0.0 if path is None else path.duration
+        posed, after_s = q, 0.0
+        if path is not None:  # where the path from here leaves the arm, a half second of it per ``next``
+            ahead = self._flown_ahead(0.0, q, path)
+            for when in np.arange(0.5, path.duration, 0.5):
+                ahead(float(when))
+                yield
+            posed, after_s = ahead(path.duration), path.duration
         kinematics = self.planner_kinematics
         kinematics.update(posed)
         base = pin.XYZQUATToSE3(q[:7])
@@ -1068,14 +1080,22 @@ class OnboardComputer:
         base = pin.XYZQUATToSE3(q[:7])
         lever = float(np.linalg.norm(self.centre.position - base.translation))
         force = min(0.8 * c.base_force_limit, 0.3 * c.base_torque_limit / max(lever, 1e-6))
-        largest = float(np.linalg.eigvalsh(self.locked_inertia(q)).max())
+        largest = float(np.linalg.eigvalsh(self.centroidal(q)[0]).max())
         return force / self.centre.mass, 0.5 * c.base_torque_limit / largest
 
-    def locked_inertia(self, q: np.ndarray) -> np.ndarray:
-        """The servicer's rotational inertia about its centre of mass with the arm held at ``q`` [kg·m², world]
-        (Pinocchio's centroidal composite inertia)."""
-        pin.ccrba(self.servicer.model, self.look_out_data, q, np.zeros(self.servicer.model.nv))
-        return self.look_out_data.Ig.inertia.copy()
+    def centroidal(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The servicer's rotational inertia about its centre of mass with the arm locked at ``q`` [kg·m², world]
+        and its angular momentum about it at ``v`` [N·m·s, world; zero without v] (Pinocchio's centroidal
+        composite inertia and momentum)."""
+        velocity = np.zeros(self.servicer.model.nv) if v is None else v
+        pin.ccrba(self.servicer.model, self.look_out_data, q, velocity)
+        return self.look_out_data.Ig.inertia.copy(), self.look_out_data.hg.angular.copy()
+
+    def _rotation_brake(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The torque [N·m, world] that takes the servicer's angular momentum about its centre of mass to zero at
+        the attitude loop's rate (the momentum, not the base's rate: an arm moving meanwhile turns the base at zero
+        momentum, which is not to be braked)."""
+        return -2.0 * ATTITUDE_BANDWIDTH * self.centroidal(q, v)[1]
 
     def _sweep(self, time: float, arm: Callable[[float], np.ndarray], times: np.ndarray, margin_sigmas: float = 0.0
                ) -> Generator[None, None, str | None]:  # fmt: skip
@@ -1208,7 +1228,7 @@ class OnboardComputer:
                       math.sqrt(QUINTIC_PEAK_ACCELERATION * math.radians(limits.max_turn_deg) / angular))  # fmt: skip
         durations = math.ceil((longest - limits.min_duration_s) / limits.duration_step_s) + 2
         flight_checks = math.ceil(longest / limits.check_interval_s)  # the longest flight's instants
-        path_checks = math.ceil(self.config.capture_pose_duration_s / MOVING_CHECK_S) + 1  # the arm's path after it
+        path_checks = math.ceil(self.config.capture_pose_duration_s * (1.0 / MOVING_CHECK_S + 2.0)) + 2  # its path
         return durations + flight_checks + look_out + path_checks + self.capture_planner.limits.steps + 5
 
     @property
@@ -1219,7 +1239,8 @@ class OnboardComputer:
         """What a rehearsed capture must keep: the OBDH's tolerances and reach margin, the dampers' σ_sr and d_uf."""
         c = self.config
         return RehearsalLimits(
-            reach_margin_deg=c.reach_margin_deg, min_singular_value=self.dampers.sigma_security,
+            reach_margin_deg=c.reach_margin_deg + c.rehearsal_reach_allowance_deg,
+            min_singular_value=self.dampers.sigma_security,
             clearance_m=self.dampers.distance_unsafe, settle_s=c.settle_periods * c.sample_time,
             aligned_position_m=c.aligned_position_m, aligned_angle_deg=c.aligned_angle_deg,
             capture_position_m=c.capture_position_m, capture_angle_deg=c.capture_angle_deg,
@@ -1240,7 +1261,7 @@ class OnboardComputer:
         lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
-        flying = self.base_flight is not None  # (resumed mid-flight: the search waits for the base at rest)
+        flying = self.base_flight is not None or self.braking  # (a flight cut short: the search waits for rest)
         if self.window is None and self.rehearsing is None and self.estimator.initialised and due and not flying:
             self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
@@ -1267,10 +1288,11 @@ class OnboardComputer:
             self.base_approaches += 1
             self.mission.event("base_approach", time, f"capture window rehearsed after a base approach: "
                                f"{self.window.reason}")  # fmt: skip
-        at_rest_now = self.base_flight is None and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS
+        at_rest_now = not flying and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS  # (braked: turning too)
         if self.window is not None and time >= self.window.start_s - 1e-9 and at_rest_now:
             if self.window.reposition is not None:
-                self.mission.event("reposition", time, f"capture window rehearsed from another pose: "
+                where = "after a base approach" if self.window.base_flight is not None else "from another pose"
+                self.mission.event("reposition", time, f"capture window rehearsed {where}: "
                                    f"{self.window.reason}")  # fmt: skip
             else:
                 self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
@@ -1292,8 +1314,9 @@ class OnboardComputer:
         rate = rotation @ v[3:6]  # [rad/s, world]
         speed, spin = float(np.linalg.norm(self.centre.velocity)), float(np.linalg.norm(rate))
         still = speed < AT_REST_MPS and spin < AT_REST_RAD_S
-        if self.base_flight is not None and time >= self.base_flight.end_s - 1e-9 and still:
-            self.base_flight = None  # at rest where the capture was rehearsed from
+        flight = self.base_flight
+        if flight is not None and time >= flight.end_s - 1e-9 and (still or time >= flight.end_s + FLIGHT_SETTLE_S):
+            self.base_flight, self.braking = None, not still  # at rest where the capture was rehearsed from (or braked)
         autonomous_wait = self.mission.state == amm.WAIT and self.mission.mode == amm.Mode.AUTONOMOUS
         if self.base_flight is not None and not autonomous_wait:  # checked for the wait only: brought to rest
             self.base_flight, self.braking = None, True
@@ -1301,17 +1324,18 @@ class OnboardComputer:
             force = self.base_flight.force(time, c.sample_time, self.centre.mass, self.centre.velocity)
             size = float(np.linalg.norm(force))
             force = force * (c.base_force_limit / size) if size > c.base_force_limit else force
-            torque = self.base_flight.torque(time, self.locked_inertia(q), rotation, rate)
+            torque = self.base_flight.torque(time, self.centroidal(q)[0], rotation, rate)
         elif self.braking and still:
             self.braking = False
         elif self.braking:
             force = evasion_force(np.zeros(3), self.centre.velocity, self.centre.mass, c.base_force_limit,
                                   c.evade_speed_gain)  # fmt: skip
-            torque = -2.0 * ATTITUDE_BANDWIDTH * self.locked_inertia(q) @ rate
+            torque = self._rotation_brake(q, v)
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
-            self.base_flight, self.braking, force = None, False, np.zeros(3)  # the evasion's loop takes over
+            self.base_flight, self.braking, force = None, False, np.zeros(3)  # the evasion's loop takes over …
+            torque = self._rotation_brake(q, v) if spin >= AT_REST_RAD_S else np.zeros(3)  # … a turn cut short braked
             offset = self.evasion_goal - self.centre.position
             if at_rest(offset, self.centre.velocity):
                 self.evasion_goal = None  # out of the target's reach and at rest: the look-out resumes
@@ -1319,7 +1343,7 @@ class OnboardComputer:
             else:
                 force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit,
                                       c.evade_speed_gain)  # fmt: skip
-        else:
+        elif self.base_flight is None:  # (a flight under way was checked, as it flies, against the prediction)
             self._look_out(time, q)
         if np.any(force) or np.any(torque):
             base = pin.XYZQUATToSE3(q[:7])

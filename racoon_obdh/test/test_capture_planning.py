@@ -276,7 +276,17 @@ def test_a_base_approach_then_a_joint_path_to_the_capture_pose_opens_a_window_no
     posed[7:] = THETA_CAPTURE
     flight = base_approach(servicer, planner, posed, APPROACH_END_S, estimator, arrive_after_s=6.0)
     assert isinstance(flight, BaseFlight), flight
-    after, _ = rehearse(planner, carried(servicer, posed, flight), flight.end_s + 6.0, estimator)
+    # The OBDH flies first, then the path: the same configuration (zero momentum is invariant under the rigid
+    # motion; ≤ 1e-9 m and rad, round-off).
+    flown = carried(servicer, q, flight)
+    for k in range(120):
+        flown = planner.advance(flown, path((k + 0.5) * dt)[1], dt)
+    flown[7:] = THETA_CAPTURE
+    expected = carried(servicer, posed, flight)
+    np.testing.assert_allclose(flown[:3], expected[:3], atol=1e-9)
+    error = pin.log3(pin.XYZQUATToSE3(flown[:7]).rotation.T @ pin.XYZQUATToSE3(expected[:7]).rotation)
+    assert float(np.linalg.norm(error)) < 1e-9
+    after, _ = rehearse(planner, expected, flight.end_s + 6.0, estimator)
     assert after.capturable, after.reason
     assert after.min_singular_value >= 0.1 and after.min_margin_deg >= 20.0
 
@@ -324,7 +334,10 @@ def test_a_base_approach_beyond_its_bounds_is_refused(servicer, target) -> None:
     planner = planner_with(servicer, target)
     flight = base_approach(servicer, planner, unfolded(servicer), APPROACH_END_S, estimator)
     assert isinstance(flight, str), flight
-    match = re.match(r"the base would have to fly ([\d.]+) m and turn (\d+) deg at least \(> 2.5 m or 90 deg", flight)
+    match = re.match(
+        r"the base would have to fly ([\d.]+) m and turn (\d+) deg at least, in [\d.]+ s at most \(> 2.5 m or 90 deg",
+        flight,
+    )
     assert match is not None and (float(match.group(1)) > 2.5 or int(match.group(2)) > 90), flight
 
 

@@ -205,7 +205,7 @@ def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, 
     longest = max(approach.min_duration_s, needed_s(approach.max_shift_m, acceleration_limit),
                   needed_s(max_turn, angular_acceleration_limit))  # fmt: skip
     durations = np.arange(approach.min_duration_s, longest + approach.duration_step_s, approach.duration_step_s)
-    smallest = (math.inf, math.inf)
+    shortest, least = math.inf, math.inf
     for duration, (target, target_twist) in zip(durations, predict(start_s + durations + arrive_after_s), strict=True):
         capture, _ = capture_of(target, target_twist)
         approach_axis = capture.rotation[:, axis]
@@ -216,7 +216,7 @@ def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, 
         shift = capture.translation - distance * approach_axis - turned
         turn = pin.log3(rotation_by)
         length, angle = float(np.linalg.norm(shift)), float(np.linalg.norm(turn))
-        smallest = min(smallest, (length, angle))
+        shortest, least = min(shortest, length), min(least, angle)
         fits = length <= approach.max_shift_m and angle <= max_turn
         if fits and max(needed_s(length, acceleration_limit), needed_s(angle, angular_acceleration_limit)) <= \
                 duration + 1e-9:  # fmt: skip
@@ -227,8 +227,9 @@ def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, 
                 np.array(rotation, dtype=float),
             )
         yield
-    return (f"the base would have to fly {smallest[0]:.2f} m and turn {math.degrees(smallest[1]):.0f} deg at least "
-            f"(> {approach.max_shift_m:g} m or {approach.max_turn_deg:g} deg a base approach flies)")  # fmt: skip
+    return (f"the base would have to fly {shortest:.2f} m and turn {math.degrees(least):.0f} deg at least, in "
+            f"{durations[-1]:.1f} s at most (> {approach.max_shift_m:g} m or {approach.max_turn_deg:g} deg a base "
+            "approach flies, or slower than its accelerations)")  # fmt: skip
 
 
 class CapturePlanner:

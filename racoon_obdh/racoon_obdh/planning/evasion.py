@@ -75,7 +75,7 @@ def evasion_goal(servicer_centre: np.ndarray, target_centre: np.ndarray, reach_m
 
 
 AT_REST_M, AT_REST_MPS = 0.01, 0.001  # an evasion is over this close to its goal, this slow
-AT_REST_RAD_S = 3e-4  # a base flight's turn is over this slow (the gyro's noise: 1.7e-5 rad/s)
+AT_REST_RAD_S = 1e-4  # a base flight's turn is over this slow (the gyro's noise: 1.7e-5 rad/s an axis)
 
 
 def at_rest(offset: np.ndarray, velocity: np.ndarray) -> bool:
@@ -101,14 +101,21 @@ def base_wrench(force_world: np.ndarray, base_rotation: np.ndarray, centre_in_ba
                 torque_limit: float, torque_world: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The base-frame wrench [f, n] that pushes the centre of mass with ``force_world`` and turns the servicer
-    about it with ``torque_world`` (none: not at all; n = r × f + τ), scaled as a whole into the wheels' torque
-    limit; and the force it applies, in the world."""
+    about it with ``torque_world`` (none: not at all; n = r × f + τ), within the wheels' torque limit on every
+    axis: the force scaled as a whole until its r × f fits, then the turn's torque scaled as a whole into what is
+    left (a turn's transient never throttles the thrust); and the force it applies, in the world."""
     force = base_rotation.T @ np.asarray(force_world, dtype=float)
-    torque = cross(centre_in_base, force)
+    lever = cross(centre_in_base, force)
+    scale = min(1.0, torque_limit / max(float(np.abs(lever).max()), 1e-12))
+    force, lever = scale * force, scale * lever
+    torque = lever
     if torque_world is not None:
-        torque = torque + base_rotation.T @ np.asarray(torque_world, dtype=float)
-    scale = min(1.0, torque_limit / max(float(np.abs(torque).max()), 1e-12))
-    return np.concatenate([scale * force, scale * torque]), scale * np.asarray(force_world, dtype=float)
+        turn = base_rotation.T @ np.asarray(torque_world, dtype=float)
+        room = torque_limit - np.abs(lever)
+        needed = np.abs(turn)
+        fits = min([1.0] + [float(r / n) for r, n in zip(room, needed, strict=True) if n > 1e-12])
+        torque = lever + max(fits, 0.0) * turn
+    return np.concatenate([force, torque]), base_rotation @ force
 
 
 @dataclass(frozen=True)
