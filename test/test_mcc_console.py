@@ -29,8 +29,11 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     write_key(key)
     # The console starts the mission after discovery, seconds into the run: the fixture then tumbles out of
     # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_closed_loop.py covers it).
-    # This test is about the console's commands, so the arm is left to trail the fixture.
-    start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",))
+    # This test is about the console's commands, so the arm is left to trail the fixture, and a window that keeps
+    # less than the rehearsal's reach allowance from a joint limit is taken (started seconds late, the default
+    # tumble has no other within the wait: test_closed_loop.py covers the allowance).
+    start_space_segment(processes, key,
+                        obdh_parameters=("reach_periods:=1000000", "rehearsal_reach_allowance_deg:=0.001"))  # fmt: skip
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output
