@@ -91,7 +91,6 @@ from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.capture_planning import (
     ATTITUDE_BANDWIDTH,
-    QUINTIC_PEAK_ACCELERATION,
     BaseApproachLimits,
     BaseFlight,
     CapturePlanner,
@@ -1223,9 +1222,7 @@ class OnboardComputer:
         look_out = math.ceil(self.config.evade_lookahead_s / LOOK_AHEAD_S - 1e-9)
         limits = self.base_approach_limits
         linear, angular = self.base_acceleration_limits(q)
-        longest = max(limits.min_duration_s,
-                      math.sqrt(QUINTIC_PEAK_ACCELERATION * limits.max_shift_m / linear),
-                      math.sqrt(QUINTIC_PEAK_ACCELERATION * math.radians(limits.max_turn_deg) / angular))  # fmt: skip
+        longest = limits.longest_s(linear, angular)
         durations = math.ceil((longest - limits.min_duration_s) / limits.duration_step_s) + 2
         flight_checks = math.ceil(longest / limits.check_interval_s)  # the longest flight's instants
         path_checks = math.ceil(self.config.capture_pose_duration_s * (1.0 / MOVING_CHECK_S + 2.0)) + 2  # its path

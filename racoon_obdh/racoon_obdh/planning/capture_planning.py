@@ -172,6 +172,16 @@ class BaseApproachLimits:
     duration_step_s: float = 0.25  # the flight's durations tried, this far apart
     check_interval_s: float = 0.1  # the flight checked against the predicted target at instants this far apart
 
+    def longest_s(self, acceleration_limit: float, angular_acceleration_limit: float) -> float:
+        """The longest flight a base approach tries: what its largest shift or turn needs at those accelerations."""
+        return max(self.min_duration_s, quintic_duration_s(self.max_shift_m, acceleration_limit),
+                   quintic_duration_s(math.radians(self.max_turn_deg), angular_acceleration_limit))  # fmt: skip
+
+
+def quintic_duration_s(size: float, acceleration: float) -> float:
+    """The shortest rest-to-rest quintic over ``size`` whose peak acceleration is ``acceleration``."""
+    return math.sqrt(QUINTIC_PEAK_ACCELERATION * size / acceleration)
+
 
 def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, start_s: float,
                        predict: PredictMotion, capture_of: CaptureMotion, gains: CaptureGains,
@@ -196,14 +206,10 @@ def plan_base_approach(tool: pin.SE3, centre: np.ndarray, rotation: np.ndarray, 
     axis = gains.approach_axis
     centre = np.asarray(centre, dtype=float)
     max_turn = math.radians(approach.max_turn_deg)
-
-    def needed_s(size: float, acceleration: float) -> float:
-        return math.sqrt(QUINTIC_PEAK_ACCELERATION * size / acceleration)
-
+    needed_s = quintic_duration_s
     # The quickest flight: the first duration, on a grid up to what the largest one needs, whose own motion can
     # be flown in it (the fixture moves on meanwhile: a longer flight meets it elsewhere).
-    longest = max(approach.min_duration_s, needed_s(approach.max_shift_m, acceleration_limit),
-                  needed_s(max_turn, angular_acceleration_limit))  # fmt: skip
+    longest = approach.longest_s(acceleration_limit, angular_acceleration_limit)
     durations = np.arange(approach.min_duration_s, longest + approach.duration_step_s, approach.duration_step_s)
     shortest, least = math.inf, math.inf
     for duration, (target, target_twist) in zip(durations, predict(start_s + durations + arrive_after_s), strict=True):
