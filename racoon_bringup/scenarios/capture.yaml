@@ -30,7 +30,7 @@ campaign:                       # ./racoon campaign capture --envelope near|any 
     attitude_within_deg: 30.0       # the initial attitude: uniform on SO(3) within 30 deg of the default
     start_s: [0.0, 20.0]            # the operator's start telecommand, uniform
     sensor_seed: per_run            # the sensors' noise: a seed per run
-    max_sim_s: 120
+    max_sim_s: 200                  # an evasion, a synchronisation (≤ 60 s) and the compound's detumble fit
     safe_hold_watch_s: 30           # a declined run goes on 30 s in safe hold: the evasion's outcome is in it
   any:
     description: the same tumbles from any attitude

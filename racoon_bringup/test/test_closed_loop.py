@@ -318,10 +318,12 @@ def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_keeps_the_
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:
     """`near`, seed 3, run 7 (1.37 °/s): 14 s into the wait a panel would pass the waiting arm. The arm stows
     (standby) along the abort's checked retreat; the look-out finds the panel coming through the stowed servicer
-    and the base flies out of its reach. Declined; nothing touched."""
+    and the base flies out of its reach. Without a synchronisation to fly from out there (``max_synchronisations``
+    0): declined; nothing touched."""
     result = capture_run("target.omega_deg_s=[0.46296019833939267, -0.23873140278810676, 1.2659178754517129]",
                          "target.orientation_rpy_deg=[155.5975809726952, -15.8817058868412, 85.74155026204693]",
-                         "safe_hold_watch_s=30.0", "max_sim_s=120", start_s=13.07).run()  # fmt: skip
+                         "safe_hold_watch_s=30.0", "max_sim_s=120", "obdh.max_synchronisations=0",
+                         start_s=13.07).run()  # fmt: skip
     summary = result.summary
     phases = [(p["name"], p["reason"]) for p in summary["phases"]]
     standby = [reason for name, reason in phases if name == amm.STANDBY]
@@ -350,9 +352,8 @@ def test_a_fast_capture_is_held_and_the_compound_settles() -> None:
 
 def test_no_capture_window_within_the_wait_is_declined_with_the_last_rehearsals_reason() -> None:
     """Waiting only (no other pose), 3 s: the window does not come in time. The AMM declines, retreats, holds."""
-    result = capture_run(
-        "obdh.capture_wait_s=3.0", "obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0
-    ).run()
+    result = capture_run("obdh.capture_wait_s=3.0", "obdh.max_repositions=0", "obdh.max_base_approaches=0",
+                         "obdh.max_synchronisations=0", start_s=6.0).run()  # fmt: skip
     summary = result.summary
     assert summary["final_state"] == amm.SAFE_HOLD
     reason = summary["decline_reason"]
@@ -416,29 +417,61 @@ def test_a_new_start_after_an_abort_on_the_way_to_a_standoff_unfolds_afresh() ->
 
 
 def test_a_tumble_that_would_sweep_a_panel_through_the_servicer_is_declined_without_contact() -> None:
-    """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s: the gripper sat 12 mm inside the bus, the retreat drove
-    links 1–2 22 mm into a panel. Now, 7 s into the wait, the look-out finds the left panel coming within 30 mm
-    of the servicer's bus 15 s later: the arm retreats and the base flies out of reach. Nothing touches, nothing
-    within d_uf."""
-    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]").run()
+    """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s (3.1 deg/s, past the `near` envelope): the gripper sat 12 mm
+    inside the bus, the retreat drove links 1–2 22 mm into a panel. Now, 7 s into the wait, the look-out finds the
+    left panel coming within 30 mm of the servicer's bus 15 s later: the arm stows and the base flies out of reach
+    (a standby, to synchronise from there); out there no synchronisation keeps its clearance, lighting and
+    accelerations, and the wait's bound declines it with every reason. Nothing touches, nothing within d_uf."""
+    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]", "max_sim_s=120").run()
     summary = result.summary
+    phases = [(p["name"], p["reason"]) for p in summary["phases"]]
+    evaded = next(reason for name, reason in phases if name == amm.STANDBY)
+    assert re.match(r"the target's panel left would pass \d+ mm from the servicer's base \(its arm stowed\) in "
+                    r"[\d.]+ s \(< 30 mm\); the base flies [\d.]+ m away, out of its reach, to synchronise with the "
+                    r"tumble from there", evaded), phases  # fmt: skip
     assert summary["final_state"] == amm.SAFE_HOLD
-    assert re.match(
-        r"not capturable from here: the target's panel left would pass \d+ mm from the servicer's base "
-        r"\(its arm stowed\) in [\d.]+ s \(< 30 mm\); the base flies",
-        summary["decline_reason"],
-    )
+    reason = summary["decline_reason"]
+    assert reason.startswith("not capturable from here: no capture window in 60 s of waiting"), reason
+    assert "synchronised with the tumble: the tool's roll " in reason, reason
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
     assert summary["torque_saturated_periods"] == 0
+
+
+def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_with_it() -> None:
+    """`near`, seed 1, run 6 (2.37 deg/s, 26 deg from the default attitude), declined before: 1.3 s into the wait a
+    panel would come through the servicer. The base flies out of the target's reach while the arm stows; out there
+    the arm unfolds again, and the servicer synchronises with the tumble (racoon_obdh.planning.synchronisation):
+    flown from rest, round the target, into the pose in its frame that puts the waiting tool at the standoff, then
+    moving with it, so that the fixture stands still to the arm. The capture rehearsed there is flown; the wheels
+    detumble the compound. Nothing comes within d_uf."""
+    run = capture_run("target.omega_deg_s=[2.22781686082004, -0.735747108657228, -0.339933343214745]",
+                      "target.orientation_rpy_deg=[177.20235833224427, 25.865574056735994, 93.38501121594294]",
+                      "dynamics.sensor_seed=572722435", "max_sim_s=200", start_s=6.432099574238559)  # fmt: skip
+    result = run.run()
+    summary = result.summary
+    assert result.success, result.checks
+    phases = [(p["name"], p["reason"]) for p in summary["phases"]]
+    names = [name for name, _ in phases]
+    assert names.index(amm.STANDBY) < names.index(amm.ALIGN), phases  # evaded first, then captured from out there
+    window = next(reason for name, reason in phases if name == amm.ALIGN)
+    assert re.match(r"capture window rehearsed: a [\d.]+-s synchronisation \([\d.]+ m, \d+ deg, the tool's roll \d+ "
+                    r"deg\), then aligned in", window), window  # fmt: skip
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
+    # Held in the target's frame at the grasp: the gripper latched within the capture tolerances (the checks), and
+    # the servicer was turning with the target then — the synchronisation, not the arm, followed the tumble.
+    assert summary["capture"]["relative_speed_mps"] < 0.005
 
 
 def test_a_tumble_bringing_a_panel_through_the_servicer_makes_the_base_fly_out_of_its_reach() -> None:
     """The near campaign's run 2 (seed 3): a panel hit the servicer's bus 44 s into the run; nothing the arm does
     prevents that. Now the look-out sees the panel coming through the stowed servicer within 15 s, the base flies
     out of the target's reach while the arm retreats, and the run, watched 30 s on in safe hold, has no contact.
-    The OBDH dead-reckoned the flight from its thrust: it knows where the servicer is."""
+    The OBDH dead-reckoned the flight from its thrust: it knows where the servicer is. (No synchronisation from
+    out there: ``max_synchronisations`` 0, the decline this tests.)"""
     run = capture_run("target.omega_deg_s=[-1.4314,-1.0373,-0.5897]", "safe_hold_watch_s=30", "max_sim_s=120",
-                      "target.orientation_rpy_deg=[179.556,-21.954,96.654]", start_s=5.99)  # fmt: skip
+                      "target.orientation_rpy_deg=[179.556,-21.954,96.654]", "obdh.max_synchronisations=0",
+                      start_s=5.99)  # fmt: skip
     simulator = run.simulator
     model, data = simulator.model, simulator.model.createData()
     started_at = pin.centerOfMass(model, data, simulator.q).copy()

@@ -105,6 +105,13 @@ RULES: tuple[Rule, ...] = (
     Rule(STANDBY, "retreat_blocked", "same"),
     Rule(STANDBY, "swept_by", APPROACH, mode=Mode.AUTONOMOUS),
     Rule(STANDBY, "not_capturable", ABORTING),  # the wait's bound: decline
+    # The target would come through the servicer where it waits (a collision course) and the servicer may still
+    # synchronise with the tumble: the base flies out of its reach, the arm stows, and the standby unfolds it again
+    # out there once clear (issue 18: synchronise from a safe distance). Otherwise: ``collision_course``, a decline.
+    Rule(WAIT, "evade", STANDBY, mode=Mode.AUTONOMOUS),
+    Rule(APPROACH, "evade", STANDBY, mode=Mode.AUTONOMOUS),
+    Rule(STANDBY, "evade", "same"),
+    Rule(STATION_KEEPING, "evade", "same"),  # not started yet: the base flies, the arm stays; a start goes from there
     Rule(ALIGN, "aligned", CLOSE_IN, mode=Mode.AUTONOMOUS),
     Rule(CLOSE_IN, "within_capture_tolerance", CAPTURE, mode=Mode.AUTONOMOUS),
     Rule(f"{OPERATIONS}.tracking.*", "out_of_reach", ABORTING, mode=Mode.AUTONOMOUS),

@@ -71,9 +71,8 @@ LinkStatus).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-from collections.abc import Callable, Generator
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -94,6 +93,7 @@ from racoon_obdh.planning.capture_planning import (
     BaseApproachLimits,
     BaseFlight,
     CapturePlanner,
+    Motion,
     PredictMotion,
     Rehearsal,
     RehearsalLimits,
@@ -116,6 +116,15 @@ from racoon_obdh.planning.evasion import (
 )
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
+from racoon_obdh.planning.synchronisation import (
+    POSES_PER_STEP,
+    ROLLS_DEG,
+    Synchronisation,
+    SynchronisationLimits,
+    Turns,
+    plan_synchronisation,
+    rolls_by_turn,
+)
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
 from racoon_obdh.target_estimation import TargetEstimator
 from racoon_obdh.teleop import TeleopTwist, parse_teleop
@@ -127,6 +136,9 @@ THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0
 THETA_CAPTURE = np.array([-1.9368, 1.1746, 0.2853, 1.2416, -0.0011, -1.1947, 1.5978])
 CAPTURE_POSE_TOLERANCE_RAD = 1e-3  # the waiting arm this close to the capture pose: no joint path to it
 FLIGHT_SETTLE_S = 10.0  # a base flight not at rest this long after its end is braked instead
+# A synchronised servicer this close to its reference goes (centre [m], its speed [m/s], attitude [rad], rate [rad/s]):
+SYNC_SETTLED = (0.005, 0.002, math.radians(0.25), math.radians(0.05))
+SYNC_PREDICTIONS_PER_STEP = 20  # a synchronisation's search pulls the target's prediction this many instants a step
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
 AT_THE_FIXTURE = (amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)  # an abort from these backs the tool off first
@@ -245,6 +257,8 @@ class OnboardConfig:
     max_base_approaches: int = 1  # base flights to the fixture's standoff a capture may take (none from any pose)
     base_approach_max_m: float = 2.5  # … moving the centre of mass at most this far
     base_approach_max_turn_deg: float = 90.0  # … and turning the servicer at most this much
+    max_synchronisations: int = 1  # synchronisations with the tumble a capture may take (no window otherwise)
+    synchronise_max_s: float = 60.0  # … blending into the target's motion within this
     base_force_limit: float = 20.0  # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
     evade_check_interval_s: float = 1.0  # … a look ahead this often
@@ -270,6 +284,7 @@ class OnboardConfig:
                     "retreat_tries",
                     "max_repositions",
                     "max_base_approaches",
+                    "max_synchronisations",
                 )
                 and not (math.isfinite(value) and value > 0)
             ):
@@ -280,7 +295,7 @@ class OnboardConfig:
             )
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
-        for name in ("max_repositions", "max_base_approaches"):
+        for name in ("max_repositions", "max_base_approaches", "max_synchronisations"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
                 raise ValueError(f"parameter {name} must be an integer ≥ 0, got {getattr(self, name)!r}")
         for name in (
@@ -402,8 +417,14 @@ class OnboardComputer:
         self.base_approaches = 0  # base flights to the fixture's standoff flown for this start
         self.base_flight: BaseFlight | None = None  # … the one under way
         self.braking = False  # a base flight cut short (its wait left): the base brought to rest
+        self.synchronisations = 0  # synchronisations with the tumble flown for this start
+        self.synchronisation: Synchronisation | None = None  # … the one under way: blending, then held, to the grasp
+        self.sync_settled = False  # … its centre and attitude on their reference (``SYNC_SETTLED``)
+        self.sync_turns: Turns | None = None  # … its blend's turns last period (``Synchronisation.pose``)
+        self.sun_world: np.ndarray | None = None  # the sun's direction (world) last seen by the sun sensor
         self.stowed = False  # the standby's retreat has ended at the stowed pose
         self.swept_since = math.nan  # when the standby began (its decline says so)
+        self.evading_standby = False  # … for an evasion (the base flies out of reach: it may stay unfolded)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
         self.next_sweep_check = -math.inf
         self.interrupted_at = 0.0  # when the last pause or hold began
@@ -524,6 +545,28 @@ class OnboardComputer:
         """(target pose, twist, capture-point pose, twist) in the OBDH's world, or None before the first fix."""
         return self.estimator.predict(time) if self.estimator.initialised else None
 
+    @property
+    def synchronised(self) -> bool:
+        """Blended into the target's motion (``Synchronisation``): from then on the servicer holds its pose in the
+        target's frame."""
+        sync = self.synchronisation
+        return sync is not None and self.time >= sync.end_s - 1e-9
+
+    def target_motion(self, times: Sequence[float], step: float = PREDICTION_STEP_S) -> Iterator[Motion]:
+        """The target's predicted motion against which the arm is planned and checked, relative to the servicer as
+        it will be: the estimator's (``motion_along``: the servicer at rest) — or, synchronised, the target where
+        the estimate has it now, still (the servicer moves with it, so nothing of it sweeps by)."""
+        if not self.synchronised:
+            return self.estimator.motion_along(times, step)
+        target, _, _, _ = self.estimator.predict(self.time)
+        return ((target, np.zeros(6)) for _ in times)
+
+    def predict_target(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
+        """``estimator.predict`` relative to the servicer (``target_motion``): the capture point's twist is what the
+        arm must follow."""
+        ((target, twist),) = self.target_motion([time])
+        return (target, twist, *self.estimator.capture_motion(target, twist))
+
     # --- one period --------------------------------------------------------------------------------
 
     def step(self, time: float, readings: Readings) -> tuple[Command, PeriodReport]:
@@ -536,6 +579,8 @@ class OnboardComputer:
         fix_time = time if readings.target_fix_time is None else readings.target_fix_time
         self.estimator.step(fix_time, base, readings.target_in_base)
         self._watch_guards(time, base, readings.sun_in_base)
+        if readings.sun_in_base is not None and float(np.linalg.norm(readings.sun_in_base)) >= 0.5:
+            self.sun_world = base.rotation @ readings.sun_in_base
         if readings.touching and not self.mission.holding_target:
             self._unplanned_contact(time, q, readings.touching)
         if self.first_period:
@@ -633,8 +678,8 @@ class OnboardComputer:
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
-                self.base_approaches = 0
-                if self.evaded is not None:  # the arm cannot reach from out there: decline at once
+                self.base_approaches, self.synchronisations = 0, 0
+                if self.evaded is not None and self.synchronisations >= c.max_synchronisations:  # decline at once:
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
             self.window, self.rehearsing, self.last_rehearsal = None, None, None
@@ -647,9 +692,11 @@ class OnboardComputer:
                 self.waiting_since += time - self.interrupted_at  # the wait's bound: not the time held or paused
             elif state == amm.STANDBY:
                 self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
+                self.evading_standby = cause is not None and cause.event == "evade"
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
-            moved = self.repositions + self.base_approaches > 0 and self.base_flight is None and not self.braking
+            flown = self.repositions + self.base_approaches + self.synchronisations
+            moved = flown > 0 and self.base_flight is None and not self.braking
             at_a_standoff = cause is not None and cause.source == amm.WAIT and moved
             near_the_target = cause is not None and (cause.source in AT_THE_FIXTURE or at_a_standoff)
             self.contact_stop_until = time + c.contact_stop_s if contact else -math.inf
@@ -765,7 +812,7 @@ class OnboardComputer:
         c = self.config
         elapsed = np.linspace(0.0, c.retreat_duration, c.retreat_check_samples)[1:]
         # One pass of the model (50-ms steps: ~3 ms) for both candidates; no estimate, nothing to avoid.
-        poses = self.estimator.predict_path(time + elapsed, 0.05) if self.estimator.initialised else []
+        poses = [pose for pose, _ in self.target_motion(time + elapsed, 0.05)] if self.estimator.initialised else []
         yield
         blocked = []
         for name, goal in (("stowed", c.stowed_pose), ("unfolded", c.unfolded_pose)):
@@ -912,7 +959,7 @@ class OnboardComputer:
         c = self.config
         tool = self.kinematics.tool_pose().copy()
         tool_twist = self.kinematics.tool_jacobian() @ v[6:]
-        _, _, capture, capture_twist = self.estimator.predict(time)
+        _, _, capture, capture_twist = self.predict_target(time)
         state = self.mission.state
         manual = self.mission.mode == amm.Mode.MANUAL
         if manual:
@@ -965,13 +1012,13 @@ class OnboardComputer:
             return swept
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
-        predict = functools.partial(estimator.motion_along, step=PREDICTION_STEP_S)
+        predict = self.target_motion
         sigma = estimator.fixture_sigma_m()
         here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
         if here.capturable:
             return here
         reasons = [here.reason]
-        if self.repositions < c.max_repositions:
+        if self.repositions < c.max_repositions and not self.synchronised:
             # From another pose, then: where the fixture will be when a joint path gets the arm there, the path
             # started late enough to be planned by then (the arm held here meanwhile).
             later = self.time + math.ceil(self.reposition_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
@@ -979,12 +1026,19 @@ class OnboardComputer:
             if there.capturable:
                 return there
             reasons.append(f"from another pose: {there.reason}")
-        if self.base_approaches < c.max_base_approaches:
+        if self.base_approaches < c.max_base_approaches and not self.synchronised:
             later = self.time + math.ceil(self.approach_steps(q) / c.rehearsal_steps_per_period + 1) * c.sample_time
             there = yield from self._base_approach(q, later, predict, sigma)
             if there.capturable:
                 return there
             reasons.append(f"after a base approach: {there.reason}")
+        if self.synchronisations < c.max_synchronisations and self.synchronisation is None:
+            steps = self.synchronise_steps
+            later = self.time + math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
+            there = yield from self._synchronise(q, later, sigma)
+            if there.capturable:
+                return there
+            reasons.append(f"synchronised with the tumble: {there.reason}")
         return dataclasses.replace(here, reason="; ".join(reasons))
 
     def _base_approach(self, q: np.ndarray, start_s: float, predict: PredictMotion,
@@ -1058,6 +1112,127 @@ class OnboardComputer:
                                    reason=f"{flown} base flight in {flight.path.duration:.1f} s{then}, then "
                                    f"{there.reason}")  # fmt: skip
 
+    def _synchronise(self, q: np.ndarray, start_s: float, sigma: Callable[[float], float]
+                     ) -> Generator[None, None, Rehearsal]:  # fmt: skip
+        """The capture after synchronising with the tumble from ``start_s`` (``plan_synchronisation``: the servicer
+        flown, its arm held, into the pose in the target's frame that puts the waiting tool at the fixture's
+        standoff, then moving with it): the blend checked against the predicted target every
+        ``SynchronisationLimits.check_interval_s``, the servicer as it flies (its bus, its arm held),
+        ``retreat_clearance_m`` and 3σ of the predicted fixture position from it (what a base approach keeps);
+        then the capture rehearsed from where it ends, against the target held still in the servicer's frame,
+        with the fixture's σ of now (the pose is held on the live estimate, so its error does not grow with the
+        prediction's time)."""
+        c = self.config
+        limits = SynchronisationLimits(max_duration_s=c.synchronise_max_s)
+        dt = limits.check_interval_s
+        after = math.ceil(self.capture_planner.limits.duration_s / dt - 1e-9)  # the capture, rehearsed after it
+        instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
+        motion: list[Motion] = []
+        for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
+            motion.append(motion_at)
+            if len(motion) % SYNC_PREDICTIONS_PER_STEP == 0:
+                yield
+        base = pin.XYZQUATToSE3(q[:7])
+        kinematics = self.planner_kinematics
+        kinematics.update(q)
+        tool_in_base = base.inverse() * kinematics.tool_pose()
+        centre_in_base = base.inverse().act(self.centre.position)
+        linear, angular = self.base_acceleration_limits(q)
+        c_gains = c.capture_gains
+        why = []
+        for roll in rolls_by_turn(self.target_model.capture_point, tool_in_base, motion[0][0], base.rotation,
+                                  c_gains.approach_axis):  # fmt: skip
+            flight = yield from plan_synchronisation(self.centre.position, base.rotation, tool_in_base, centre_in_base,
+                                                     start_s, motion, self.target_model.capture_point,
+                                                     c_gains.standoff, c_gains.approach_axis, linear, angular, roll,
+                                                     limits)  # fmt: skip
+            if isinstance(flight, str):
+                why.append(f"the tool's roll {roll:g} deg: {flight}")
+                continue
+            course = yield from self._check_synchronisation(q, flight, motion, sigma, centre_in_base, after)
+            if course is None:
+                break
+            why.append(f"the tool's roll {roll:g} deg: {course}")
+        else:
+            return Rehearsal(False, "; ".join(why), start_s)
+        count = math.ceil(flight.duration_s / dt - 1e-9)
+        target, _ = motion[count]
+        centre, rotation, _ = flight.pose(flight.end_s, target)  # (at its end the turns' branch makes no difference)
+        arrived = np.array(q, dtype=float)
+        arrived[3:7] = pin.Quaternion(rotation).coeffs()
+        self.place_base(arrived, self.look_out_data, centre)
+        held = sigma(self.time)
+        rehearsed = yield from self.capture_planner.rehearse(arrived, flight.end_s, lambda times: ((target, np.zeros(6))
+                                                             for _ in times), self.estimator.capture_motion,
+                                                             lambda _: held)  # fmt: skip
+        turn = math.degrees(float(np.linalg.norm(pin.log3(rotation @ base.rotation.T))))
+        flown_m = float(np.linalg.norm(centre - self.centre.position))
+        what = (f"a {flight.duration_s:g}-s synchronisation ({flown_m:.2f} m, {turn:.0f} deg, the tool's roll "
+                f"{flight.roll_deg:g} deg)")  # fmt: skip
+        if not rehearsed.capturable:
+            return dataclasses.replace(rehearsed, reason=f"{rehearsed.reason} (after {what})", start_s=start_s)
+        return dataclasses.replace(rehearsed, synchronisation=flight, start_s=flight.end_s,
+                                   reason=f"{what}, then {rehearsed.reason}")  # fmt: skip
+
+    def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
+                               sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int
+                               ) -> Generator[None, None, str | None]:  # fmt: skip
+        """Whether the servicer, flown along ``flight`` with its arm held at ``q``'s joints, comes closer to the
+        target predicted at ``motion`` (``check_interval_s`` apart from the start) than ``retreat_clearance_m``
+        and 3σ, or its camera (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit
+        (the sun at a phase angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on
+        ages) — over the blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
+        c = self.config
+        dt = SynchronisationLimits().check_interval_s
+        count = math.ceil(flight.duration_s / dt - 1e-9)
+        turns = flight.pose(flight.start_s, motion[0][0])[2]
+        for k in range(1, count + after + 1):
+            when = flight.start_s + k * dt
+            target, _ = motion[k]
+            centre, rotation, turns = flight.pose(when, target, turns)
+            if self.sun_world is not None:
+                angle = phase_angle_deg(self.sun_world, centre - rotation @ centre_in_base, target.translation)
+                if angle > c.max_phase_angle_deg:
+                    return (f"the camera would see the target unlit (the sun at a phase angle of {angle:.0f} deg) "
+                            f"{when - flight.start_s:.1f} s into it")  # fmt: skip
+            if k > count:
+                continue  # held there: nothing of the target moves against the servicer
+            flown = np.array(q, dtype=float)
+            flown[3:7] = pin.Quaternion(rotation).coeffs()
+            shapes = self.servicer_shapes(flown, q[7:], centre)
+            needed = c.retreat_clearance_m + 3.0 * sigma(when)
+            course = yield from collision_course(shapes, self.target_shapes, [target], [when], needed)
+            if course is not None:
+                return (f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from the synchronising "
+                        f"{course.body} {when - flight.start_s:.1f} s into it")  # fmt: skip
+        return None
+
+    @property
+    def synchronise_steps(self) -> int:
+        """The most ``next`` steps a synchronisation's search takes (its lead: planned by the time it starts)."""
+        limits = SynchronisationLimits(max_duration_s=self.config.synchronise_max_s)
+        instants = math.ceil(limits.max_duration_s / limits.check_interval_s) + 2
+        durations = math.ceil((limits.max_duration_s - limits.min_duration_s) / limits.duration_step_s) + 1
+        per_roll = durations * (instants // (limits.peak_stride * POSES_PER_STEP) + 2) + instants
+        return instants // SYNC_PREDICTIONS_PER_STEP + len(ROLLS_DEG) * per_roll + self.capture_planner.limits.steps + 4
+
+    def _synchronised_wrench(self, time: float, q: np.ndarray, v: np.ndarray, rotation: np.ndarray,
+                             rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The synchronisation's force and torque this period (world), on the target where the estimator has it;
+        whether the servicer is on its reference (``SYNC_SETTLED``) is noted for the go."""
+        sync = self.synchronisation
+        assert sync is not None
+        reference, self.sync_turns = sync.reference(time, lambda t: self.estimator.predict(t)[0], self.sync_turns)
+        inertia = self.centroidal(q)[0]
+        force, torque = sync.wrench(reference, self.centre.mass, inertia, self.centre.position, self.centre.velocity,
+                                    rotation, rate)  # fmt: skip
+        errors = (float(np.linalg.norm(reference.centre - self.centre.position)),
+                  float(np.linalg.norm(reference.velocity - self.centre.velocity)),
+                  float(np.linalg.norm(pin.log3(reference.rotation @ rotation.T))),
+                  float(np.linalg.norm(reference.rate - rate)))  # fmt: skip
+        self.sync_settled = self.synchronised and all(e < b for e, b in zip(errors, SYNC_SETTLED, strict=True))
+        return force, torque
+
     @property
     def base_approach_limits(self) -> BaseApproachLimits:
         c = self.config
@@ -1103,7 +1278,7 @@ class OnboardComputer:
         the arm at ``arm(t)`` (why, or None), an instant per ``next``."""
         c = self.config
         sigma = self.estimator.fixture_sigma_m()
-        poses = self.estimator.motion_along(times, PREDICTION_STEP_S)
+        poses = self.target_motion(times)
         yield
         for when, (target, _) in zip(times, poses, strict=True):
             gap, link, part = self.capture_planner.clearance(arm(when), target)
@@ -1126,7 +1301,8 @@ class OnboardComputer:
         if not self.stowed:
             command = self._abort(time, q, v, readings, report)
             last = self.mission.history[-1]
-            if last.event == "retreated" and last.source == amm.STANDBY and self.retreat_goal != "stowed":
+            blocked = self.retreat_goal != "stowed" and not self.evading_standby  # (flown out of reach: held there)
+            if last.event == "retreated" and last.source == amm.STANDBY and blocked:
                 self.mission.event("not_capturable", time, f"not capturable from here: the target sweeps the "
                                    f"waiting arm and blocks its stowed pose ({last.reason})")  # fmt: skip
             elif last.event == "retreated" and last.source == amm.STANDBY:
@@ -1138,7 +1314,8 @@ class OnboardComputer:
                                f"{c.capture_wait_s:g} s of waiting (the target sweeping the unfolded arm since "
                                f"t={self.swept_since:.1f} s)")  # fmt: skip
             return command
-        if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised:
+        evading = self.evasion_goal is not None  # (flying out of the target's reach: judged once at rest out there)
+        if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised and not evading:
             self.next_sweep_check = time + c.rehearsal_interval_s
             times = check_instants(time, c.unfold_duration, self.standby_clear_s)
             self.sweep_check = self._sweep(time, self._unfolding_from(time, q), times, margin_sigmas=3.0)
@@ -1258,7 +1435,8 @@ class OnboardComputer:
         lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
-        flying = self.base_flight is not None or self.braking  # (a flight cut short: the search waits for rest)
+        blending = self.synchronisation is not None and not self.synchronised
+        flying = self.base_flight is not None or self.braking or blending  # (the search waits for rest, or sync)
         if self.window is None and self.rehearsing is None and self.estimator.initialised and due and not flying:
             self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
@@ -1271,7 +1449,9 @@ class OnboardComputer:
                 if isinstance(found, str):  # the target would sweep the waiting arm: stow it until it has gone by
                     self.mission.event("target_sweeps", time, f"{found}: the arm stows until it has gone by")
                     return command
-                begins = found.start_s if found.base_flight is None else found.base_flight.start_s
+                begins = found.start_s
+                for flown in (found.base_flight, found.synchronisation):
+                    begins = begins if flown is None else flown.start_s
                 if found.capturable and begins < time - 1e-9:  # rehearsed from an instant already gone
                     late = f"rehearsed from t={begins:.2f} s, done at t={time:.2f} s"
                     self.last_rehearsal = dataclasses.replace(found, capturable=False, reason=late, start_s=begins)
@@ -1285,8 +1465,17 @@ class OnboardComputer:
             self.base_approaches += 1
             self.mission.event("base_approach", time, f"capture window rehearsed after a base approach: "
                                f"{self.window.reason}")  # fmt: skip
-        at_rest_now = not flying and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS  # (braked: turning too)
-        if self.window is not None and time >= self.window.start_s - 1e-9 and at_rest_now:
+        sync = None if self.window is None else self.window.synchronisation
+        if sync is not None and self.synchronisation is None and sync.start_s - 1e-9 <= time < sync.end_s - 1e-9:
+            self.synchronisation, self.sync_settled, self.sync_turns = sync, False, None  # the thrust: ``_keep_clear``
+            self.synchronisations += 1
+            self.mission.event("base_approach", time, f"capture window rehearsed after synchronising with the "
+                               f"tumble: {self.window.reason}")  # fmt: skip
+        if self.synchronisation is not None:  # moving with the target: on its reference
+            ready = self.synchronised and self.sync_settled
+        else:
+            ready = not flying and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS  # (braked: turning too)
+        if self.window is not None and time >= self.window.start_s - 1e-9 and ready:
             if self.window.reposition is not None:
                 where = "after a base approach" if self.window.base_flight is not None else "from another pose"
                 self.mission.event("reposition", time, f"capture window rehearsed {where}: "
@@ -1328,6 +1517,13 @@ class OnboardComputer:
             force = evasion_force(np.zeros(3), self.centre.velocity, self.centre.mass, c.base_force_limit,
                                   c.evade_speed_gain)  # fmt: skip
             torque = self._rotation_brake(q, v)
+        if self.synchronisation is not None and (self.mission.holding_target or self.evasion_goal is not None):
+            self.synchronisation = None  # the grasp holds the target (the compound is detumbled); an evasion flies
+        if self.synchronisation is not None and self.estimator.initialised:  # moving with the target, to the grasp
+            force, torque = self._synchronised_wrench(time, q, v, rotation, rate)
+            size = float(np.linalg.norm(force))
+            force = force * (c.base_force_limit / size) if size > c.base_force_limit else force
+        blending = self.synchronisation is not None and not self.synchronised
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
@@ -1340,7 +1536,7 @@ class OnboardComputer:
             else:
                 force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit,
                                       c.evade_speed_gain)  # fmt: skip
-        elif self.base_flight is None:  # (a flight under way was checked, as it flies, against the prediction)
+        elif self.base_flight is None and not blending:  # (a flight under way was checked as it flies)
             self._look_out(time, q)
         if np.any(force) or np.any(torque):
             base = pin.XYZQUATToSE3(q[:7])
@@ -1373,13 +1569,13 @@ class OnboardComputer:
             if time < self.next_course_check:
                 return
             self.next_course_check = time + c.evade_check_interval_s
-            target, twist, _, _ = self.estimator.predict(time)
+            target, twist, _, _ = self.predict_target(time)
             state = self.mission.state
             # Retreating: the arm as it is, unless it is flying its retreat to the stowed pose (a blocked or
             # given-up retreat, or one to the unfolded pose, leaves it where it is).
             stowing = not self.retreat_pending and self.retreat_goal == "stowed" and time >= self.backoff_until
             retreating = state in (amm.ABORTING, amm.STANDBY) and not (stowing or self.stowed)
-            held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or retreating
+            held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or retreating or self.synchronised
             self.course_arm = "where it is held" if held else "stowed"
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
             reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)
@@ -1387,7 +1583,7 @@ class OnboardComputer:
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
             times = check_instants(time, 0.0, c.evade_lookahead_s)
-            motion = (pose for pose, _ in self.estimator.motion_along(times, PREDICTION_STEP_S))
+            motion = (pose for pose, _ in self.target_motion(times))
             self.course_check = collision_course(servicer, self.target_shapes, motion, times, c.evade_clearance_m)
             self.course_reach_m = reach
         try:
@@ -1400,14 +1596,19 @@ class OnboardComputer:
         if found is None or found.time - time > c.evade_lead_s:  # clear, or time to look again (a capture may come)
             return
         # Away from where the target will be at the course's instant (a drifting one is closer by then).
-        target = self.estimator.predict(found.time)[0].translation
+        target = self.predict_target(found.time)[0].translation
         self.evasion_goal = evasion_goal(self.centre.position, target, self.course_reach_m, c.evade_margin_m)
         flight = float(np.linalg.norm(self.evasion_goal - self.centre.position))
         self.evaded = f"t={time:.1f} s: the target's {found.part} {found.time - time:.1f} s from the {found.body}"
-        self.mission.event("collision_course", time, f"not capturable from here: the target's {found.part} would pass "
-                           f"{found.gap_m * 1000:.0f} mm from the servicer's {found.body} (its arm "
-                           f"{self.course_arm}) in {found.time - time:.1f} s (< {c.evade_clearance_m * 1000:.0f} mm); "
-                           f"the base flies {flight:.2f} m away, out of its reach")  # fmt: skip
+        course = (f"the target's {found.part} would pass {found.gap_m * 1000:.0f} mm from the servicer's {found.body} "
+                  f"(its arm {self.course_arm}) in {found.time - time:.1f} s (< {c.evade_clearance_m * 1000:.0f} mm); "
+                  f"the base flies {flight:.2f} m away, out of its reach")  # fmt: skip
+        autonomous = self.mission.mode == amm.Mode.AUTONOMOUS
+        waiting = self.mission.state in (amm.WAIT, amm.APPROACH, amm.STANDBY, amm.STATION_KEEPING) and autonomous
+        if waiting and self.synchronisation is None and self.synchronisations < c.max_synchronisations:
+            self.mission.event("evade", time, f"{course}, to synchronise with the tumble from there")
+        else:
+            self.mission.event("collision_course", time, f"not capturable from here: {course}")
 
     def servicer_shapes(self, q: np.ndarray, joints: np.ndarray, centre: np.ndarray | None = None
                         ) -> list[tuple[coal.CollisionGeometry, pin.SE3, str]]:  # fmt: skip
@@ -1493,7 +1694,12 @@ class OnboardComputer:
     def _stabilise(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                    ) -> Command:  # fmt: skip
         command = self._compound_hold(q, v, readings)
-        rate_deg = math.degrees(float(np.linalg.norm(readings.base_rate)))
+        # The target's own rate, not only the base's: it hangs on joint 7, which the held joints still move a little
+        # (1e-3 rad/s of joint rate is 0.06 deg/s); the tool frame turns with it.
+        model, data = self.servicer.model, self.data
+        pin.forwardKinematics(model, data, q, v)
+        held = pin.getFrameVelocity(model, data, self.servicer.tool_frame_id, pin.LOCAL_WORLD_ALIGNED).angular
+        rate_deg = math.degrees(max(float(np.linalg.norm(readings.base_rate)), float(np.linalg.norm(held))))
         if self.mission.state == amm.STABILISATION and self._held(
             rate_deg < self.config.stabilised_rate_deg_s and np.abs(v[6:]).max() < 1e-3
         ):

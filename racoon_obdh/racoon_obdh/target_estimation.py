@@ -17,6 +17,7 @@ the end-effector reference over the MPC horizon comes from it, not from ground t
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Callable, Iterator, Sequence
 
@@ -25,6 +26,9 @@ import pinocchio as pin
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from racoon_dynamics.spatial import cross
+
+PREDICT_STEP_S = 0.01  # [s] ``predict``'s integration step (``predict_motion``'s default)
+PREDICT_CURSORS = 8  # ``predict`` keeps where its model got to for this many of its latest predictions
 
 
 class TargetEstimator:
@@ -48,6 +52,12 @@ class TargetEstimator:
         self.angular_acceleration_noise = angular_acceleration_noise
         self.initialised = False
         self.time = 0.0
+        # ``predict``'s model, integrated on from the estimate in whole steps: where it got to (the estimate it
+        # started from, the time reached, the state), the latest few — a prediction further on from one of them
+        # goes on from there instead of from the estimate. Without a fix for long (the target unlit), every period
+        # would integrate the whole gap again, several times.
+        self._cursors: collections.deque[tuple[int, float, np.ndarray]] = collections.deque(maxlen=PREDICT_CURSORS)
+        self._estimate_count = 0  # estimates so far (a cursor is for one of them)
 
     def _rate_derivative(self, omega: np.ndarray) -> np.ndarray:
         if self.inertia is None:
@@ -82,6 +92,7 @@ class TargetEstimator:
         self.filter.P = np.diag([1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3)
         self.time = time
         self.initialised = True
+        self._estimate_count += 1
 
     def _fold(self) -> None:
         """Move the estimated small rotation into R_ref (the error-state reset)."""
@@ -109,12 +120,15 @@ class TargetEstimator:
         z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
         self.filter.update(z)
         self._fold()
+        self._estimate_count += 1
 
-    def predict_motion(self, times: Sequence[float], step: float = 0.01) -> list[tuple[pin.SE3, np.ndarray]]:
+    def predict_motion(self, times: Sequence[float], step: float = PREDICT_STEP_S) -> list[tuple[pin.SE3, np.ndarray]]:
         """The target's pose and twist [v, ω] (world axes) at each of the increasing ``times`` (``motion_along``)."""
         return list(self.motion_along(times, step))
 
-    def motion_along(self, times: Sequence[float], step: float = 0.01) -> Iterator[tuple[pin.SE3, np.ndarray]]:
+    def motion_along(
+        self, times: Sequence[float], step: float = PREDICT_STEP_S
+    ) -> Iterator[tuple[pin.SE3, np.ndarray]]:
         """``predict_motion`` one time at a time, from the estimate when it was called (a planner pulls an instant
         per step, so that no period pays for the whole path): along the model in one pass from the last
         measurement's estimate (a time before it: the estimate itself); ``step``: the model's integration step
@@ -132,7 +146,7 @@ class TargetEstimator:
             rotation = reference @ pin.exp3(state[6:9])
             yield pin.SE3(rotation, state[:3].copy()), np.concatenate([state[3:6], rotation @ state[9:]])
 
-    def predict_path(self, times: Sequence[float], step: float = 0.01) -> list[pin.SE3]:
+    def predict_path(self, times: Sequence[float], step: float = PREDICT_STEP_S) -> list[pin.SE3]:
         """The target's pose at each of the increasing ``times`` (``predict_motion``'s poses)."""
         return [pose for pose, _ in self.predict_motion(times, step)]
 
@@ -144,8 +158,21 @@ class TargetEstimator:
 
     def predict(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
         """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,
-        extrapolated from the last measurement's estimate along the model (used over the MPC horizon)."""
-        ((target, twist),) = self.predict_motion([time])
+        extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
+        numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time``."""
+        step = PREDICT_STEP_S
+        count = self._estimate_count
+        start = (count, self.time, self.filter.x)
+        for cursor in self._cursors:
+            if cursor[0] == count and start[1] < cursor[1] <= time:
+                start = cursor
+        _, now, state = start
+        while time - now >= step:  # (``_motion``'s whole steps: the same arithmetic)
+            state = self._transition(state, step)
+            now += step
+        if now > start[1]:
+            self._cursors.append((count, now, state))
+        ((target, twist),) = self._motion(state, now, self.reference_rotation, [time], step)
         return (target, twist, *self.capture_motion(target, twist))
 
     def fixture_sigma_m(self) -> Callable[[float], float]:

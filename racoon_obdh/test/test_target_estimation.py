@@ -74,3 +74,22 @@ def test_a_predicted_path_is_the_predictions_at_its_times_in_one_pass(run) -> No
     for coarse, pose in zip(estimator.predict_path(times, 0.05), exact, strict=True):
         assert np.linalg.norm(coarse.translation - pose.translation) < 1e-4
         assert np.degrees(np.linalg.norm(pin.log3(coarse.rotation.T @ pose.rotation))) < 0.01
+
+
+def test_a_prediction_goes_on_from_an_earlier_one_with_the_same_numbers(run) -> None:
+    """predict keeps where its model got to (a long gap without a fix: the target unlit): predictions in any order,
+    near and far, are bit for bit ``predict_motion``'s from the estimate, and a new estimate starts afresh."""
+    _, _, estimator, _, _, target = run
+    fresh = TargetEstimator(target.capture_point, target.inertia)
+    fresh.initialise(pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.3])), np.array([0.0, 1.0, 2.0])), 10.0)
+    fresh.filter.x[9:] = np.radians([0.5, -2.0, 1.0])
+    for probe in (estimator, fresh):
+        start = probe.time
+        for ahead in (0.013, 0.2, 30.0, 30.05, 0.5, 12.34, 30.001, 61.0, 0.013):
+            cached = probe.predict(start + ahead)
+            ((pose, twist),) = probe.predict_motion([start + ahead])
+            assert np.array_equal(cached[0].homogeneous, pose.homogeneous) and np.array_equal(cached[1], twist)
+    before = fresh.predict(40.0)[0]
+    fresh.step(10.05, pin.SE3.Identity(), pin.SE3(before.rotation, before.translation + np.array([0.01, 0.0, 0.0])))
+    ((pose, _),) = fresh.predict_motion([40.0])
+    assert np.array_equal(fresh.predict(40.0)[0].homogeneous, pose.homogeneous)  # the new estimate's, not the old

@@ -27,6 +27,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
@@ -38,6 +39,9 @@ from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Ob
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
+
+if TYPE_CHECKING:
+    from racoon_obdh.planning.synchronisation import Synchronisation
 
 Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
 PredictMotion = Callable[[Sequence[float]], Iterable[Motion]]  # the target's, at increasing times (lazily)
@@ -97,6 +101,7 @@ class Rehearsal:
     steps: int = 0
     reposition: Quintic | None = None  # first this joint path from the start (``reposition``), then the capture
     base_flight: BaseFlight | None = None  # first the base flown there (``plan_base_approach``), then the capture
+    synchronisation: Synchronisation | None = None  # first the servicer synchronised with the tumble, then the capture
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,236 @@
+"""Beyond the thesis (issue 18): synchronise the servicer with a tumble its arm alone cannot follow.
+
+The thesis captures from a free-floating servicer (§5.5.4): the arm follows the fixture. Above ~1 °/s the
+fixture moves on faster than a rest-to-rest base flight can meet it, and the target's 2.5-m panels sweep
+the place the servicer waits at within seconds (the `near` campaign's collision courses). A synchronised
+servicer flies (thrusters and wheels: auto-flying, thesis §2.1) into a pose fixed in the target's body
+frame and holds it there as the target tumbles: to the arm the fixture stands still, and nothing of the
+target sweeps anything of the servicer.
+
+The pose held is the one that puts the waiting arm's tool at the fixture's standoff, its frame the capture
+frame's (a roll of 0, 90, 180 or 270 deg about the approach axis: the least turn from where the servicer
+is). The servicer gets there along a blend that starts at rest where it is and ends moving with the
+target: with s(t) a rest-to-rest quintic from 0 to 1 (eq. 5.55's profile),
+
+    c(t) = c₀ + s (c*(t) − c₀),    c*(t) = p_T + R_T c_rel,
+    R(t) = exp(s log(R*(t) R₀ᵀ)) R₀,    R*(t) = R_T R_rel,
+
+the centre of mass c and the base attitude R (world), from the target's pose (p_T, R_T) where the
+estimator has it each period. Its force is m (c̈ + PD) and its torque I (ω̇ + PD) + ω × Iω about the
+centre of mass, the target's own acceleration (Euler's torque-free equations with the known inertia)
+fed forward.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from racoon_dynamics.spatial import cross
+from racoon_obdh.planning.capture_planning import ATTITUDE_BANDWIDTH, Motion
+
+TRANSLATION_BANDWIDTH = 0.5  # [rad/s] the centre of mass's loop on the reference (critically damped)
+POSES_PER_STEP = 25  # a blend's poses evaluated per ``next`` of its search (~30 µs each)
+ROLLS_DEG = (0.0, 90.0, 180.0, 270.0)  # the tool's roll about the approach axis a synchronised pose may take
+
+
+def blend(elapsed: float, duration: float) -> tuple[float, float, float]:
+    """The rest-to-rest quintic s(t) from 0 to 1 over ``duration`` [s], its rate and acceleration (eq. 5.55)."""
+    if elapsed <= 0.0:
+        return 0.0, 0.0, 0.0
+    if elapsed >= duration:
+        return 1.0, 0.0, 0.0
+    x = elapsed / duration
+    return (x**3 * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * x * x * (1.0 - x) ** 2 / duration,
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / duration**2)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Where a synchronisation has the servicer at an instant (world): its centre of mass and base attitude."""
+
+    centre: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    rotation: np.ndarray
+    rate: np.ndarray
+    angular_acceleration: np.ndarray
+
+
+TargetAt = Callable[[float], pin.SE3]  # the target's pose at a time (the estimator's prediction)
+Turns = tuple[np.ndarray, np.ndarray]  # a blend's two rotation vectors at an instant: the direction's, the attitude's
+
+
+def unwrapped(turn: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """The rotation vector of ``turn``'s rotation nearest to ``previous`` (θn or (θ − 2π)n): a blend's turn to a
+    goal turning with the target stays continuous through half a turn, where the principal one flips."""
+    angle = float(np.linalg.norm(turn))
+    if previous is None or angle < 1e-9:
+        return turn
+    other = turn * ((angle - 2.0 * math.pi) / angle)
+    return other if float(np.linalg.norm(other - previous)) < float(np.linalg.norm(turn - previous)) else turn
+
+
+DIFFERENCE_S = 0.05  # [s] the reference's rates and accelerations: central differences this far apart
+
+
+@dataclass(frozen=True)
+class Synchronisation:
+    """The servicer flown from rest at ``start_s`` into the pose fixed in the target's frame (``centre_in_target``,
+    ``rotation_in_target``: its centre of mass and base attitude there) over ``duration_s``, then held in it.
+
+    The centre goes round the target, not through it: its distance from the target's centre and its direction
+    from it each blend from where it started (fixed in the world) to the goal's (turning with the target),
+    the direction along the great circle between them; the attitude turns along exp(s log(R* R₀ᵀ)) R₀."""
+
+    start_s: float
+    duration_s: float
+    start_centre: np.ndarray  # the centre of mass at the start [m, world]
+    start_rotation: np.ndarray  # the base's attitude at the start (world)
+    centre_in_target: np.ndarray  # [m, target frame]
+    rotation_in_target: np.ndarray
+    roll_deg: float  # the tool's roll about the approach axis there
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.duration_s
+
+    def pose(self, time: float, target: pin.SE3, previous: Turns | None = None
+             ) -> tuple[np.ndarray, np.ndarray, Turns]:  # fmt: skip
+        """The servicer's centre of mass and base attitude (world) at ``time``, the target at ``target``, and the
+        blend's turns there (each continued from ``previous``, the turns an instant before: ``unwrapped``)."""
+        s, _, _ = blend(time - self.start_s, self.duration_s)
+        start = self.start_centre - target.translation
+        goal = target.rotation @ self.centre_in_target
+        start_distance, goal_distance = float(np.linalg.norm(start)), float(np.linalg.norm(goal))
+        start_direction, goal_direction = start / start_distance, goal / goal_distance
+        axis = np.cross(start_direction, goal_direction)
+        angle = math.atan2(float(np.linalg.norm(axis)), float(start_direction @ goal_direction))
+        turn = unwrapped(
+            axis / max(float(np.linalg.norm(axis)), 1e-12) * angle, None if previous is None else previous[0]
+        )
+        direction = pin.exp3(s * turn) @ start_direction
+        centre = target.translation + ((1.0 - s) * start_distance + s * goal_distance) * direction
+        attitude_turn = unwrapped(pin.log3(target.rotation @ self.rotation_in_target @ self.start_rotation.T),
+                                  None if previous is None else previous[1])  # world axes  # fmt: skip
+        return centre, pin.exp3(s * attitude_turn) @ self.start_rotation, (turn, attitude_turn)
+
+    def reference(self, time: float, target_at: TargetAt, previous: Turns | None = None) -> tuple[Reference, Turns]:
+        """The pose at ``time`` with its rates and accelerations, the target where ``target_at`` has it: one-sided
+        differences ``DIFFERENCE_S`` apart forward, to second order (the estimator predicts forward of its last fix
+        only); and the turns at ``time`` (``pose``'s, for the next)."""
+        h = DIFFERENCE_S
+        c0, r0, turns = self.pose(time, target_at(time), previous)
+        c1, r1, ahead = self.pose(time + h, target_at(time + h), turns)
+        c2, r2, ahead = self.pose(time + 2.0 * h, target_at(time + 2.0 * h), ahead)
+        c3, r3, _ = self.pose(time + 3.0 * h, target_at(time + 3.0 * h), ahead)
+        r01, r12, r23 = pin.log3(r1 @ r0.T), pin.log3(r2 @ r1.T), pin.log3(r3 @ r2.T)  # world axes
+        return Reference(c0, (4.0 * c1 - 3.0 * c0 - c2) / (2.0 * h), (2.0 * c0 - 5.0 * c1 + 4.0 * c2 - c3) / h**2, r0,
+                         (3.0 * r01 - r12) / (2.0 * h), (3.0 * r12 - 2.0 * r01 - r23) / h**2), turns  # fmt: skip
+
+    def wrench(self, reference: Reference, mass: float, inertia: np.ndarray, centre: np.ndarray,
+               velocity: np.ndarray, rotation: np.ndarray, rate: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The force [N] and torque about the centre of mass [N·m] (world) that keep the servicer (``mass``, locked
+        ``inertia`` in world axes; its centre ``centre`` moving at ``velocity``, its attitude ``rotation`` turning
+        at ``rate``) on ``reference``: critically damped loops at ``TRANSLATION_BANDWIDTH`` and
+        ``ATTITUDE_BANDWIDTH`` around the reference's accelerations, and the gyroscopic ω × Iω."""
+        k, g = TRANSLATION_BANDWIDTH, ATTITUDE_BANDWIDTH
+        pull = reference.acceleration + 2.0 * k * (reference.velocity - velocity) + k * k * (reference.centre - centre)
+        error = pin.log3(reference.rotation @ np.asarray(rotation).T)  # world axes
+        turn = reference.angular_acceleration + 2.0 * g * (reference.rate - rate) + g * g * error
+        inertia = np.asarray(inertia)
+        return mass * pull, inertia @ turn + cross(rate, inertia @ rate)
+
+
+@dataclass(frozen=True)
+class SynchronisationLimits:
+    """How long a synchronisation's blend may take, and how it is searched and checked."""
+
+    min_duration_s: float = 8.0
+    max_duration_s: float = 60.0
+    duration_step_s: float = 2.0
+    check_interval_s: float = 0.1  # the blend's clearances checked at instants this far apart …
+    peak_stride: int = 2  # … its accelerations at every second of them
+
+
+def synchronised_pose(capture_point: pin.SE3, tool_in_base: pin.SE3, centre_in_base: np.ndarray,
+                      standoff: float, approach_axis: int, roll_deg: float
+                      ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The servicer's centre of mass and base attitude in the target's frame that put the tool (``tool_in_base``
+    with the arm held) at ``standoff`` in front of ``capture_point`` (target frame) on its approach axis, the
+    tool's frame the capture frame's turned by ``roll_deg`` about that axis."""
+    axis = np.eye(3)[approach_axis]
+    roll = pin.SE3(pin.exp3(math.radians(roll_deg) * axis), np.zeros(3))
+    tool = capture_point * roll * pin.SE3(np.eye(3), -standoff * axis)
+    base = tool * tool_in_base.inverse()
+    return base.act(np.asarray(centre_in_base, dtype=float)), base.rotation.copy()
+
+
+def plan_synchronisation(centre: np.ndarray, rotation: np.ndarray, tool_in_base: pin.SE3, centre_in_base: np.ndarray,
+                         start_s: float, predict_at: Sequence[Motion], capture_point: pin.SE3,
+                         standoff: float, approach_axis: int, acceleration_limit: float,
+                         angular_acceleration_limit: float, roll_deg: float,
+                         limits: SynchronisationLimits | None = None
+                         ) -> Generator[None, None, Synchronisation | str]:  # fmt: skip
+    """The quickest synchronisation from ``start_s`` (the servicer at rest, its centre of mass at ``centre``, its
+    base's attitude ``rotation``) whose reference keeps within ``acceleration_limit`` [m/s²] and
+    ``angular_acceleration_limit`` [rad/s²] at every instant of its blend, or why there is none. ``predict_at``:
+    the target's predicted motion at ``start_s + k · check_interval_s`` for k = 0 … the longest blend; ``roll_deg``:
+    the tool's roll about the approach axis there (``synchronised_pose``). A duration tried per ``next``."""
+    sync = limits or SynchronisationLimits()
+    dt = sync.check_interval_s
+    centre_in_target, rotation_in_target = synchronised_pose(capture_point, tool_in_base, centre_in_base, standoff,
+                                                             approach_axis, roll_deg)  # fmt: skip
+    worst = (math.inf, math.inf)
+    for duration in np.arange(sync.min_duration_s, sync.max_duration_s + 1e-9, sync.duration_step_s):
+        count = math.ceil(duration / dt - 1e-9)
+        if count + 2 > len(predict_at):
+            break
+        flight = Synchronisation(start_s, float(duration), np.array(centre, dtype=float),
+                                 np.array(rotation, dtype=float), centre_in_target, rotation_in_target,
+                                 roll_deg)  # fmt: skip
+        linear, angular = yield from peak_accelerations(flight, predict_at[: count + 2 : sync.peak_stride],
+                                                        dt * sync.peak_stride)  # fmt: skip
+        if linear <= acceleration_limit and angular <= angular_acceleration_limit:
+            return flight
+        worst = min(worst, (linear / acceleration_limit, angular / angular_acceleration_limit), key=max)
+    return (f"no synchronisation within {sync.max_duration_s:g} s: at best its blend needs "
+            f"{worst[0]:.0%} of the thrust and {worst[1]:.0%} of the wheels' torque it may take")  # fmt: skip
+
+
+def rolls_by_turn(capture_point: pin.SE3, tool_in_base: pin.SE3, target: pin.SE3, rotation: np.ndarray,
+                  approach_axis: int) -> list[float]:  # fmt: skip
+    """``ROLLS_DEG``, the least turn from the base's attitude ``rotation`` to its synchronised one (the target at
+    ``target``) first."""
+
+    def turn(roll: float) -> float:
+        _, in_target = synchronised_pose(capture_point, tool_in_base, np.zeros(3), 0.0, approach_axis, roll)
+        return float(np.linalg.norm(pin.log3(target.rotation @ in_target @ np.asarray(rotation).T)))
+
+    return sorted(ROLLS_DEG, key=turn)
+
+
+def peak_accelerations(flight: Synchronisation, motion: Sequence[Motion], dt: float
+                       ) -> Generator[None, None, tuple[float, float]]:  # fmt: skip
+    """The largest linear and angular acceleration of ``flight``'s pose, the target at ``motion`` at
+    ``flight.start_s + k dt``: second differences of its centre and attitude; ``POSES_PER_STEP`` poses per
+    ``next``."""
+    poses = []
+    turns = None
+    for k, (target, _) in enumerate(motion):
+        centre, rotation, turns = flight.pose(flight.start_s + k * dt, target, turns)
+        poses.append((centre, rotation))
+        if k % POSES_PER_STEP == POSES_PER_STEP - 1:
+            yield
+    velocities = [(b[0] - a[0]) / dt for a, b in itertools.pairwise(poses)]
+    rates = [pin.log3(b[1] @ a[1].T) / dt for a, b in itertools.pairwise(poses)]
+    linear = max(float(np.linalg.norm(b - a)) / dt for a, b in itertools.pairwise(velocities))
+    angular = max(float(np.linalg.norm(b - a)) / dt for a, b in itertools.pairwise(rates))
+    yield
+    return linear, angular

@@ -1,0 +1,215 @@
+"""Synchronising the servicer with a tumble (racoon_obdh.planning.synchronisation): the blend from rest into the pose
+held in the target's frame, its reference and wrench, and the search for the quickest one the thrusters and wheels
+can fly."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from racoon_dynamics.models import TargetModel, load_target
+from racoon_obdh.planning.capture_planning import Motion
+from racoon_obdh.planning.synchronisation import (
+    ROLLS_DEG,
+    Synchronisation,
+    SynchronisationLimits,
+    blend,
+    peak_accelerations,
+    plan_synchronisation,
+    synchronised_pose,
+    unwrapped,
+)
+
+TOLERANCE = 1e-9  # [m], [rad]: the same rigid motions composed two ways
+
+
+@pytest.fixture(scope="module")
+def target() -> TargetModel:
+    return load_target()
+
+
+def spinning(rate_deg_s: float, axis: np.ndarray, at: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+    """A target at ``at`` spinning about a fixed world ``axis`` (a principal axis: no nutation), as (pose at t=0,
+    twist)."""
+    omega = math.radians(rate_deg_s) * np.asarray(axis, dtype=float) / float(np.linalg.norm(axis))
+    return pin.SE3(np.eye(3), np.asarray(at, dtype=float)), np.concatenate([np.zeros(3), omega])
+
+
+def pose_at(start: pin.SE3, twist: np.ndarray, time: float) -> pin.SE3:
+    return pin.SE3(pin.exp3(twist[3:] * time) @ start.rotation, start.translation + twist[:3] * time)
+
+
+def drain(generator: Generator[None, None, object]) -> object:
+    while True:
+        try:
+            next(generator)
+        except StopIteration as done:
+            return done.value
+
+
+def test_the_blend_is_a_rest_to_rest_quintic_from_0_to_1() -> None:
+    duration = 12.0
+    assert blend(-1.0, duration) == (0.0, 0.0, 0.0) and blend(duration + 1.0, duration) == (1.0, 0.0, 0.0)
+    samples = np.linspace(0.0, duration, 241)
+    values = np.array([blend(t, duration) for t in samples])
+    assert np.all(np.diff(values[:, 0]) >= 0.0)
+    np.testing.assert_allclose(values[[0, -1]], [[0, 0, 0], [1, 0, 0]], atol=TOLERANCE)
+    # Its rate and acceleration are the derivatives of its value (central differences, 1e-6 of the peak).
+    h = 1e-5
+    for t in (1.0, 4.5, 6.0, 10.0):
+        np.testing.assert_allclose((blend(t + h, duration)[0] - blend(t - h, duration)[0]) / (2 * h),
+                                   blend(t, duration)[1], atol=1e-6)  # fmt: skip
+        np.testing.assert_allclose((blend(t + h, duration)[1] - blend(t - h, duration)[1]) / (2 * h),
+                                   blend(t, duration)[2], atol=1e-6)  # fmt: skip
+
+
+def test_the_synchronised_pose_puts_the_tool_at_the_standoff_in_the_capture_frame(target: TargetModel) -> None:
+    tool_in_base = pin.SE3(pin.exp3(np.array([0.3, -0.2, 0.5])), np.array([0.4, 0.1, 1.2]))
+    centre_in_base = np.array([0.01, -0.02, 0.05])
+    for roll in ROLLS_DEG:
+        centre, rotation = synchronised_pose(target.capture_point, tool_in_base, centre_in_base, 0.15, 2, roll)
+        base = pin.SE3(rotation, centre - rotation @ centre_in_base)
+        tool = base * tool_in_base  # target frame
+        capture = target.capture_point
+        offset = capture.rotation.T @ (tool.translation - capture.translation)
+        np.testing.assert_allclose(offset, [0.0, 0.0, -0.15], atol=TOLERANCE)  # on the approach axis, in front
+        relative = capture.rotation.T @ tool.rotation
+        np.testing.assert_allclose(relative[:, 2], [0.0, 0.0, 1.0], atol=TOLERANCE)  # the approach axes matched
+        assert math.isclose(math.degrees(math.atan2(relative[1, 0], relative[0, 0])) % 360.0, roll, abs_tol=1e-6)
+
+
+def flight_for(target: TargetModel, start: pin.SE3, duration: float = 20.0) -> Synchronisation:
+    centre_in_target, rotation_in_target = synchronised_pose(
+        target.capture_point, pin.SE3(np.eye(3), np.array([0.0, 1.0, 1.0])), np.zeros(3), 0.15, 2, 0.0
+    )
+    return Synchronisation(1.0, duration, np.array([0.3, -2.4, 0.2]), pin.exp3(np.array([0.0, 0.0, 0.4])),
+                           centre_in_target, rotation_in_target, 0.0)  # fmt: skip
+
+
+def test_the_blend_starts_where_the_servicer_is_and_ends_held_in_the_targets_frame(target: TargetModel) -> None:
+    start, twist = spinning(2.5, np.array([0.2, 0.1, 1.0]), np.array([0.0, 0.3, 0.0]))
+    flight = flight_for(target, start)
+    centre, rotation, _ = flight.pose(flight.start_s, pose_at(start, twist, flight.start_s))
+    np.testing.assert_allclose(centre, flight.start_centre, atol=TOLERANCE)
+    np.testing.assert_allclose(rotation, flight.start_rotation, atol=TOLERANCE)
+    for after in (0.0, 3.0, 30.0):  # from its end on, the pose turns with the target
+        body = pose_at(start, twist, flight.end_s + after)
+        centre, rotation, _ = flight.pose(flight.end_s + after, body)
+        np.testing.assert_allclose(body.rotation.T @ (centre - body.translation), flight.centre_in_target,
+                                   atol=TOLERANCE)  # fmt: skip
+        np.testing.assert_allclose(body.rotation.T @ rotation, flight.rotation_in_target, atol=TOLERANCE)
+
+
+def test_the_blend_goes_round_the_target_not_through_it(target: TargetModel) -> None:
+    """The goal on the far side of the target from the start: the centre's distance from the target's centre
+    blends between the two ends', never nearer (a straight chord would pass through the target)."""
+    start = pin.SE3.Identity()
+    flight = flight_for(target, start)
+    far_side = -flight.centre_in_target / np.linalg.norm(flight.centre_in_target) * np.linalg.norm(flight.start_centre)
+    flight = Synchronisation(flight.start_s, flight.duration_s, far_side + np.array([0.0, 0.05, 0.0]),
+                             flight.start_rotation, flight.centre_in_target, flight.rotation_in_target,
+                             0.0)  # fmt: skip
+    nearest = min(float(np.linalg.norm(flight.centre_in_target)), float(np.linalg.norm(flight.start_centre)))
+    turns = None
+    for t in np.linspace(flight.start_s, flight.end_s, 201):
+        centre, _, turns = flight.pose(float(t), start, turns)
+        assert float(np.linalg.norm(centre)) >= nearest - TOLERANCE
+
+
+def test_a_turn_through_half_a_revolution_stays_continuous() -> None:
+    axis = np.array([0.0, 0.6, 0.8])
+    previous = None
+    for angle in np.linspace(3.0, 3.3, 31):  # the rotation through π about a fixed axis
+        principal = pin.log3(pin.exp3(angle * axis))
+        turn = unwrapped(principal, previous)
+        np.testing.assert_allclose(pin.exp3(turn), pin.exp3(principal), atol=TOLERANCE)  # the same rotation …
+        if previous is not None:
+            assert float(np.linalg.norm(turn - previous)) < 0.02  # … without the principal vector's flip
+        previous = turn
+
+
+def test_the_reference_moves_with_the_target_once_held(target: TargetModel) -> None:
+    """Held (past the blend), the reference's velocity is ω × r, its acceleration ω × (ω × r), its rate ω, its
+    angular acceleration zero (a principal-axis spin): the forward differences to 1e-6 of them."""
+    start, twist = spinning(3.0, np.array([0.0, 0.0, 1.0]), np.zeros(3))
+    flight = flight_for(target, start, duration=10.0)
+    time = flight.end_s + 5.0
+    reference, _ = flight.reference(time, lambda t: pose_at(start, twist, t))
+    omega = twist[3:]
+    lever = reference.centre - pose_at(start, twist, time).translation
+    np.testing.assert_allclose(reference.velocity, np.cross(omega, lever), atol=1e-6)
+    np.testing.assert_allclose(reference.acceleration, np.cross(omega, np.cross(omega, lever)), atol=1e-6)
+    np.testing.assert_allclose(reference.rate, omega, atol=1e-6)
+    np.testing.assert_allclose(reference.angular_acceleration, np.zeros(3), atol=1e-6)
+
+
+def test_on_its_reference_the_wrench_is_the_feed_forward_alone(target: TargetModel) -> None:
+    start, twist = spinning(2.0, np.array([0.3, 0.0, 1.0]), np.zeros(3))
+    flight = flight_for(target, start)
+    reference, _ = flight.reference(flight.start_s + 7.0, lambda t: pose_at(start, twist, t))
+    inertia = np.diag([120.0, 150.0, 155.0])
+    force, torque = flight.wrench(reference, 522.0, inertia, reference.centre, reference.velocity, reference.rotation,
+                                  reference.rate)  # fmt: skip
+    np.testing.assert_allclose(force, 522.0 * reference.acceleration, atol=1e-9)
+    expected = inertia @ reference.angular_acceleration + np.cross(reference.rate, inertia @ reference.rate)
+    np.testing.assert_allclose(torque, expected, atol=1e-9)
+    # Off it, the loops pull back: 1 cm short along x gives a force along +x.
+    pulled, _ = flight.wrench(reference, 522.0, inertia, reference.centre - [0.01, 0, 0], reference.velocity,
+                              reference.rotation, reference.rate)  # fmt: skip
+    assert (pulled - force)[0] > 0.0 and np.allclose((pulled - force)[1:], 0.0, atol=1e-9)
+
+
+def motion(start: pin.SE3, twist: np.ndarray, start_s: float, count: int, dt: float) -> list[Motion]:
+    return [(pose_at(start, twist, start_s + k * dt), twist) for k in range(count)]
+
+
+def test_the_search_takes_the_quickest_blend_within_the_accelerations(target: TargetModel) -> None:
+    start, twist = spinning(2.0, np.array([0.2, -0.4, 1.0]), np.array([0.0, 2.0, 1.5]))
+    limits = SynchronisationLimits()
+    dt = limits.check_interval_s
+    predicted = motion(start, twist, 0.0, math.ceil(limits.max_duration_s / dt) + 2, dt)
+    tool_in_base = pin.SE3(np.eye(3), np.array([0.0, 0.9, 1.3]))
+    linear, angular = 0.022, 0.0065  # the unfolded servicer's (OnboardComputer.base_acceleration_limits)
+    flight = drain(plan_synchronisation(np.zeros(3), np.eye(3), tool_in_base, np.zeros(3), 0.0, predicted,
+                                        target.capture_point, 0.15, 2, linear, angular, 0.0, limits))  # fmt: skip
+    assert isinstance(flight, Synchronisation), flight
+    stride = limits.peak_stride
+    count = math.ceil(flight.duration_s / dt) + 2
+    peaks = drain(peak_accelerations(flight, predicted[:count:stride], dt * stride))
+    assert peaks[0] <= linear and peaks[1] <= angular
+    if flight.duration_s > limits.min_duration_s:  # the grid's duration before it needs more
+        quicker = Synchronisation(
+            0.0,
+            flight.duration_s - limits.duration_step_s,
+            flight.start_centre,
+            flight.start_rotation,
+            flight.centre_in_target,
+            flight.rotation_in_target,
+            0.0,
+        )
+        shorter = math.ceil(quicker.duration_s / dt) + 2
+        faster = drain(peak_accelerations(quicker, predicted[:shorter:stride], dt * stride))
+        assert faster[0] > linear or faster[1] > angular
+    # Wheels ten times weaker: none within the longest blend, and the reason says by how much.
+    refused = drain(
+        plan_synchronisation(
+            np.zeros(3),
+            np.eye(3),
+            tool_in_base,
+            np.zeros(3),
+            0.0,
+            predicted,
+            target.capture_point,
+            0.15,
+            2,
+            linear,
+            angular / 100.0,
+            0.0,
+            limits,
+        )
+    )
+    assert isinstance(refused, str) and refused.startswith("no synchronisation within 60 s: at best its blend needs")
