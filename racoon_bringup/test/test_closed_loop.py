@@ -447,6 +447,12 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
     run = capture_run("target.omega_deg_s=[2.22781686082004, -0.735747108657228, -0.339933343214745]",
                       "target.orientation_rpy_deg=[177.20235833224427, 25.865574056735994, 93.38501121594294]",
                       "dynamics.sensor_seed=572722435", "max_sim_s=200", start_s=6.432099574238559)  # fmt: skip
+    run.run_until(run.in_state(amm.STABILISATION), 200.0)
+    # At the grasp the servicer turned with the target (2.37 deg/s): the synchronisation, not the arm, followed it.
+    base_rate = run.simulator.base_twist_world()[3:]
+    target_rate = run.simulator.target_twist_world()[3:]
+    assert math.degrees(float(np.linalg.norm(base_rate - target_rate))) < 0.1 * math.degrees(
+        float(np.linalg.norm(target_rate)))  # fmt: skip
     result = run.run()
     summary = result.summary
     assert result.success, result.checks
@@ -458,9 +464,6 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
                     r"deg\), then aligned in", window), window  # fmt: skip
     assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
     assert summary["torque_saturated_periods"] == 0
-    # Held in the target's frame at the grasp: the gripper latched within the capture tolerances (the checks), and
-    # the servicer was turning with the target then — the synchronisation, not the arm, followed the tumble.
-    assert summary["capture"]["relative_speed_mps"] < 0.005
 
 
 def test_a_tumble_bringing_a_panel_through_the_servicer_makes_the_base_fly_out_of_its_reach() -> None:

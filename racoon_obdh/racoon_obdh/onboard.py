@@ -27,7 +27,13 @@ What each AMM state does (racoon_obdh.amm):
   standoff and aligned with it, and capture from there (``base_approach``, at most
   ``max_base_approaches`` of at most ``base_approach_max_m`` and ``base_approach_max_turn_deg``: the
   flight and the capture after it rehearsed and checked against the predicted target first; a flight
-  cut short by leaving the wait is braked to rest, in translation and rotation); decline after
+  cut short by leaving the wait is braked to rest, in translation and rotation); with none after that
+  either, synchronise with the tumble (racoon_obdh.planning.synchronisation, at most
+  ``max_synchronisations``, its blend within ``synchronise_max_s``): the servicer flown from rest, round the
+  target, into the pose in the target's frame that puts the waiting tool at the standoff, and then moving
+  with it to the grasp, so that the fixture stands still to the arm (its checks and the capture rehearsed
+  against the target held still: ``_synchronise``; from then on every check and the subtasks take the
+  target relative to the servicer: ``target_motion``); decline after
   ``capture_wait_s`` without a window (the AMM's ``not_capturable``: retreat, safe hold). When the
   target would sweep the waiting arm, the standby instead (below). Then
   the capture-point subtasks align (eq. 5.56) and close in (eq. 5.57) from the target
@@ -35,7 +41,10 @@ What each AMM state does (racoon_obdh.amm):
   collision avoidance) and into a joint reference over the horizon for the NMPC. In manual mode
   the operator's twist (racoon_obdh.teleop) replaces the subtasks; every constraint stays, and the
   planner keeps the joint limits so that a joint at its limit does not bend the stroke;
-- standby — the arm stowed along the abort's checked retreat (the stowed pose blocked: a decline), then
+- standby — (a panel would sweep the waiting arm; or, ``evade``, one would come through the servicer and a
+  synchronisation is still to be tried: the base flies out of the target's reach meanwhile, and the arm
+  may stay unfolded out there) the arm stowed along the abort's checked retreat (the stowed pose blocked: a
+  decline), then
   held until the arm, flown ahead through the unfolding and then unfolded, would keep
   ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
   again, within the same wait's ``capture_wait_s`` (then a decline);
@@ -57,7 +66,8 @@ every phase. And in every phase until the grasp a look-out (racoon_obdh.planning
 target's predicted motion over ``evade_lookahead_s`` against the servicer with its arm stowed: where the
 target would come closer than ``evade_clearance_m`` (a panel through the bus, which no arm motion
 prevents) within ``evade_lead_s``, the base flies out of the target's reach with its thrusters
-(auto-flying, thesis §2.1) while the arm retreats (the AMM's ``collision_course``), and comes to rest
+(auto-flying, thesis §2.1) while the arm retreats (the AMM's ``collision_course``; waiting, with a
+synchronisation still to try, ``evade``: the standby, and the search goes on from out there), and comes to rest
 there.
 
 Guards for the AMM each period: the target track (no relative-navigation fix for
@@ -679,7 +689,7 @@ class OnboardComputer:
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
                 self.base_approaches, self.synchronisations = 0, 0
-                if self.evaded is not None and self.synchronisations >= c.max_synchronisations:  # decline at once:
+                if self.evaded is not None and c.max_synchronisations == 0:  # none to fly from out there: decline
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
             self.window, self.rehearsing, self.last_rehearsal = None, None, None
@@ -903,8 +913,9 @@ class OnboardComputer:
         if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
             self.backoff_from = None
             self.retreat_pending = True
-        if self.retreat_pending and (self.braking or self.base_flight is not None):  # a base flight cut short (braked
-            # from this period's thrust on): its path was checked with the arm held
+        blending = self.synchronisation is not None and not self.synchronised
+        if self.retreat_pending and (self.braking or self.base_flight is not None or blending):  # a base flight cut
+            # short (braked from this period's thrust on), a synchronisation's blend: checked with the arm held
             command = self._hold(q, v, readings, report)
             command.gripper = GRIPPER_OPEN
             return command
@@ -1149,7 +1160,7 @@ class OnboardComputer:
             if isinstance(flight, str):
                 why.append(f"the tool's roll {roll:g} deg: {flight}")
                 continue
-            course = yield from self._check_synchronisation(q, flight, motion, sigma, centre_in_base, after)
+            course = yield from self._check_synchronisation(q, flight, motion, sigma, centre_in_base, after, dt)
             if course is None:
                 break
             why.append(f"the tool's roll {roll:g} deg: {course}")
@@ -1175,17 +1186,16 @@ class OnboardComputer:
                                    reason=f"{what}, then {rehearsed.reason}")  # fmt: skip
 
     def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
-                               sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int
-                               ) -> Generator[None, None, str | None]:  # fmt: skip
+                               sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int,
+                               dt: float) -> Generator[None, None, str | None]:  # fmt: skip
         """Whether the servicer, flown along ``flight`` with its arm held at ``q``'s joints, comes closer to the
         target predicted at ``motion`` (``check_interval_s`` apart from the start) than ``retreat_clearance_m``
         and 3σ, or its camera (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit
         (the sun at a phase angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on
         ages) — over the blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
         c = self.config
-        dt = SynchronisationLimits().check_interval_s
         count = math.ceil(flight.duration_s / dt - 1e-9)
-        turns = flight.pose(flight.start_s, motion[0][0])[2]
+        turns = flight.start_turns
         for k in range(1, count + after + 1):
             when = flight.start_s + k * dt
             target, _ = motion[k]
@@ -1211,7 +1221,8 @@ class OnboardComputer:
     def synchronise_steps(self) -> int:
         """The most ``next`` steps a synchronisation's search takes (its lead: planned by the time it starts)."""
         limits = SynchronisationLimits(max_duration_s=self.config.synchronise_max_s)
-        instants = math.ceil(limits.max_duration_s / limits.check_interval_s) + 2
+        after = math.ceil(self.capture_planner.limits.duration_s / limits.check_interval_s - 1e-9)
+        instants = math.ceil(limits.max_duration_s / limits.check_interval_s) + 2 + after
         durations = math.ceil((limits.max_duration_s - limits.min_duration_s) / limits.duration_step_s) + 1
         per_roll = durations * (instants // (limits.peak_stride * POSES_PER_STEP) + 2) + instants
         return instants // SYNC_PREDICTIONS_PER_STEP + len(ROLLS_DEG) * per_roll + self.capture_planner.limits.steps + 4
@@ -1467,12 +1478,20 @@ class OnboardComputer:
                                f"{self.window.reason}")  # fmt: skip
         sync = None if self.window is None else self.window.synchronisation
         if sync is not None and self.synchronisation is None and sync.start_s - 1e-9 <= time < sync.end_s - 1e-9:
-            self.synchronisation, self.sync_settled, self.sync_turns = sync, False, None  # the thrust: ``_keep_clear``
+            self.synchronisation, self.sync_settled, self.sync_turns = sync, False, sync.start_turns  # ``_keep_clear``
+            self.course_check, self.next_course_check = None, sync.end_s  # (the look-out resumes at the blend's end)
             self.synchronisations += 1
             self.mission.event("base_approach", time, f"capture window rehearsed after synchronising with the "
                                f"tumble: {self.window.reason}")  # fmt: skip
         if self.synchronisation is not None:  # moving with the target: on its reference
             ready = self.synchronised and self.sync_settled
+            if self.window is not None and not ready and time > self.synchronisation.end_s + FLIGHT_SETTLE_S:
+                self.last_rehearsal = dataclasses.replace(
+                    self.window,
+                    capturable=False,
+                    reason=(f"the synchronisation was not on its reference {FLIGHT_SETTLE_S:g} s after its blend"),
+                )
+                self.window = None
         else:
             ready = not flying and float(np.linalg.norm(self.centre.velocity)) < AT_REST_MPS  # (braked: turning too)
         if self.window is not None and time >= self.window.start_s - 1e-9 and ready:
@@ -1574,7 +1593,8 @@ class OnboardComputer:
             # Retreating: the arm as it is, unless it is flying its retreat to the stowed pose (a blocked or
             # given-up retreat, or one to the unfolded pose, leaves it where it is).
             stowing = not self.retreat_pending and self.retreat_goal == "stowed" and time >= self.backoff_until
-            retreating = state in (amm.ABORTING, amm.STANDBY) and not (stowing or self.stowed)
+            stowed = self.stowed and self.retreat_goal == "stowed"  # (an evading standby may hold it unfolded)
+            retreating = state in (amm.ABORTING, amm.STANDBY) and not (stowing or stowed)
             held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or retreating or self.synchronised
             self.course_arm = "where it is held" if held else "stowed"
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
@@ -1594,6 +1614,13 @@ class OnboardComputer:
             self.course_check = None
             found: Course | None = done.value
         if found is None or found.time - time > c.evade_lead_s:  # clear, or time to look again (a capture may come)
+            return
+        if self.synchronisation is not None:  # nothing sweeps by in the target's frame: what is this close already
+            # stays so, and an evasion would drop the co-motion next to the target (unchecked) — the arm retreats
+            # along a checked path instead, the servicer held where it is in the target's frame
+            self.mission.event("collision_course", time, f"not capturable from here: the target's {found.part} "
+                               f"would pass {found.gap_m * 1000:.0f} mm from the synchronised servicer's {found.body} "
+                               f"(< {c.evade_clearance_m * 1000:.0f} mm); the arm retreats")  # fmt: skip
             return
         # Away from where the target will be at the course's instant (a drifting one is closer by then).
         target = self.predict_target(found.time)[0].translation

@@ -56,8 +56,9 @@ class TargetEstimator:
         # started from, the time reached, the state), the latest few — a prediction further on from one of them
         # goes on from there instead of from the estimate. Without a fix for long (the target unlit), every period
         # would integrate the whole gap again, several times.
-        self._cursors: collections.deque[tuple[int, float, np.ndarray]] = collections.deque(maxlen=PREDICT_CURSORS)
-        self._estimate_count = 0  # estimates so far (a cursor is for one of them)
+        self._cursors: collections.deque[tuple[np.ndarray, float, float, np.ndarray]] = collections.deque(
+            maxlen=PREDICT_CURSORS
+        )  # (the estimate's state and reference attitude, flattened; its time; where it got)
 
     def _rate_derivative(self, omega: np.ndarray) -> np.ndarray:
         if self.inertia is None:
@@ -92,7 +93,6 @@ class TargetEstimator:
         self.filter.P = np.diag([1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3 + [1e-4] * 3)
         self.time = time
         self.initialised = True
-        self._estimate_count += 1
 
     def _fold(self) -> None:
         """Move the estimated small rotation into R_ref (the error-state reset)."""
@@ -120,7 +120,6 @@ class TargetEstimator:
         z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
         self.filter.update(z)
         self._fold()
-        self._estimate_count += 1
 
     def predict_motion(self, times: Sequence[float], step: float = PREDICT_STEP_S) -> list[tuple[pin.SE3, np.ndarray]]:
         """The target's pose and twist [v, ω] (world axes) at each of the increasing ``times`` (``motion_along``)."""
@@ -161,17 +160,18 @@ class TargetEstimator:
         extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
         numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time``."""
         step = PREDICT_STEP_S
-        count = self._estimate_count
-        start = (count, self.time, self.filter.x)
-        for cursor in self._cursors:
-            if cursor[0] == count and start[1] < cursor[1] <= time:
-                start = cursor
-        _, now, state = start
+        estimate = np.concatenate([self.filter.x, self.reference_rotation.ravel()])
+        now, state = self.time, self.filter.x
+        for key, fixed_at, reached, propagated in self._cursors:
+            # (ahead by a whole step at least: from the estimate the model passes through the cursor's instant too)
+            if fixed_at == self.time and now < reached and time - reached >= step and np.array_equal(key, estimate):
+                now, state = reached, propagated
+        started = now
         while time - now >= step:  # (``_motion``'s whole steps: the same arithmetic)
             state = self._transition(state, step)
             now += step
-        if now > start[1]:
-            self._cursors.append((count, now, state))
+        if now > started:
+            self._cursors.append((estimate, self.time, now, state))
         ((target, twist),) = self._motion(state, now, self.reference_rotation, [time], step)
         return (target, twist, *self.capture_motion(target, twist))
 

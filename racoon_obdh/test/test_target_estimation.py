@@ -93,3 +93,24 @@ def test_a_prediction_goes_on_from_an_earlier_one_with_the_same_numbers(run) -> 
     fresh.step(10.05, pin.SE3.Identity(), pin.SE3(before.rotation, before.translation + np.array([0.01, 0.0, 0.0])))
     ((pose, _),) = fresh.predict_motion([40.0])
     assert np.array_equal(fresh.predict(40.0)[0].homogeneous, pose.homogeneous)  # the new estimate's, not the old
+
+
+def test_a_prediction_further_on_takes_only_the_steps_past_the_last_one(run) -> None:
+    """Without a fix for 60 s, the next period's prediction integrates 10 ms of the model, not the 60 s again."""
+    _, _, _, _, _, target = run
+    probe = TargetEstimator(target.capture_point, target.inertia)
+    probe.initialise(pin.SE3(pin.exp3(np.array([0.2, 0.1, -0.3])), np.array([0.5, 1.0, 2.0])), 0.0)
+    probe.filter.x[9:] = np.radians([1.0, -1.5, 2.0])
+    steps = []
+    model = probe._transition
+
+    def counted(state: np.ndarray, dt: float) -> np.ndarray:
+        steps.append(dt)
+        return model(state, dt)
+
+    probe._transition = counted  # type: ignore[method-assign]
+    probe.predict(60.0)
+    assert 6000 <= len(steps) <= 6001  # (the last one partial where the sum of the steps falls short by roundoff)
+    steps.clear()
+    probe.predict(60.01)
+    assert len(steps) <= 2  # a whole step on from the cursor, and at most one partial

@@ -10,19 +10,20 @@ target sweeps anything of the servicer.
 The pose held is the one that puts the waiting arm's tool at the fixture's standoff, its frame the capture
 frame's (a roll of 0, 90, 180 or 270 deg about the approach axis: the least turn from where the servicer
 is). The servicer gets there along a blend that starts at rest where it is and ends moving with the
-target: with s(t) a rest-to-rest quintic from 0 to 1 (eq. 5.55's profile),
+target: with s(t) a rest-to-rest quintic from 0 to 1 (eq. 5.55's profile), the goal c*(t) = p_T + R_T c_rel
+and R*(t) = R_T R_rel (the target's pose (p_T, R_T) where the estimator has it each period),
 
-    c(t) = c₀ + s (c*(t) − c₀),    c*(t) = p_T + R_T c_rel,
-    R(t) = exp(s log(R*(t) R₀ᵀ)) R₀,    R*(t) = R_T R_rel,
+    c(t) = p_T + ((1 − s) ρ₀ + s ρ*) exp(s θ n) u₀,    R(t) = exp(s log(R*(t) R₀ᵀ)) R₀,
 
-the centre of mass c and the base attitude R (world), from the target's pose (p_T, R_T) where the
-estimator has it each period. Its force is m (c̈ + PD) and its torque I (ω̇ + PD) + ω × Iω about the
-centre of mass, the target's own acceleration (Euler's torque-free equations with the known inertia)
-fed forward.
+the centre of mass c going round the target, not through it: ρ and u its distance from the target's centre
+and its direction from it, u₀ → u* along the great circle θ n (each rotation vector continued through half a
+turn, ``unwrapped``). Its force is m (c̈ + PD) and its torque I (ω̇ + PD) + ω × Iω about the centre of mass,
+the reference's accelerations from differences of the predicted target's motion fed forward.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Callable, Generator, Sequence
@@ -95,6 +96,7 @@ class Synchronisation:
     centre_in_target: np.ndarray  # [m, target frame]
     rotation_in_target: np.ndarray
     roll_deg: float  # the tool's roll about the approach axis there
+    start_turns: Turns | None = None  # the blend's turns at its start, as planned (the flight continues from them)
 
     @property
     def end_s(self) -> float:
@@ -111,6 +113,9 @@ class Synchronisation:
         start_direction, goal_direction = start / start_distance, goal / goal_distance
         axis = np.cross(start_direction, goal_direction)
         angle = math.atan2(float(np.linalg.norm(axis)), float(start_direction @ goal_direction))
+        if float(np.linalg.norm(axis)) < 1e-9:  # opposite (or the same) directions: any axis across them
+            across = np.eye(3)[int(np.argmin(np.abs(start_direction)))]
+            axis = np.cross(start_direction, across)
         turn = unwrapped(
             axis / max(float(np.linalg.norm(axis)), 1e-12) * angle, None if previous is None else previous[0]
         )
@@ -195,8 +200,10 @@ def plan_synchronisation(centre: np.ndarray, rotation: np.ndarray, tool_in_base:
         flight = Synchronisation(start_s, float(duration), np.array(centre, dtype=float),
                                  np.array(rotation, dtype=float), centre_in_target, rotation_in_target,
                                  roll_deg)  # fmt: skip
-        linear, angular = yield from peak_accelerations(flight, predict_at[: count + 2 : sync.peak_stride],
-                                                        dt * sync.peak_stride)  # fmt: skip
+        flight = dataclasses.replace(flight, start_turns=flight.pose(start_s, predict_at[0][0])[2])
+        # Over the blend and then held as long as the prediction goes (the capture after it): a nutating tumble's
+        # hold asks for a changing acceleration too.
+        linear, angular = yield from peak_accelerations(flight, predict_at[:: sync.peak_stride], dt * sync.peak_stride)
         if linear <= acceleration_limit and angular <= angular_acceleration_limit:
             return flight
         worst = min(worst, (linear / acceleration_limit, angular / angular_acceleration_limit), key=max)
@@ -222,7 +229,7 @@ def peak_accelerations(flight: Synchronisation, motion: Sequence[Motion], dt: fl
     ``flight.start_s + k dt``: second differences of its centre and attitude; ``POSES_PER_STEP`` poses per
     ``next``."""
     poses = []
-    turns = None
+    turns = flight.start_turns
     for k, (target, _) in enumerate(motion):
         centre, rotation, turns = flight.pose(flight.start_s + k * dt, target, turns)
         poses.append((centre, rotation))
