@@ -43,7 +43,7 @@ def test_each_run_draws_from_its_own_seed_inside_the_envelope() -> None:
         offset = flown @ pin.rpy.rpyToMatrix(*default).T
         assert math.degrees(np.linalg.norm(pin.log3(offset))) == pytest.approx(inputs["attitude_offset_deg"], abs=1e-6)
         assert f"dynamics.sensor_seed={inputs['sensor_seed']}" in sample.overrides
-        assert "max_sim_s=120" in sample.overrides
+        assert f"max_sim_s={near.max_sim_s:g}" in sample.overrides and near.max_sim_s == 200.0  # the envelope's
     assert len({s.inputs["sensor_seed"] for s in many}) == 50
 
 
