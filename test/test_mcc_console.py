@@ -31,9 +31,11 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_closed_loop.py covers it).
     # This test is about the console's commands, so the arm is left to trail the fixture, and a window that keeps
     # less than the rehearsal's reach allowance from a joint limit is taken (started seconds late, the default
-    # tumble has no other within the wait: test_closed_loop.py covers the allowance).
-    start_space_segment(processes, key,
-                        obdh_parameters=("reach_periods:=1000000", "rehearsal_reach_allowance_deg:=0.001"))  # fmt: skip
+    # tumble has no other within the wait: test_closed_loop.py covers the allowance); and no synchronisation with
+    # the tumble, which the first look would otherwise find before that window (a 46-s blend; test_closed_loop.py).
+    start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",
+                                                         "rehearsal_reach_allowance_deg:=0.001",
+                                                         "max_synchronisations:=0"))  # fmt: skip
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output

@@ -422,7 +422,7 @@ def test_a_tumble_that_would_sweep_a_panel_through_the_servicer_is_declined_with
     left panel coming within 30 mm of the servicer's bus 15 s later: the arm stows and the base flies out of reach
     (a standby, to synchronise from there); out there no synchronisation keeps its clearance, lighting and
     accelerations, and the wait's bound declines it with every reason. Nothing touches, nothing within d_uf."""
-    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]", "max_sim_s=120").run()
+    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]", "max_sim_s=120", "obdh.max_synchronisations=1").run()
     summary = result.summary
     phases = [(p["name"], p["reason"]) for p in summary["phases"]]
     evaded = next(reason for name, reason in phases if name == amm.STANDBY)
@@ -446,7 +446,8 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
     detumble the compound. Nothing comes within d_uf."""
     run = capture_run("target.omega_deg_s=[2.22781686082004, -0.735747108657228, -0.339933343214745]",
                       "target.orientation_rpy_deg=[177.20235833224427, 25.865574056735994, 93.38501121594294]",
-                      "dynamics.sensor_seed=572722435", "max_sim_s=200", start_s=6.432099574238559)  # fmt: skip
+                      "dynamics.sensor_seed=572722435", "max_sim_s=200", "obdh.max_synchronisations=1",
+                      start_s=6.432099574238559)  # fmt: skip
     run.run_until(run.in_state(amm.STABILISATION), 200.0)
     # At the grasp the servicer turned with the target (2.37 deg/s): the synchronisation, not the arm, followed it.
     base_rate = run.simulator.base_twist_world()[3:]

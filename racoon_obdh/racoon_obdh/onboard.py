@@ -28,7 +28,7 @@ What each AMM state does (racoon_obdh.amm):
   ``max_base_approaches`` of at most ``base_approach_max_m`` and ``base_approach_max_turn_deg``: the
   flight and the capture after it rehearsed and checked against the predicted target first; a flight
   cut short by leaving the wait is braked to rest, in translation and rotation); with none after that
-  either, synchronise with the tumble (racoon_obdh.planning.synchronisation, at most
+  either, synchronise with the tumble (racoon_obdh.planning.synchronisation, at most (0 by default)
   ``max_synchronisations``, its blend within ``synchronise_max_s``): the servicer flown from rest, round the
   target, into the pose in the target's frame that puts the waiting tool at the standoff, and then moving
   with it to the grasp, so that the fixture stands still to the arm (its checks and the capture rehearsed
@@ -267,7 +267,10 @@ class OnboardConfig:
     max_base_approaches: int = 1  # base flights to the fixture's standoff a capture may take (none from any pose)
     base_approach_max_m: float = 2.5  # … moving the centre of mass at most this far
     base_approach_max_turn_deg: float = 90.0  # … and turning the servicer at most this much
-    max_synchronisations: int = 1  # synchronisations with the tumble a capture may take (no window otherwise)
+    # Synchronisations with the tumble a capture may take (no window otherwise). Off by default: in the `near`
+    # campaign one synchronised capture's compound, detumbled too slowly, brought the held target onto the own bus
+    # 96 s after the grasp (docs/campaigns.md, run 30); on, 83 % of `near` were captured (from 49.5 %).
+    max_synchronisations: int = 0
     synchronise_max_s: float = 60.0  # … blending into the target's motion within this
     base_force_limit: float = 20.0  # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
