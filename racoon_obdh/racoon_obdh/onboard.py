@@ -565,6 +565,11 @@ class OnboardComputer:
         sync = self.synchronisation
         return sync is not None and self.time >= sync.end_s - 1e-9
 
+    @property
+    def blending(self) -> bool:
+        """A synchronisation under way, not yet blended into the target's motion (checked with the arm held)."""
+        return self.synchronisation is not None and not self.synchronised
+
     def target_motion(self, times: Sequence[float], step: float = PREDICTION_STEP_S) -> Iterator[Motion]:
         """The target's predicted motion against which the arm is planned and checked, relative to the servicer as
         it will be: the estimator's (``motion_along``: the servicer at rest) — or, synchronised, the target where
@@ -916,8 +921,9 @@ class OnboardComputer:
         if self.backoff_from is not None:  # backed off (or out of time): the retreat starts from here
             self.backoff_from = None
             self.retreat_pending = True
-        blending = self.synchronisation is not None and not self.synchronised
-        if self.retreat_pending and (self.braking or self.base_flight is not None or blending):  # a base flight cut
+        if self.retreat_pending and (
+            self.braking or self.base_flight is not None or self.blending
+        ):  # a base flight cut
             # short (braked from this period's thrust on), a synchronisation's blend: checked with the arm held
             command = self._hold(q, v, readings, report)
             command.gripper = GRIPPER_OPEN
@@ -1449,8 +1455,7 @@ class OnboardComputer:
         lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
-        blending = self.synchronisation is not None and not self.synchronised
-        flying = self.base_flight is not None or self.braking or blending  # (the search waits for rest, or sync)
+        flying = self.base_flight is not None or self.braking or self.blending  # (the search waits for rest, or sync)
         if self.window is None and self.rehearsing is None and self.estimator.initialised and due and not flying:
             self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
@@ -1545,7 +1550,6 @@ class OnboardComputer:
             force, torque = self._synchronised_wrench(time, q, v, rotation, rate)
             size = float(np.linalg.norm(force))
             force = force * (c.base_force_limit / size) if size > c.base_force_limit else force
-        blending = self.synchronisation is not None and not self.synchronised
         if self.mission.holding_target or not self.estimator.initialised:
             self.course_check = None
         elif self.evasion_goal is not None:
@@ -1558,7 +1562,7 @@ class OnboardComputer:
             else:
                 force = evasion_force(offset, self.centre.velocity, self.centre.mass, c.base_force_limit,
                                       c.evade_speed_gain)  # fmt: skip
-        elif self.base_flight is None and not blending:  # (a flight under way was checked as it flies)
+        elif self.base_flight is None and not self.blending:  # (a flight under way was checked as it flies)
             self._look_out(time, q)
         if np.any(force) or np.any(torque):
             base = pin.XYZQUATToSE3(q[:7])
