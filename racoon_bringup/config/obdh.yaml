@@ -24,7 +24,7 @@ obdh:
     max_base_approaches: 1          # base flights to the fixture's standoff a capture may take (none from any pose)
     base_approach_max_m: 2.5        # [m] … moving the centre of mass at most this far
     base_approach_max_turn_deg: 90.0  # [deg] … and turning the servicer at most this much
-    max_synchronisations: 0         # synchronisations with the tumble a capture may take; off: docs/campaigns.md, run 30
+    max_synchronisations: 1         # synchronisations with the tumble a capture may take (no window otherwise)
     synchronise_max_s: 60.0         # [s] … blending into the target's motion within this
     base_force_limit: 20.0          # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: 30.0         # [s] the target's predicted motion checked this far ahead against the stowed servicer

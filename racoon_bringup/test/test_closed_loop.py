@@ -467,6 +467,28 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
     assert summary["torque_saturated_periods"] == 0
 
 
+def test_a_synchronised_capture_holds_the_compound_as_one_body_while_the_wheels_detumble_it() -> None:
+    """`near`, seed 1, run 30 (2.66 deg/s): captured after a synchronisation, so the compound turns with the
+    servicer's orbit in its momentum. The wheels brake only as hard as the held joints can pass on to the target
+    (racoon_obdh.onboard, _compound_hold): before, they stopped the servicer alone, the target's momentum drove
+    the joints 140 deg round, and its bus came onto the servicer's 96 s later."""
+    run = capture_run("target.omega_deg_s=[2.5741888517188065, -0.6290464537778012, -0.225347188593551]",
+                      "target.orientation_rpy_deg=[-174.5093209856647, 8.495605896799459, 95.14432401265162]",
+                      "dynamics.sensor_seed=1374952447", "max_sim_s=200", "safe_hold_watch_s=30",
+                      "obdh.max_synchronisations=1", start_s=8.444707644310643)  # fmt: skip
+    run.run_until(run.in_state(amm.STABILISATION), 200.0)
+    held = run.simulator.joint_position.copy()
+    worst = 0.0
+    while run.computer.mission.state == amm.STABILISATION and run.time < 200.0:
+        run.step()
+        worst = max(worst, float(np.abs(run.simulator.joint_position - held).max()))
+    assert run.computer.mission.state == amm.COMPLETE, run.computer.mission.history[-1]
+    assert math.degrees(worst) < 1.0  # held as one body (the hold's own settling on the target's load)
+    summary = run.run().summary
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
+
+
 def test_a_tumble_bringing_a_panel_through_the_servicer_makes_the_base_fly_out_of_its_reach() -> None:
     """The near campaign's run 2 (seed 3): a panel hit the servicer's bus 44 s into the run; nothing the arm does
     prevents that. Now the look-out sees the panel coming through the stowed servicer within 15 s, the base flies

@@ -28,7 +28,7 @@ What each AMM state does (racoon_obdh.amm):
   ``max_base_approaches`` of at most ``base_approach_max_m`` and ``base_approach_max_turn_deg``: the
   flight and the capture after it rehearsed and checked against the predicted target first; a flight
   cut short by leaving the wait is braked to rest, in translation and rotation); with none after that
-  either, synchronise with the tumble (racoon_obdh.planning.synchronisation, at most (0 by default)
+  either, synchronise with the tumble (racoon_obdh.planning.synchronisation, at most
   ``max_synchronisations``, its blend within ``synchronise_max_s``): the servicer flown from rest, round the
   target, into the pose in the target's frame that puts the waiting tool at the standoff, and then moving
   with it to the grasp, so that the fixture stands still to the arm (its checks and the capture rehearsed
@@ -95,7 +95,7 @@ from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
 from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
 from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
-from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
+from racoon_obdh.control.model import DoubleIntegrator, largest_fraction, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.capture_planning import (
@@ -146,6 +146,7 @@ THETA_1 = np.array([0.0, math.pi / 4, 0.0, 2 * math.pi / 5, 0.0, -math.pi / 6, 0
 THETA_CAPTURE = np.array([-1.9368, 1.1746, 0.2853, 1.2416, -0.0011, -1.1947, 1.5978])
 CAPTURE_POSE_TOLERANCE_RAD = 1e-3  # the waiting arm this close to the capture pose: no joint path to it
 FLIGHT_SETTLE_S = 10.0  # a base flight not at rest this long after its end is braked instead
+HOLD_WHEEL_SHARE = 0.5  # the compound hold brakes with its wheels only as hard as half each joint's limit carries
 # A synchronised servicer this close to its reference goes (centre [m], its speed [m/s], attitude [rad], rate [rad/s]):
 SYNC_SETTLED = (0.005, 0.002, math.radians(0.25), math.radians(0.05))
 SYNC_PREDICTIONS_PER_STEP = 20  # a synchronisation's search pulls the target's prediction this many instants a step
@@ -267,10 +268,7 @@ class OnboardConfig:
     max_base_approaches: int = 1  # base flights to the fixture's standoff a capture may take (none from any pose)
     base_approach_max_m: float = 2.5  # … moving the centre of mass at most this far
     base_approach_max_turn_deg: float = 90.0  # … and turning the servicer at most this much
-    # Synchronisations with the tumble a capture may take (no window otherwise). Off by default: in the `near`
-    # campaign one synchronised capture's compound, detumbled too slowly, brought the held target onto the own bus
-    # 96 s after the grasp (docs/campaigns.md, run 30); on, 83 % of `near` were captured (from 49.5 %).
-    max_synchronisations: int = 0
+    max_synchronisations: int = 1  # synchronisations with the tumble a capture may take (no window otherwise)
     synchronise_max_s: float = 60.0  # … blending into the target's motion within this
     base_force_limit: float = 20.0  # [N] the thrusters (auto-flying): an evasion, a base approach
     evade_lookahead_s: float = 30.0  # the target's predicted motion checked this far ahead against the stowed servicer
@@ -1707,23 +1705,34 @@ class OnboardComputer:
         """Hold the joints (the compound moves as one) and brake the base rotation with its wheels.
 
         The joints are held by feedback linearisation on the compound's free-floating reduced
-        dynamics (eq. 5.7, 5.12 with the target's inertia on joint 7): u = ω² e − 2ω θ̇, τ = Ĥu + ĉ,
-        scaled as a whole into the torque limits. A plain joint PD fails here: the wrist's
-        counter-rotating mode (joints 5 and 7) has little inertia and a damping gain that suits the
-        target's modes drives it into a limit cycle at the control rate. The thesis leaves this
-        phase to future work.
+        dynamics (eq. 5.7, 5.12 with the target's inertia on joint 7): u = ω² e − 2ω θ̇,
+        τ = Ĥu + ĉ + H_bmᵀ H_b⁻¹ w_b. The last term is the wheels' torque that the arm must pass on to
+        the target for the compound to turn as one: without it the wheels stop the light servicer and
+        the target's momentum drives the held joints round (a synchronised capture's compound, with
+        the servicer's orbit in its momentum, folded the arm 140° so). So the wheels brake only as
+        hard as the joints can carry (at most HOLD_WHEEL_SHARE of each limit, the rest for the
+        feedback), and the feedback is scaled as a whole into what is left, so that its direction
+        holds. A plain joint PD fails here: the wrist's counter-rotating mode (joints 5 and 7) has
+        little inertia and a damping gain that suits the target's modes drives it into a limit
+        cycle at the control rate. The thesis leaves this phase to future work.
         """
         c = self.config
         if self.compound is None:
             self._build_compound()
         assert self.compound is not None and self.compound_data is not None
         dynamics = reduced_dynamics(self.compound, self.compound_data, q, v)
+        limit = self.servicer.torque_limit
+        wheels = np.concatenate([np.zeros(3), np.clip(-c.detumble_gain * readings.base_rate,
+                                                      -c.base_torque_limit, c.base_torque_limit)])  # fmt: skip
+        carried = dynamics.transmission @ wheels
+        wheels = wheels * largest_fraction(dynamics.bias, carried, HOLD_WHEEL_SHARE * limit)
+        feedforward = dynamics.torque(np.zeros(len(q) - 7), wheels)
         omega = c.hold_bandwidth
-        torque = dynamics.torque(omega**2 * (self.hold_position - q[7:]) - 2.0 * omega * v[6:])
-        # Scale the whole vector into the limits rather than clipping joint by joint, so that its direction holds.
-        torque = torque * min(1.0, float(np.min(self.servicer.torque_limit / np.maximum(np.abs(torque), 1e-12))))
-        base_torque = np.clip(-c.detumble_gain * readings.base_rate, -c.base_torque_limit, c.base_torque_limit)
-        return Command(torque, GRIPPER_KEEP, np.concatenate([np.zeros(3), base_torque]))
+        feedback = dynamics.inertia @ (omega**2 * (self.hold_position - q[7:]) - 2.0 * omega * v[6:])
+        torque = feedforward + largest_fraction(feedforward, feedback, limit) * feedback
+        # The compound's own bias beyond the limits (it turns too fast for the arm to hold): scale into them.
+        torque = torque * min(1.0, float(np.min(limit / np.maximum(np.abs(torque), 1e-12))))
+        return Command(torque, GRIPPER_KEEP, wheels)
 
     def _stabilise(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                    ) -> Command:  # fmt: skip

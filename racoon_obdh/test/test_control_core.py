@@ -11,7 +11,7 @@ import pytest
 from racoon_dynamics.models import load_servicer
 from racoon_obdh.control import constraints
 from racoon_obdh.control.controllers import NMPC, NMPCConfig
-from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
+from racoon_obdh.control.model import DoubleIntegrator, largest_fraction, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter, steady_state_gain
 from racoon_obdh.control.prediction import Prediction
 from racoon_obdh.control.qp import ProxQPSolver, solve_prioritized
@@ -44,6 +44,32 @@ def test_reduced_dynamics_predict_the_free_floating_joint_accelerations(servicer
         assert np.allclose(dynamics.acceleration(torque), aba[6:], atol=1e-9)
         assert np.all(np.linalg.eigvalsh(dynamics.inertia) > 0)
         assert np.allclose(dynamics.torque(aba[6:]), torque, atol=1e-9)  # eq. 5.12 inverts it
+
+
+def test_with_a_base_wrench_the_joint_torques_that_carry_it_keep_the_commanded_joint_accelerations(servicer) -> None:
+    """τ = Ĥu + ĉ + H_bmᵀ H_b⁻¹ w_b: with the base pushed (thrusters, wheels) ABA still gives the joints u;
+    without the last term it does not (the base's push reaches the joints)."""
+    rng = np.random.default_rng(5)
+    model, data = servicer.model, servicer.model.createData()
+    for _ in range(10):
+        q, v = random_state(servicer, rng)
+        u, wrench = rng.normal(size=7), np.concatenate([rng.normal(scale=20.0, size=3), rng.normal(scale=2.0, size=3)])
+        dynamics = reduced_dynamics(model, data, q, v)
+        carried = pin.aba(model, data, q, v, np.concatenate([wrench, dynamics.torque(u, wrench)]))
+        assert np.allclose(carried[6:], u, atol=1e-9)
+        ignored = pin.aba(model, data, q, v, np.concatenate([wrench, dynamics.torque(u)]))
+        assert not np.allclose(ignored[6:], u, atol=1e-3)
+
+
+def test_largest_fraction_is_the_longest_step_that_stays_within_the_bounds() -> None:
+    bound = np.array([1.0, 2.0])
+    assert largest_fraction(np.array([0.5, 0.0]), np.array([1.0, 1.0]), bound) == pytest.approx(0.5)
+    assert largest_fraction(np.array([0.5, 0.0]), np.array([-3.0, 0.0]), bound) == pytest.approx(0.5)
+    assert largest_fraction(np.zeros(2), np.array([0.1, -0.1]), bound) == 1.0
+    assert largest_fraction(np.array([1.5, 0.0]), np.array([-1.0, 0.0]), bound) == 0.0  # already out: no step
+    for s in (0.0, 0.3, 0.7):  # the step found keeps every component in its bound
+        start, step = np.array([s, -s]), np.array([2.0, 5.0])
+        assert np.all(np.abs(start + largest_fraction(start, step, bound) * step) <= bound + 1e-12)
 
 
 def test_the_condensed_prediction_matches_stepping_the_model() -> None:

@@ -3,7 +3,9 @@
 - Reduced dynamics of the free-floating arm (eq. 5.7): H* = H_m − H_bmᵀ H_b⁻¹ H_bm and
   c* = c_m − H_bmᵀ H_b⁻¹ c_b, from Pinocchio's CRBA and RNEA on the free-flyer model (gravity zero).
 - Feedback linearisation (eq. 5.12): τ = Ĥ u + ĉ turns the arm into n decoupled double
-  integrators θ̈ = u.
+  integrators θ̈ = u. With a base wrench w_b (thrusters, wheels) the arm must also carry the part of
+  it that the base passes on: τ = Ĥ u + ĉ + H_bmᵀ H_b⁻¹ w_b (eq. 5.7 solved for the base with w_b on
+  its right-hand side; the thesis's servicer floats free, w_b = 0).
 - Their discrete form (eq. 5.13 sampled with a zero-order hold at Ts):
   x = [θ, θ̇], A_d = [[E, Ts E], [0, E]], B_d = [[Ts²/2 E], [Ts E]], C_d = E_2n.
 """
@@ -22,10 +24,12 @@ NV_BASE = 6
 class ReducedDynamics:
     inertia: np.ndarray  # H* (n × n)
     bias: np.ndarray  # c* (n)
+    transmission: np.ndarray  # H_bmᵀ H_b⁻¹ (n × 6): the joint torques a base wrench needs for θ̈ unchanged
 
-    def torque(self, acceleration: np.ndarray) -> np.ndarray:
-        """Eq. 5.12: τ = Ĥ u + ĉ."""
-        return self.inertia @ acceleration + self.bias
+    def torque(self, acceleration: np.ndarray, base_wrench: np.ndarray | None = None) -> np.ndarray:
+        """Eq. 5.12: τ = Ĥ u + ĉ (+ H_bmᵀ H_b⁻¹ w_b when the base is pushed, w_b in the base frame)."""
+        torque = self.inertia @ acceleration + self.bias
+        return torque if base_wrench is None else torque + self.transmission @ base_wrench
 
     def acceleration(self, torque: np.ndarray) -> np.ndarray:
         """u = Ĥ⁻¹ (τ − ĉ)."""
@@ -39,7 +43,19 @@ def reduced_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
     bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
     h_b, h_bm, h_m = inertia[:NV_BASE, :NV_BASE], inertia[:NV_BASE, NV_BASE:], inertia[NV_BASE:, NV_BASE:]
     coupling = np.linalg.solve(h_b, np.column_stack([h_bm, bias[:NV_BASE]]))
-    return ReducedDynamics(h_m - h_bm.T @ coupling[:, :-1], bias[NV_BASE:] - h_bm.T @ coupling[:, -1])
+    return ReducedDynamics(h_m - h_bm.T @ coupling[:, :-1], bias[NV_BASE:] - h_bm.T @ coupling[:, -1],
+                           coupling[:, :-1].T)  # fmt: skip
+
+
+def largest_fraction(start: np.ndarray, step: np.ndarray, bound: np.ndarray) -> float:
+    """The largest s in [0, 1] with |start + s·step| ≤ bound in every component (0 where start is already out)."""
+    fraction = 1.0
+    for a, b, limit in zip(start, step, bound, strict=True):
+        if abs(a) > limit:
+            return 0.0
+        if b != 0.0:
+            fraction = min(fraction, (limit - (a if b > 0.0 else -a)) / abs(b))
+    return max(0.0, fraction)
 
 
 @dataclass(frozen=True)
