@@ -16,8 +16,10 @@ judged by the scenario's own success checks. An envelope's inputs:
 - ``safe_hold_watch_s``: a run that ends in safe hold goes on this long (simulated s), so that what the
   servicer evaded, or would have met, happens inside the run and its safety is measured.
 
-Writes ``DIR/campaign.json`` (every run, and the summary: captured with its 95 % Wilson interval,
-declined, unsafe), ``DIR/campaign.md`` (the tables a GNC review reads) and its figures. Runs on a local
+Writes ``DIR/runs.jsonl`` as the runs end (a line each, flushed: an interrupted campaign keeps what it
+flew, and ``--resume`` flies only the rest), then ``DIR/campaign.json`` (every run, and the summary:
+captured with its 95 % Wilson interval, declined, unsafe), ``DIR/campaign.md`` (the tables a GNC review
+reads) and its figures. Runs on a local
 process pool (``--workers``, default one per core), or ``--ray ADDRESS`` (``--ray local`` starts one
 here) on a Ray cluster through ``ray.util.multiprocessing.Pool``: one code path, Ray only as the engine.
 """
@@ -358,6 +360,39 @@ def short_reason(run: dict[str, Any]) -> str:
 # --- what it writes ------------------------------------------------------------------------------------------------
 
 
+RUNS_LOG = "runs.jsonl"
+
+
+def resumed_rows(out: Path, drawn: Sequence[Sample]) -> list[dict[str, Any]]:
+    """The rows ``DIR/runs.jsonl`` already holds of these samples (same index, seed and inputs), each once;
+    a line that is not such a row (another campaign's, a line cut short by the interruption) is dropped."""
+    log = out / RUNS_LOG
+    if not log.is_file():
+        return []
+    wanted = {s.index: json.loads(json.dumps({"seed": s.seed, "inputs": s.inputs})) for s in drawn}
+    kept: dict[int, dict[str, Any]] = {}
+    for line in log.read_text().splitlines():
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(r, dict) and wanted.get(r.get("index")) == {"seed": r.get("seed"), "inputs": r.get("inputs")}:
+            kept[r["index"]] = r
+    return list(kept.values())
+
+
+def logged(out: Path, kept: list[dict[str, Any]], rows: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+    """``rows`` as they come, each appended to ``DIR/runs.jsonl`` at once (the file starts with ``kept``)."""
+    with (out / RUNS_LOG).open("w") as log:
+        for r in kept:
+            log.write(json.dumps(r) + "\n")
+        log.flush()
+        for r in rows:
+            log.write(json.dumps(r) + "\n")
+            log.flush()
+            yield r
+
+
 def write_outputs(out: Path, header: dict[str, Any], rows: list[dict[str, Any]]) -> dict[str, Any]:
     summary = summarise_runs(rows)
     figures = plot(out, rows)
@@ -490,6 +525,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster (ADDRESS, or 'local' to start one here)")
     p.add_argument("--lab", action="store_true", help="fly each run through the whole lab (DDS), one at a time")
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--resume", action="store_true", help=f"keep the runs DIR/{RUNS_LOG} holds; fly the rest")
     return p
 
 
@@ -507,6 +543,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_USAGE
     args.out.mkdir(parents=True, exist_ok=True)
     drawn = samples(scenario, envelope, args.runs, args.seed)
+    kept = resumed_rows(args.out, drawn) if args.resume else []
+    done = {r["index"] for r in kept}
     engine = (
         "the lab (DDS), one run at a time"
         if args.lab
@@ -518,16 +556,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         "command": "./racoon campaign " + " ".join(sys.argv[1:] if argv is None else list(argv)),
         "started": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
     }  # fmt: skip
-    print(f"campaign {scenario.name}/{envelope.name}: {args.runs} runs on {engine} → {args.out}", flush=True)
+    kept_note = f" ({len(kept)} kept from {RUNS_LOG})" if kept else ""
+    print(f"campaign {scenario.name}/{envelope.name}: {args.runs} runs on {engine}{kept_note} → {args.out}",
+          flush=True)  # fmt: skip
     started = time.perf_counter()
-    bar = progress_bar(args.runs)
+    bar = progress_bar(args.runs - len(kept))
+    to_fly = [sample for sample in drawn if sample.index not in done]
     if args.lab:
-        rows = list(bar(fly_in_the_lab(args.scenario, sample, args.out) for sample in drawn))
+        flown = bar(fly_in_the_lab(args.scenario, sample, args.out) for sample in to_fly)
     else:
         document = scenario.source  # the file as read, the runs' overrides applied in each worker
-        tasks = [(document, args.scenario, sample) for sample in drawn]
-        rows = list(bar(pool_results(tasks, args.workers, args.ray)))
+        flown = bar(pool_results([(document, args.scenario, sample) for sample in to_fly], args.workers, args.ray))
+    rows = kept + list(logged(args.out, kept, flown))
     header["wall_s"] = time.perf_counter() - started
+    header["runs_kept"] = len(kept)
     summary = write_outputs(args.out, header, rows)
     low, high = summary["captured_ci95"]
     print(f"\nRACOON campaign — {scenario.name}/{envelope.name}: {summary['runs']} runs in {header['wall_s']:.0f} s")

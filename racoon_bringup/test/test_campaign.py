@@ -118,6 +118,28 @@ def test_a_four_run_campaign_on_the_local_pool_writes_its_record(local_campaign:
     assert "| 4 | 0 (0.0 %) | [0.0 %, 49.0 %] |" in markdown and markdown.count("| not captured") == 4
     for figure in document["figures"]:
         assert (out / figure).stat().st_size > 10_000
+    logged = [json.loads(line) for line in (out / campaign.RUNS_LOG).read_text().splitlines()]
+    assert sorted(logged, key=lambda r: r["index"]) == runs  # each run's row written as it ended
+
+
+def test_a_resumed_campaign_keeps_the_logged_runs_and_flies_only_the_rest(local_campaign: tuple[str, Path],
+                                                                          tmp_path: Path) -> None:  # fmt: skip
+    """An interrupted campaign: two runs logged, a line cut short; --resume flies the other two."""
+    scenario, local = local_campaign
+    lines = sorted((local / campaign.RUNS_LOG).read_text().splitlines(), key=lambda line: json.loads(line)["index"])
+    out = tmp_path / "resumed"
+    out.mkdir()
+    (out / campaign.RUNS_LOG).write_text("\n".join([lines[0], lines[2], lines[1][:40]]) + "\n")
+    assert campaign.main([scenario, "--envelope", "quick", "--runs", "4", "--seed", "11", "--workers", "2",
+                          "--out", str(out), "--resume"]) == 0  # fmt: skip
+    document = json.loads((out / "campaign.json").read_text())
+    assert document["runs_kept"] == 2 and [r["index"] for r in document["runs"]] == [0, 1, 2, 3]
+    here = json.loads((local / "campaign.json").read_text())["runs"]
+    for index in (0, 2):  # kept as logged, not flown again (its wall time is the first campaign's)
+        assert document["runs"][index] == here[index]
+    for a, b in zip(document["runs"], here, strict=True):
+        assert (a["inputs"], a["final_state"], a["reason"]) == (b["inputs"], b["final_state"], b["reason"])
+    assert len((out / campaign.RUNS_LOG).read_text().splitlines()) == 4
 
 
 def test_a_campaign_on_a_local_ray_cluster_flies_the_same_runs(local_campaign: tuple[str, Path], tmp_path: Path
