@@ -467,6 +467,35 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
     assert summary["torque_saturated_periods"] == 0
 
 
+def test_an_abort_while_synchronised_leaves_the_synchronisation_for_rest_out_of_the_targets_reach() -> None:
+    """Run 6 again, aborted once synchronised: the arm retreats (checked against the target held still), and in
+    safe hold the servicer does not stay on thrust next to the client: its exit, the blend backwards checked
+    against the predicted target, brings it to rest beyond the target's reach, where it stays. Nothing comes
+    within d_uf."""
+    run = capture_run("target.omega_deg_s=[2.22781686082004, -0.735747108657228, -0.339933343214745]",
+                      "target.orientation_rpy_deg=[177.20235833224427, 25.865574056735994, 93.38501121594294]",
+                      "dynamics.sensor_seed=572722435", "max_sim_s=300", "obdh.max_synchronisations=1",
+                      start_s=6.432099574238559)  # fmt: skip
+    computer, simulator = run.computer, run.simulator
+    run.run_until(lambda: computer.synchronised and computer.mission.state in (amm.WAIT, amm.ALIGN), 200.0)
+    assert computer.telecommand("abort", {}, run.time).accepted
+    run.run_until(run.in_state(amm.SAFE_HOLD), 60.0)
+    assert computer.synchronised  # the arm retreated while the servicer kept moving with the target
+    run.run_until(lambda: computer.synchronisation is not None and computer.synchronisation.leaving, 30.0)
+    exit_flight = computer.synchronisation
+    run.run_until(lambda: computer.synchronisation is None and not computer.braking, exit_flight.duration_s + 30.0)
+    assert [n for _, n in computer.notices if "synchronisation" in n][-1].startswith("left the synchronisation")
+    model, data = simulator.model, simulator.model.createData()
+    for _ in range(2):  # at rest out there, and still 10 s later
+        centre = pin.centerOfMass(model, data, simulator.q)
+        distance = float(np.linalg.norm(centre - simulator.target_pose().translation))
+        assert distance > computer.target_reach_m + 1.0  # beyond any attitude of the target (and the bus's size)
+        assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-3
+        assert turning_rate(simulator) < STILL_RAD_S
+        run.run_until(lambda start=run.time: run.time > start + 10.0, 11.0)
+    assert run.record.min_distance > 0.02 and not run.record.contacts
+
+
 def test_a_synchronised_capture_holds_the_compound_as_one_body_while_the_wheels_detumble_it() -> None:
     """`near`, seed 1, run 30 (2.66 deg/s): captured after a synchronisation, so the compound turns with the
     servicer's orbit in its momentum. The wheels brake only as hard as the held joints can pass on to the target

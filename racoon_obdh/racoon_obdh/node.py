@@ -225,6 +225,7 @@ class ObdhNode(Node):
         self.frame_counter = 0
         self.next_telemetry = 0.0
         self.published_transitions = 0
+        self.logged_notices = 0  # the OBDH's notices logged so far (OnboardComputer.notices)
         self.overruns = 0
         self.last_command = Command(np.zeros(7))
         self.last_sensor_wall = time.monotonic()
@@ -411,6 +412,10 @@ class ObdhNode(Node):
                 f"AMM {transition.source} → {transition.target} ({transition.event}): {transition.reason}"
             )
             self.mission_pub.publish(transition_msg(transition, number, mission.mode))
+        notices = self.computer.notices
+        for time, notice in notices[self.logged_notices :]:  # what the OBDH did that no transition says
+            self.get_logger().info(f"t={time:.2f} s: {notice}")
+        self.logged_notices = len(notices)
 
     def publish_telemetry(self, stamp: float, command: Command, report: PeriodReport, tool_path: list) -> None:
         frame = Telemetry()

@@ -132,6 +132,7 @@ from racoon_obdh.planning.synchronisation import (
     Synchronisation,
     SynchronisationLimits,
     Turns,
+    plan_exit,
     plan_synchronisation,
     rolls_by_turn,
 )
@@ -149,6 +150,8 @@ FLIGHT_SETTLE_S = 10.0  # a base flight not at rest this long after its end is b
 HOLD_WHEEL_SHARE = 0.5  # the compound hold brakes with its wheels only as hard as half each joint's limit carries
 # A synchronised servicer this close to its reference goes (centre [m], its speed [m/s], attitude [rad], rate [rad/s]):
 SYNC_SETTLED = (0.005, 0.002, math.radians(0.25), math.radians(0.05))
+ARM_HELD_RAD_S = 0.01  # [rad/s] the arm at rest for an exit's check (the held arm's estimated rates: ~1e-4)
+EXIT_RETRY_S = 5.0  # [s] no checked exit from a synchronisation found: looked for again this much later
 SYNC_PREDICTIONS_PER_STEP = 20  # a synchronisation's search pulls the target's prediction this many instants a step
 GRIPPER_KEEP, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
 TRACKING = (amm.WAIT, amm.ALIGN, amm.CLOSE_IN, amm.CAPTURE)
@@ -432,6 +435,10 @@ class OnboardComputer:
         self.synchronisation: Synchronisation | None = None  # … the one under way: blending, then held, to the grasp
         self.sync_settled = False  # … its centre and attitude on their reference (``SYNC_SETTLED``)
         self.sync_turns: Turns | None = None  # … its blend's turns last period (``Synchronisation.pose``)
+        self.exit_search: Generator[None, None, Synchronisation | str] | None = None  # … its exit being planned
+        self.sync_exit: Synchronisation | None = None  # … the exit planned, flown from its start
+        self.next_exit_search = -math.inf  # … a search that found none tries again from then
+        self.notices: list[tuple[float, str]] = []  # what the OBDH did that no AMM transition says (the node logs it)
         self.sun_world: np.ndarray | None = None  # the sun's direction (world) last seen by the sun sensor
         self.stowed = False  # the standby's retreat has ended at the stowed pose
         self.swept_since = math.nan  # when the standby began (its decline says so)
@@ -561,11 +568,12 @@ class OnboardComputer:
         """Blended into the target's motion (``Synchronisation``): from then on the servicer holds its pose in the
         target's frame."""
         sync = self.synchronisation
-        return sync is not None and self.time >= sync.end_s - 1e-9
+        return sync is not None and not sync.leaving and self.time >= sync.end_s - 1e-9
 
     @property
     def blending(self) -> bool:
-        """A synchronisation under way, not yet blended into the target's motion (checked with the arm held)."""
+        """A synchronisation under way, not yet blended into the target's motion, or its exit (each checked with the
+        arm held)."""
         return self.synchronisation is not None and not self.synchronised
 
     def target_motion(self, times: Sequence[float], step: float = PREDICTION_STEP_S) -> Iterator[Motion]:
@@ -1194,12 +1202,13 @@ class OnboardComputer:
 
     def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
                                sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int,
-                               dt: float) -> Generator[None, None, str | None]:  # fmt: skip
+                               dt: float, lighting: bool = True) -> Generator[None, None, str | None]:  # fmt: skip
         """Whether the servicer, flown along ``flight`` with its arm held at ``q``'s joints, comes closer to the
         target predicted at ``motion`` (``check_interval_s`` apart from the start) than ``retreat_clearance_m``
         and 3σ, or its camera (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit
         (the sun at a phase angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on
-        ages) — over the blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
+        ages; not for an exit: ``lighting`` False) — over the blend, and for ``after`` instants more (the capture) —
+        and why; an instant per ``next``."""
         c = self.config
         count = math.ceil(flight.duration_s / dt - 1e-9)
         turns = flight.start_turns
@@ -1207,7 +1216,7 @@ class OnboardComputer:
             when = flight.start_s + k * dt
             target, _ = motion[k]
             centre, rotation, turns = flight.pose(when, target, turns)
-            if self.sun_world is not None:
+            if lighting and self.sun_world is not None:
                 angle = phase_angle_deg(self.sun_world, centre - rotation @ centre_in_base, target.translation)
                 if angle > c.max_phase_angle_deg:
                     return (f"the camera would see the target unlit (the sun at a phase angle of {angle:.0f} deg) "
@@ -1227,12 +1236,89 @@ class OnboardComputer:
     @property
     def synchronise_steps(self) -> int:
         """The most ``next`` steps a synchronisation's search takes (its lead: planned by the time it starts)."""
+        after = math.ceil(self.capture_planner.limits.duration_s / SynchronisationLimits.check_interval_s - 1e-9)
+        predictions, per_roll = self._blend_steps(after)
+        return predictions + len(ROLLS_DEG) * per_roll + self.capture_planner.limits.steps + 4
+
+    def _blend_steps(self, after: int) -> tuple[int, int]:
+        """The most ``next`` steps a blend's search takes, ``after`` instants checked after it: the target's
+        prediction, then the durations tried and the check."""
         limits = SynchronisationLimits(max_duration_s=self.config.synchronise_max_s)
-        after = math.ceil(self.capture_planner.limits.duration_s / limits.check_interval_s - 1e-9)
         instants = math.ceil(limits.max_duration_s / limits.check_interval_s) + 2 + after
         durations = math.ceil((limits.max_duration_s - limits.min_duration_s) / limits.duration_step_s) + 1
-        per_roll = durations * (instants // (limits.peak_stride * POSES_PER_STEP) + 2) + instants
-        return instants // SYNC_PREDICTIONS_PER_STEP + len(ROLLS_DEG) * per_roll + self.capture_planner.limits.steps + 4
+        return (instants // SYNC_PREDICTIONS_PER_STEP,
+                durations * (instants // (limits.peak_stride * POSES_PER_STEP) + 2) + instants)  # fmt: skip
+
+    def _leave_synchronisation(self, time: float, q: np.ndarray, v: np.ndarray) -> None:
+        """A synchronised servicer no capture follows (safe hold, station keeping: a decline, an abort's retreat
+        done) leaves: the exit (``plan_exit``: the blend backwards, to rest straight out from the target beyond
+        its reach and ``evade_margin_m``) planned a few steps a period, checked like the blend against the
+        predicted target (``_check_synchronisation``, the arm held as it is), then flown from its start; none
+        found: held in the target's frame, and looked for again ``EXIT_RETRY_S`` later. At its end the base is
+        braked to rest and the look-out resumes."""
+        c, sync = self.config, self.synchronisation
+        assert sync is not None
+        if sync.leaving:
+            if time >= sync.end_s - 1e-9:
+                self.synchronisation, self.braking, self.next_course_check = None, True, time
+                self.notices.append((time, f"left the synchronisation: at rest {self.exit_distance_m(q):.2f} m "
+                                           f"from the target's centre"))  # fmt: skip
+            return
+        exit_flight = self.sync_exit
+        if exit_flight is not None and time >= exit_flight.start_s - 1e-9:
+            self.synchronisation, self.sync_turns, self.sync_exit = exit_flight, exit_flight.start_turns, None
+            self.notices.append((time, f"leaving the synchronisation: a {exit_flight.duration_s:g}-s exit"))
+            return
+        done = self.mission.state in (amm.SAFE_HOLD, amm.STATION_KEEPING) and np.abs(v[6:]).max() < ARM_HELD_RAD_S
+        if not (self.synchronised and done):
+            self.exit_search, self.sync_exit = None, None  # (a new start captures from the synchronised pose)
+            return
+        if self.exit_search is None and exit_flight is None and time >= self.next_exit_search:
+            lead = math.ceil((sum(self._blend_steps(1)) + 2) / c.rehearsal_steps_per_period + 1) * c.sample_time
+            self.exit_search = self._exit(q, time + lead)
+        if self.exit_search is None:
+            return
+        try:
+            for _ in range(c.rehearsal_steps_per_period):
+                next(self.exit_search)
+        except StopIteration as found:
+            self.exit_search = None
+            if isinstance(found.value, str) or found.value.start_s < time - 1e-9:
+                why = found.value if isinstance(found.value, str) else "planned for an instant already gone"
+                self.next_exit_search = time + EXIT_RETRY_S
+                self.notices.append((time, f"no checked exit from the synchronisation ({why}): held in the "
+                                           f"target's frame, looked for again in {EXIT_RETRY_S:g} s"))  # fmt: skip
+            else:
+                self.sync_exit = found.value
+
+    def exit_distance_m(self, q: np.ndarray) -> float:
+        """How far from the target's centre an exit brings the servicer's centre of mass: their bounding spheres
+        (the arm as held at ``q``) ``evade_margin_m`` apart."""
+        servicer = self.servicer_shapes(q, q[7:])
+        return (self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)
+                + self.config.evade_margin_m)  # fmt: skip
+
+    def _exit(self, q: np.ndarray, start_s: float) -> Generator[None, None, Synchronisation | str]:
+        """The exit from the synchronisation at ``start_s`` (``plan_exit``) checked against the predicted target."""
+        c, sync = self.config, self.synchronisation
+        assert sync is not None
+        limits = SynchronisationLimits(max_duration_s=c.synchronise_max_s)
+        dt = limits.check_interval_s
+        instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 3)
+        motion: list[Motion] = []
+        for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
+            motion.append(motion_at)
+            if len(motion) % SYNC_PREDICTIONS_PER_STEP == 0:
+                yield
+        linear, angular = self.base_acceleration_limits(q)
+        flight = yield from plan_exit(sync, start_s, motion, self.exit_distance_m(q), linear, angular, limits)
+        if isinstance(flight, str):
+            return flight
+        base = pin.XYZQUATToSE3(q[:7])
+        centre_in_base = base.inverse().act(self.centre.position)
+        course = yield from self._check_synchronisation(q, flight, motion, self.estimator.fixture_sigma_m(),
+                                                        centre_in_base, 0, dt, lighting=False)  # fmt: skip
+        return flight if course is None else course.replace("synchronising", "leaving")
 
     def _synchronised_wrench(self, time: float, q: np.ndarray, v: np.ndarray, rotation: np.ndarray,
                              rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
@@ -1544,6 +1630,8 @@ class OnboardComputer:
             torque = self._rotation_brake(q, v)
         if self.synchronisation is not None and (self.mission.holding_target or self.evasion_goal is not None):
             self.synchronisation = None  # the grasp holds the target (the compound is detumbled); an evasion flies
+        if self.synchronisation is not None and self.estimator.initialised:
+            self._leave_synchronisation(time, q, v)
         if self.synchronisation is not None and self.estimator.initialised:  # moving with the target, to the grasp
             force, torque = self._synchronised_wrench(time, q, v, rotation, rate)
             size = float(np.linalg.norm(force))

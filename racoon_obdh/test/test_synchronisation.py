@@ -18,7 +18,9 @@ from racoon_obdh.planning.synchronisation import (
     Synchronisation,
     SynchronisationLimits,
     blend,
+    exit_pose,
     peak_accelerations,
+    plan_exit,
     plan_synchronisation,
     synchronised_pose,
     unwrapped,
@@ -213,3 +215,42 @@ def test_the_search_takes_the_quickest_blend_within_the_accelerations(target: Ta
         )
     )
     assert isinstance(refused, str) and refused.startswith("no synchronisation within 60 s: at best its blend needs")
+
+
+def test_the_exit_leaves_the_targets_frame_for_rest_straight_out_beyond_its_reach(target: TargetModel) -> None:
+    """The blend backwards: at its start the pose held in the target's frame (no jump from the synchronisation),
+    at its end at rest ``distance`` from the target's centre, straight out from where it was held; within the
+    accelerations at every instant, the quickest such."""
+    start, twist = spinning(2.5, np.array([0.2, -0.4, 1.0]), np.array([0.0, 0.3, 0.0]))
+    held = flight_for(target, start)
+    limits = SynchronisationLimits()
+    dt = limits.check_interval_s
+    leave_at = held.end_s + 4.0
+    predicted = motion(start, twist, leave_at, math.ceil(limits.max_duration_s / dt) + 3, dt)
+    linear, angular = 0.022, 0.0065
+    distance = 5.0
+    flight = drain(plan_exit(held, leave_at, predicted, distance, linear, angular, limits))
+    assert isinstance(flight, Synchronisation) and flight.leaving, flight
+    body = pose_at(start, twist, leave_at)
+    joined = held.pose(leave_at, body)
+    left = flight.pose(leave_at, body, flight.start_turns)
+    np.testing.assert_allclose(left[0], joined[0], atol=TOLERANCE)
+    np.testing.assert_allclose(left[1], joined[1], atol=TOLERANCE)
+    centre, rotation = exit_pose(held, body, distance)
+    assert math.isclose(float(np.linalg.norm(centre - body.translation)), distance, abs_tol=TOLERANCE)
+    out = (centre - body.translation) @ (joined[0] - body.translation)
+    assert out > 0.0 and math.isclose(out, distance * float(np.linalg.norm(joined[0] - body.translation)),
+                                      rel_tol=1e-9)  # straight out: the same direction  # fmt: skip
+    for after in (0.0, 5.0):  # at rest there from the end on, whatever the target does
+        later = flight.end_s + after
+        end_centre, end_rotation, _ = flight.pose(later, pose_at(start, twist, later))
+        np.testing.assert_allclose(end_centre, centre, atol=TOLERANCE)
+        np.testing.assert_allclose(end_rotation, rotation, atol=TOLERANCE)
+    reference, _ = flight.reference(flight.end_s, lambda t: pose_at(start, twist, t))
+    np.testing.assert_allclose(reference.velocity, np.zeros(3), atol=1e-9)
+    np.testing.assert_allclose(reference.rate, np.zeros(3), atol=1e-9)
+    count = math.ceil(flight.duration_s / dt) + 3
+    peaks = drain(peak_accelerations(flight, predicted[: count : limits.peak_stride], dt * limits.peak_stride))
+    assert peaks[0] <= linear and peaks[1] <= angular
+    refused = drain(plan_exit(held, leave_at, predicted, distance, linear, angular / 100.0, limits))
+    assert isinstance(refused, str) and refused.startswith("no exit within 60 s: at best its blend needs")

@@ -19,6 +19,10 @@ the centre of mass c going round the target, not through it: ρ and u its distan
 and its direction from it, u₀ → u* along the great circle θ n (each rotation vector continued through half a
 turn, ``unwrapped``). Its force is m (c̈ + PD) and its torque I (ω̇ + PD) + ω × Iω about the centre of mass,
 the reference's accelerations from differences of the predicted target's motion fed forward.
+
+Its exit (``plan_exit``) is the same blend flown backwards: s from 1 to 0, from moving with the target to
+rest at a point straight out from the target's centre, beyond its reach, turned as the servicer was held
+(after a decline, an abort: a servicer must not stay on thrust next to a client it no longer captures).
 """
 
 from __future__ import annotations
@@ -97,16 +101,24 @@ class Synchronisation:
     rotation_in_target: np.ndarray
     roll_deg: float  # the tool's roll about the approach axis there
     start_turns: Turns | None = None  # the blend's turns at its start, as planned (the flight continues from them)
+    # An exit: from moving with the target at ``start_s`` to rest at ``start_centre`` and ``start_rotation`` at
+    # ``end_s`` (the blend backwards: s from 1 to 0).
+    leaving: bool = False
 
     @property
     def end_s(self) -> float:
         return self.start_s + self.duration_s
 
+    def progress(self, time: float) -> float:
+        """s at ``time``: 0 at rest (``start_centre``, ``start_rotation``), 1 moving with the target."""
+        s, _, _ = blend(time - self.start_s, self.duration_s)
+        return 1.0 - s if self.leaving else s
+
     def pose(self, time: float, target: pin.SE3, previous: Turns | None = None
              ) -> tuple[np.ndarray, np.ndarray, Turns]:  # fmt: skip
         """The servicer's centre of mass and base attitude (world) at ``time``, the target at ``target``, and the
         blend's turns there (each continued from ``previous``, the turns an instant before: ``unwrapped``)."""
-        s, _, _ = blend(time - self.start_s, self.duration_s)
+        s = self.progress(time)
         start = self.start_centre - target.translation
         goal = target.rotation @ self.centre_in_target
         start_distance, goal_distance = float(np.linalg.norm(start)), float(np.linalg.norm(goal))
@@ -188,26 +200,63 @@ def plan_synchronisation(centre: np.ndarray, rotation: np.ndarray, tool_in_base:
     ``angular_acceleration_limit`` [rad/s²] at every instant of its blend, or why there is none. ``predict_at``:
     the target's predicted motion at ``start_s + k · check_interval_s`` for k = 0 … the longest blend; ``roll_deg``:
     the tool's roll about the approach axis there (``synchronised_pose``). A duration tried per ``next``."""
-    sync = limits or SynchronisationLimits()
-    dt = sync.check_interval_s
     centre_in_target, rotation_in_target = synchronised_pose(capture_point, tool_in_base, centre_in_base, standoff,
                                                              approach_axis, roll_deg)  # fmt: skip
+
+    def joining(duration: float) -> Synchronisation:
+        return Synchronisation(start_s, duration, np.array(centre, dtype=float), np.array(rotation, dtype=float),
+                               centre_in_target, rotation_in_target, roll_deg)  # fmt: skip
+
+    # Over the blend and then held as long as the prediction goes (the capture after it): a nutating tumble's hold
+    # asks for a changing acceleration too.
+    return (yield from quickest_blend(joining, predict_at, acceleration_limit, angular_acceleration_limit,
+                                      limits or SynchronisationLimits(), held=True))  # fmt: skip
+
+
+def exit_pose(sync: Synchronisation, target: pin.SE3, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where an exit from ``sync`` at the target's pose ``target`` brings the servicer to rest: its centre of mass
+    ``distance_m`` from the target's centre straight out along where it is held, its attitude as held there."""
+    held = target.rotation @ sync.centre_in_target
+    return (target.translation + distance_m * held / max(float(np.linalg.norm(held)), 1e-12),
+            target.rotation @ sync.rotation_in_target)  # fmt: skip
+
+
+def plan_exit(sync: Synchronisation, start_s: float, predict_at: Sequence[Motion], distance_m: float,
+              acceleration_limit: float, angular_acceleration_limit: float, limits: SynchronisationLimits | None = None
+              ) -> Generator[None, None, Synchronisation | str]:  # fmt: skip
+    """The quickest exit from ``sync`` at ``start_s``: the blend backwards to rest at ``exit_pose`` (the target
+    where ``predict_at[0]`` has it), within the acceleration limits at every instant, or why there is none;
+    ``predict_at`` as ``plan_synchronisation``'s."""
+    centre, rotation = exit_pose(sync, predict_at[0][0], distance_m)
+
+    def leaving(duration: float) -> Synchronisation:
+        return Synchronisation(start_s, duration, centre, rotation, sync.centre_in_target, sync.rotation_in_target,
+                               sync.roll_deg, leaving=True)  # fmt: skip
+
+    return (yield from quickest_blend(leaving, predict_at, acceleration_limit, angular_acceleration_limit,
+                                      limits or SynchronisationLimits(), held=False))  # fmt: skip
+
+
+def quickest_blend(flight_of: Callable[[float], Synchronisation], predict_at: Sequence[Motion],
+                   acceleration_limit: float, angular_acceleration_limit: float, limits: SynchronisationLimits,
+                   held: bool) -> Generator[None, None, Synchronisation | str]:  # fmt: skip
+    """The shortest of ``flight_of(duration)`` (``limits``' durations) whose pose keeps within the limits at every
+    instant of ``predict_at`` (``check_interval_s`` apart from its start) over its blend (``held``: and on as
+    long as the prediction goes), or why there is none. A duration tried per ``next``."""
+    dt = limits.check_interval_s
     worst = (math.inf, math.inf)
-    for duration in np.arange(sync.min_duration_s, sync.max_duration_s + 1e-9, sync.duration_step_s):
+    for duration in np.arange(limits.min_duration_s, limits.max_duration_s + 1e-9, limits.duration_step_s):
         count = math.ceil(duration / dt - 1e-9)
         if count + 2 > len(predict_at):
             break
-        flight = Synchronisation(start_s, float(duration), np.array(centre, dtype=float),
-                                 np.array(rotation, dtype=float), centre_in_target, rotation_in_target,
-                                 roll_deg)  # fmt: skip
-        flight = dataclasses.replace(flight, start_turns=flight.pose(start_s, predict_at[0][0])[2])
-        # Over the blend and then held as long as the prediction goes (the capture after it): a nutating tumble's
-        # hold asks for a changing acceleration too.
-        linear, angular = yield from peak_accelerations(flight, predict_at[:: sync.peak_stride], dt * sync.peak_stride)
+        flight = flight_of(float(duration))
+        flight = dataclasses.replace(flight, start_turns=flight.pose(flight.start_s, predict_at[0][0])[2])
+        motion = predict_at if held else predict_at[: count + 3]  # (at rest after an exit's blend)
+        linear, angular = yield from peak_accelerations(flight, motion[:: limits.peak_stride], dt * limits.peak_stride)
         if linear <= acceleration_limit and angular <= angular_acceleration_limit:
             return flight
         worst = min(worst, (linear / acceleration_limit, angular / angular_acceleration_limit), key=max)
-    return (f"no synchronisation within {sync.max_duration_s:g} s: at best its blend needs "
+    return (f"no {'synchronisation' if held else 'exit'} within {limits.max_duration_s:g} s: at best its blend needs "
             f"{worst[0]:.0%} of the thrust and {worst[1]:.0%} of the wheels' torque it may take")  # fmt: skip
 
 
