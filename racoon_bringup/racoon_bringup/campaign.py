@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import hashlib
 import itertools
 import json
 import math
@@ -64,6 +65,8 @@ ENVELOPE_KEYS = (
 )
 D_UF_M = 0.02  # the planner's inner distance (thesis §4.3): closer than this to the target is unsafe
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+RUNS_LOG = "runs.jsonl"
+RAISED = "the run raised"  # a run's reason when its worker raised: a resume flies it again
 
 
 class CampaignError(ValueError):
@@ -251,7 +254,7 @@ def fly_in_process(task: tuple[dict[str, Any], str, Sample]) -> dict[str, Any]:
         result = MissionRunner(scenario, sample.start_s).run()
     except Exception as error:  # one run's failure is that run's row, never the campaign's end
         summary = {"final_state": None, "phases": []}
-        return row(sample, summary, [], f"the run raised {error!r}", time.perf_counter() - started)
+        return row(sample, summary, [], f"{RAISED} {error!r}", time.perf_counter() - started)
     return row(sample, result.summary, result.checks, result.failure, time.perf_counter() - started)
 
 
@@ -360,31 +363,48 @@ def short_reason(run: dict[str, Any]) -> str:
 # --- what it writes ------------------------------------------------------------------------------------------------
 
 
-RUNS_LOG = "runs.jsonl"
+def log_header(scenario: scenarios.Scenario, envelope: Envelope, seed: int) -> dict[str, Any]:
+    """``runs.jsonl``'s first line: which campaign its rows belong to (a resume keeps only the same one's)."""
+    source = json.dumps(scenario.source, sort_keys=True, default=str).encode()
+    return {"campaign": {"scenario": scenario.name, "envelope": envelope.name, "seed": seed,
+                         "scenario_sha256": hashlib.sha256(source).hexdigest()}}  # fmt: skip
 
 
-def resumed_rows(out: Path, drawn: Sequence[Sample]) -> list[dict[str, Any]]:
-    """The rows ``DIR/runs.jsonl`` already holds of these samples (same index, seed and inputs), each once;
-    a line that is not such a row (another campaign's, a line cut short by the interruption) is dropped."""
+def resumed_rows(out: Path, drawn: Sequence[Sample], header: dict[str, Any]) -> list[dict[str, Any]]:
+    """The rows ``DIR/runs.jsonl`` already holds of these samples (same index, seed and inputs), each once; a
+    line that is not such a row (cut short by the interruption) is dropped, and so is a run that raised (it
+    is flown again). CampaignError if the log is another campaign's (``log_header``)."""
     log = out / RUNS_LOG
     if not log.is_file():
         return []
+    lines = log.read_text().splitlines()
+    try:
+        first = json.loads(lines[0]) if lines else None
+    except json.JSONDecodeError:
+        first = None
+    if first != json.loads(json.dumps(header)):
+        raise CampaignError(
+            f"{log} is not this campaign's ({first.get('campaign') if isinstance(first, dict) else first!r}"
+            f" ≠ {header['campaign']}): --resume keeps only the same scenario, envelope and seed's runs"
+        )
     wanted = {s.index: json.loads(json.dumps({"seed": s.seed, "inputs": s.inputs})) for s in drawn}
     kept: dict[int, dict[str, Any]] = {}
-    for line in log.read_text().splitlines():
+    for line in lines[1:]:
         try:
             r = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if isinstance(r, dict) and wanted.get(r.get("index")) == {"seed": r.get("seed"), "inputs": r.get("inputs")}:
+        if (isinstance(r, dict) and wanted.get(r.get("index")) == {"seed": r.get("seed"), "inputs": r.get("inputs")}
+                and not str(r.get("reason")).startswith(RAISED)):  # fmt: skip
             kept[r["index"]] = r
     return list(kept.values())
 
 
-def logged(out: Path, kept: list[dict[str, Any]], rows: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
-    """``rows`` as they come, each appended to ``DIR/runs.jsonl`` at once (the file starts with ``kept``)."""
+def logged(out: Path, header: dict[str, Any], kept: list[dict[str, Any]], rows: Iterable[dict[str, Any]]
+           ) -> Iterator[dict[str, Any]]:  # fmt: skip
+    """``rows`` as they come, each appended to ``DIR/runs.jsonl`` at once (after ``header`` and ``kept``)."""
     with (out / RUNS_LOG).open("w") as log:
-        for r in kept:
+        for r in (header, *kept):
             log.write(json.dumps(r) + "\n")
         log.flush()
         for r in rows:
@@ -543,7 +563,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_USAGE
     args.out.mkdir(parents=True, exist_ok=True)
     drawn = samples(scenario, envelope, args.runs, args.seed)
-    kept = resumed_rows(args.out, drawn) if args.resume else []
+    log_line = log_header(scenario, envelope, args.seed)
+    try:
+        kept = resumed_rows(args.out, drawn, log_line) if args.resume else []
+    except CampaignError as error:
+        print(f"campaign: {error}", file=sys.stderr)
+        return EXIT_BAD_USAGE
     done = {r["index"] for r in kept}
     engine = (
         "the lab (DDS), one run at a time"
@@ -567,7 +592,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         document = scenario.source  # the file as read, the runs' overrides applied in each worker
         flown = bar(pool_results([(document, args.scenario, sample) for sample in to_fly], args.workers, args.ray))
-    rows = kept + list(logged(args.out, kept, flown))
+    rows = kept + list(logged(args.out, log_line, kept, flown))
     header["wall_s"] = time.perf_counter() - started
     header["runs_kept"] = len(kept)
     summary = write_outputs(args.out, header, rows)

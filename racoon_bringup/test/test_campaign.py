@@ -118,18 +118,24 @@ def test_a_four_run_campaign_on_the_local_pool_writes_its_record(local_campaign:
     assert "| 4 | 0 (0.0 %) | [0.0 %, 49.0 %] |" in markdown and markdown.count("| not captured") == 4
     for figure in document["figures"]:
         assert (out / figure).stat().st_size > 10_000
-    logged = [json.loads(line) for line in (out / campaign.RUNS_LOG).read_text().splitlines()]
+    header, *logged = [json.loads(line) for line in (out / campaign.RUNS_LOG).read_text().splitlines()]
+    assert header["campaign"]["envelope"] == "quick" and header["campaign"]["seed"] == 11
     assert sorted(logged, key=lambda r: r["index"]) == runs  # each run's row written as it ended
 
 
 def test_a_resumed_campaign_keeps_the_logged_runs_and_flies_only_the_rest(local_campaign: tuple[str, Path],
                                                                           tmp_path: Path) -> None:  # fmt: skip
-    """An interrupted campaign: two runs logged, a line cut short; --resume flies the other two."""
+    """An interrupted campaign: runs 0 (twice) and 2 logged, run 1 from another seed, run 3 raised, a line cut
+    short; --resume keeps 0 and 2 and flies the other two."""
     scenario, local = local_campaign
-    lines = sorted((local / campaign.RUNS_LOG).read_text().splitlines(), key=lambda line: json.loads(line)["index"])
+    header, *lines = (local / campaign.RUNS_LOG).read_text().splitlines()
+    by_index = {json.loads(line)["index"]: line for line in lines}
+    other_seed = json.dumps({**json.loads(by_index[1]), "seed": 1234})
+    raised = json.dumps({**json.loads(by_index[3]), "reason": f"{campaign.RAISED} RuntimeError()"})
     out = tmp_path / "resumed"
     out.mkdir()
-    (out / campaign.RUNS_LOG).write_text("\n".join([lines[0], lines[2], lines[1][:40]]) + "\n")
+    log = [header, by_index[0], by_index[2], other_seed, by_index[0], raised, by_index[1][:40]]
+    (out / campaign.RUNS_LOG).write_text("\n".join(log) + "\n")
     assert campaign.main([scenario, "--envelope", "quick", "--runs", "4", "--seed", "11", "--workers", "2",
                           "--out", str(out), "--resume"]) == 0  # fmt: skip
     document = json.loads((out / "campaign.json").read_text())
@@ -138,8 +144,21 @@ def test_a_resumed_campaign_keeps_the_logged_runs_and_flies_only_the_rest(local_
     for index in (0, 2):  # kept as logged, not flown again (its wall time is the first campaign's)
         assert document["runs"][index] == here[index]
     for a, b in zip(document["runs"], here, strict=True):
-        assert (a["inputs"], a["final_state"], a["reason"]) == (b["inputs"], b["final_state"], b["reason"])
-    assert len((out / campaign.RUNS_LOG).read_text().splitlines()) == 4
+        assert (a["seed"], a["inputs"], a["final_state"], a["reason"]) == (b["seed"], b["inputs"], b["final_state"],
+                                                                           b["reason"])  # fmt: skip
+    assert len((out / campaign.RUNS_LOG).read_text().splitlines()) == 5  # the header and the four runs
+
+
+def test_a_resume_refuses_another_campaigns_log(local_campaign: tuple[str, Path], tmp_path: Path,
+                                                capsys: pytest.CaptureFixture) -> None:  # fmt: skip
+    scenario, local = local_campaign
+    out = tmp_path / "other"
+    out.mkdir()
+    (out / campaign.RUNS_LOG).write_text((local / campaign.RUNS_LOG).read_text())
+    assert campaign.main([scenario, "--envelope", "quick", "--runs", "4", "--seed", "12", "--out", str(out),
+                          "--resume"]) == campaign.EXIT_BAD_USAGE  # fmt: skip
+    assert "not this campaign's" in capsys.readouterr().err
+    assert (out / campaign.RUNS_LOG).read_text() == (local / campaign.RUNS_LOG).read_text()  # left as it was
 
 
 def test_a_campaign_on_a_local_ray_cluster_flies_the_same_runs(local_campaign: tuple[str, Path], tmp_path: Path

@@ -470,8 +470,8 @@ def test_a_tumble_the_arm_alone_cannot_follow_is_captured_after_synchronising_wi
 def test_an_abort_while_synchronised_leaves_the_synchronisation_for_rest_out_of_the_targets_reach() -> None:
     """Run 6 again, aborted once synchronised: the arm retreats (checked against the target held still), and in
     safe hold the servicer does not stay on thrust next to the client: its exit, the blend backwards checked
-    against the predicted target, brings it to rest beyond the target's reach, where it stays. Nothing comes
-    within d_uf."""
+    against the predicted target, brings it to rest beyond the target's reach. A start sent during the exit waits
+    for its end with the arm held (the exit was checked with it there), then unfolds. Nothing comes within d_uf."""
     run = capture_run("target.omega_deg_s=[2.22781686082004, -0.735747108657228, -0.339933343214745]",
                       "target.orientation_rpy_deg=[177.20235833224427, 25.865574056735994, 93.38501121594294]",
                       "dynamics.sensor_seed=572722435", "max_sim_s=300", "obdh.max_synchronisations=1",
@@ -483,16 +483,20 @@ def test_an_abort_while_synchronised_leaves_the_synchronisation_for_rest_out_of_
     assert computer.synchronised  # the arm retreated while the servicer kept moving with the target
     run.run_until(lambda: computer.synchronisation is not None and computer.synchronisation.leaving, 30.0)
     exit_flight = computer.synchronisation
-    run.run_until(lambda: computer.synchronisation is None and not computer.braking, exit_flight.duration_s + 30.0)
+    assert computer.telecommand("start", {}, run.time).accepted
+    held, moved = simulator.joint_position.copy(), 0.0
+    while computer.synchronisation is not None and run.time < exit_flight.end_s + 1.0:
+        run.step()
+        moved = max(moved, float(np.abs(simulator.joint_position - held).max()))
+    assert computer.synchronisation is None and math.degrees(moved) < 0.5  # held through the exit, in approach
     assert [n for _, n in computer.notices if "synchronisation" in n][-1].startswith("left the synchronisation")
     model, data = simulator.model, simulator.model.createData()
-    for _ in range(2):  # at rest out there, and still 10 s later
-        centre = pin.centerOfMass(model, data, simulator.q)
-        distance = float(np.linalg.norm(centre - simulator.target_pose().translation))
-        assert distance > computer.target_reach_m + 1.0  # beyond any attitude of the target (and the bus's size)
-        assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-3
-        assert turning_rate(simulator) < STILL_RAD_S
-        run.run_until(lambda start=run.time: run.time > start + 10.0, 11.0)
+    centre = pin.centerOfMass(model, data, simulator.q)
+    distance = float(np.linalg.norm(centre - simulator.target_pose().translation))
+    assert distance > computer.target_reach_m + 1.0  # beyond any attitude of the target (and the bus's size)
+    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 0.01  # come to rest, braking the rest
+    assert computer.mission.state == amm.APPROACH
+    run.run_until(run.in_state(amm.WAIT), 30.0)  # then the start's unfolding is flown (the retreat left it unfolded)
     assert run.record.min_distance > 0.02 and not run.record.contacts
 
 
@@ -501,11 +505,16 @@ def test_a_synchronised_capture_holds_the_compound_as_one_body_while_the_wheels_
     servicer's orbit in its momentum. The wheels brake only as hard as the held joints can pass on to the target
     (racoon_obdh.onboard, _compound_hold): before, they stopped the servicer alone, the target's momentum drove
     the joints 140 deg round, and its bus came onto the servicer's 96 s later."""
-    run = capture_run("target.omega_deg_s=[2.5741888517188065, -0.6290464537778012, -0.225347188593551]",
-                      "target.orientation_rpy_deg=[-174.5093209856647, 8.495605896799459, 95.14432401265162]",
-                      "dynamics.sensor_seed=1374952447", "max_sim_s=200", "safe_hold_watch_s=30",
-                      "obdh.max_synchronisations=1", start_s=8.444707644310643)  # fmt: skip
+    run = capture_run(
+        "target.omega_deg_s=[2.5741888517188065, -0.6290464537778012, -0.225347188593551]",
+        "target.orientation_rpy_deg=[-174.5093209856647, 8.495605896799459, 95.14432401265162]",
+        "dynamics.sensor_seed=1374952447",
+        "max_sim_s=200",
+        "safe_hold_watch_s=30",
+        start_s=8.444707644310643,
+    )  # fmt: skip (synchronisation on by default)
     run.run_until(run.in_state(amm.STABILISATION), 200.0)
+    assert run.computer.synchronisations == 1  # captured after synchronising
     held = run.simulator.joint_position.copy()
     worst = 0.0
     while run.computer.mission.state == amm.STABILISATION and run.time < 200.0:

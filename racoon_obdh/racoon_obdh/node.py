@@ -413,8 +413,8 @@ class ObdhNode(Node):
             )
             self.mission_pub.publish(transition_msg(transition, number, mission.mode))
         notices = self.computer.notices
-        for time, notice in notices[self.logged_notices :]:  # what the OBDH did that no transition says
-            self.get_logger().info(f"t={time:.2f} s: {notice}")
+        for when, notice in notices[self.logged_notices :]:  # what the OBDH did that no transition says
+            self.get_logger().info(f"t={when:.2f} s: {notice}")
         self.logged_notices = len(notices)
 
     def publish_telemetry(self, stamp: float, command: Command, report: PeriodReport, tool_path: list) -> None:

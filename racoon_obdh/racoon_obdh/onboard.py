@@ -15,7 +15,9 @@ target's estimate lives in the same frame, from the base pose and the relative m
 What each AMM state does (racoon_obdh.amm):
 
 - station keeping, paused, hold, safe hold: the NMPC holds the joints where the state was entered
-  (paused "in place"); with the target held, the compound hold of stabilisation instead;
+  (paused "in place"); with the target held, the compound hold of stabilisation instead; synchronised
+  with the tumble, in safe hold or station keeping the servicer leaves along a checked exit, the arm
+  held (``_leave_synchronisation``);
 - approach — the thesis's unfolding, a quintic in joint space (eq. 5.55), re-planned from where
   the arm is whenever the state is (re-)entered;
 - tracking — first wait at the unfolded pose, the arm held, while the capture planner rehearses the
@@ -438,6 +440,7 @@ class OnboardComputer:
         self.exit_search: Generator[None, None, Synchronisation | str] | None = None  # … its exit being planned
         self.sync_exit: Synchronisation | None = None  # … the exit planned, flown from its start
         self.next_exit_search = -math.inf  # … a search that found none tries again from then
+        self.base_wrench: np.ndarray | None = None  # the base wrench commanded last period (base frame)
         self.notices: list[tuple[float, str]] = []  # what the OBDH did that no AMM transition says (the node logs it)
         self.sun_world: np.ndarray | None = None  # the sun's direction (world) last seen by the sun sensor
         self.stowed = False  # the standby's retreat has ended at the stowed pose
@@ -613,10 +616,15 @@ class OnboardComputer:
                 self.mission.event("started_mid_run", time, f"OBDH started at t={time:.2f} s, mid-run: safe hold "
                                    "where the arm is; a new start telecommand is needed")  # fmt: skip
         state = self.mission.state
-        if state != self.entered:
+        # An exit from a synchronisation is checked with the arm held: what a new state (a start, a manoeuvre)
+        # does with the arm waits for its end.
+        exiting = self.synchronisation is not None and self.synchronisation.leaving and state not in HOLDING_STATES
+        if state != self.entered and not exiting:
             self._enter(state, time, q)
         report = PeriodReport(state)
-        if state == amm.APPROACH:
+        if exiting:
+            command = self._hold(q, v, readings, report)
+        elif state == amm.APPROACH:
             command = self._follow_trajectory(time, q, v, report, "unfolded")
             if self.mission.mode == amm.Mode.AUTONOMOUS:
                 self._watch_the_approach(time, q)
@@ -641,6 +649,7 @@ class OnboardComputer:
         else:
             command = self._hold(q, v, readings, report)
         command = self._keep_clear(time, q, v, command)
+        self.base_wrench = command.base_wrench
         self.nmpc_ran_last = report.diagnostics is not None
         report.min_distance_m = self.closest_distance
         if report.diagnostics is not None:
@@ -755,7 +764,9 @@ class OnboardComputer:
               report: PeriodReport) -> np.ndarray:  # fmt: skip
         if not self.nmpc_ran_last:
             self.nmpc.reset()  # u(k−1) of a period the NMPC did not command is unknown: start from rest
-        torque, report.diagnostics = self.nmpc.step(q, v, reference, dampers)
+        # The base's wrench of last period (this one's comes after the arm's command: ``_keep_clear``), which a base
+        # flight, a synchronisation or an evasion changes smoothly: the joints carry it, the arm held where planned.
+        torque, report.diagnostics = self.nmpc.step(q, v, reference, dampers, self.base_wrench)
         return torque
 
     def collision_dampers(self, time: float) -> list[VelocityDamper]:
@@ -1202,13 +1213,12 @@ class OnboardComputer:
 
     def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
                                sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int,
-                               dt: float, lighting: bool = True) -> Generator[None, None, str | None]:  # fmt: skip
+                               dt: float) -> Generator[None, None, str | None]:  # fmt: skip
         """Whether the servicer, flown along ``flight`` with its arm held at ``q``'s joints, comes closer to the
         target predicted at ``motion`` (``check_interval_s`` apart from the start) than ``retreat_clearance_m``
         and 3σ, or its camera (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit
         (the sun at a phase angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on
-        ages; not for an exit: ``lighting`` False) — over the blend, and for ``after`` instants more (the capture) —
-        and why; an instant per ``next``."""
+        ages) — over the blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
         c = self.config
         count = math.ceil(flight.duration_s / dt - 1e-9)
         turns = flight.start_turns
@@ -1216,7 +1226,7 @@ class OnboardComputer:
             when = flight.start_s + k * dt
             target, _ = motion[k]
             centre, rotation, turns = flight.pose(when, target, turns)
-            if lighting and self.sun_world is not None:
+            if self.sun_world is not None:
                 angle = phase_angle_deg(self.sun_world, centre - rotation @ centre_in_base, target.translation)
                 if angle > c.max_phase_angle_deg:
                     return (f"the camera would see the target unlit (the sun at a phase angle of {angle:.0f} deg) "
@@ -1253,25 +1263,30 @@ class OnboardComputer:
         """A synchronised servicer no capture follows (safe hold, station keeping: a decline, an abort's retreat
         done) leaves: the exit (``plan_exit``: the blend backwards, to rest straight out from the target beyond
         its reach and ``evade_margin_m``) planned a few steps a period, checked like the blend against the
-        predicted target (``_check_synchronisation``, the arm held as it is), then flown from its start; none
+        predicted target and for the camera's lighting (``_check_synchronisation``, the arm held as it is: a new
+        state's use of the arm waits for the exit's end, ``step``), then flown from its start; none
         found: held in the target's frame, and looked for again ``EXIT_RETRY_S`` later. At its end the base is
         braked to rest and the look-out resumes."""
         c, sync = self.config, self.synchronisation
         assert sync is not None
         if sync.leaving:
-            if time >= sync.end_s - 1e-9:
-                self.synchronisation, self.braking, self.next_course_check = None, True, time
-                self.notices.append((time, f"left the synchronisation: at rest {self.exit_distance_m(q):.2f} m "
-                                           f"from the target's centre"))  # fmt: skip
-            return
-        exit_flight = self.sync_exit
-        if exit_flight is not None and time >= exit_flight.start_s - 1e-9:
-            self.synchronisation, self.sync_turns, self.sync_exit = exit_flight, exit_flight.start_turns, None
-            self.notices.append((time, f"leaving the synchronisation: a {exit_flight.duration_s:g}-s exit"))
+            if time >= sync.end_s - 1e-9:  # the look-out resumes, afresh (a check begun before held the target still)
+                self.synchronisation, self.braking = None, True
+                self.course_check, self.next_course_check = None, time
+                target = self.estimator.predict(time)[0].translation
+                self.notices.append((time, f"left the synchronisation: braked to rest "
+                                           f"{float(np.linalg.norm(self.centre.position - target)):.2f} m from the "
+                                           f"target's centre"))  # fmt: skip
             return
         done = self.mission.state in (amm.SAFE_HOLD, amm.STATION_KEEPING) and np.abs(v[6:]).max() < ARM_HELD_RAD_S
         if not (self.synchronised and done):
             self.exit_search, self.sync_exit = None, None  # (a new start captures from the synchronised pose)
+            return
+        exit_flight = self.sync_exit
+        if exit_flight is not None and time >= exit_flight.start_s - 1e-9:
+            self.synchronisation, self.sync_turns, self.sync_exit = exit_flight, exit_flight.start_turns, None
+            self.course_check = None  # (not resumed: it held the target still)
+            self.notices.append((time, f"leaving the synchronisation: a {exit_flight.duration_s:g}-s exit"))
             return
         if self.exit_search is None and exit_flight is None and time >= self.next_exit_search:
             lead = math.ceil((sum(self._blend_steps(1)) + 2) / c.rehearsal_steps_per_period + 1) * c.sample_time
@@ -1317,7 +1332,7 @@ class OnboardComputer:
         base = pin.XYZQUATToSE3(q[:7])
         centre_in_base = base.inverse().act(self.centre.position)
         course = yield from self._check_synchronisation(q, flight, motion, self.estimator.fixture_sigma_m(),
-                                                        centre_in_base, 0, dt, lighting=False)  # fmt: skip
+                                                        centre_in_base, 0, dt)  # fmt: skip
         return flight if course is None else course.replace("synchronising", "leaving")
 
     def _synchronised_wrench(self, time: float, q: np.ndarray, v: np.ndarray, rotation: np.ndarray,
@@ -1814,7 +1829,7 @@ class OnboardComputer:
                                                       -c.base_torque_limit, c.base_torque_limit)])  # fmt: skip
         carried = dynamics.transmission @ wheels
         wheels = wheels * largest_fraction(dynamics.bias, carried, HOLD_WHEEL_SHARE * limit)
-        feedforward = dynamics.torque(np.zeros(len(q) - 7), wheels)
+        feedforward = dynamics.pushed(wheels).bias
         omega = c.hold_bandwidth
         feedback = dynamics.inertia @ (omega**2 * (self.hold_position - q[7:]) - 2.0 * omega * v[6:])
         torque = feedforward + largest_fraction(feedforward, feedback, limit) * feedback

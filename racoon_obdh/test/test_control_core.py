@@ -47,7 +47,7 @@ def test_reduced_dynamics_predict_the_free_floating_joint_accelerations(servicer
 
 
 def test_with_a_base_wrench_the_joint_torques_that_carry_it_keep_the_commanded_joint_accelerations(servicer) -> None:
-    """τ = Ĥu + ĉ + H_bmᵀ H_b⁻¹ w_b: with the base pushed (thrusters, wheels) ABA still gives the joints u;
+    """τ = Ĥu + ĉ + H_bmᵀ H_b⁻¹ w_b (``pushed``): with the base pushed (thrusters, wheels) ABA still gives the joints u;
     without the last term it does not (the base's push reaches the joints)."""
     rng = np.random.default_rng(5)
     model, data = servicer.model, servicer.model.createData()
@@ -55,7 +55,7 @@ def test_with_a_base_wrench_the_joint_torques_that_carry_it_keep_the_commanded_j
         q, v = random_state(servicer, rng)
         u, wrench = rng.normal(size=7), np.concatenate([rng.normal(scale=20.0, size=3), rng.normal(scale=2.0, size=3)])
         dynamics = reduced_dynamics(model, data, q, v)
-        carried = pin.aba(model, data, q, v, np.concatenate([wrench, dynamics.torque(u, wrench)]))
+        carried = pin.aba(model, data, q, v, np.concatenate([wrench, dynamics.pushed(wrench).torque(u)]))
         assert np.allclose(carried[6:], u, atol=1e-9)
         ignored = pin.aba(model, data, q, v, np.concatenate([wrench, dynamics.torque(u)]))
         assert not np.allclose(ignored[6:], u, atol=1e-3)
@@ -66,7 +66,8 @@ def test_largest_fraction_is_the_longest_step_that_stays_within_the_bounds() -> 
     assert largest_fraction(np.array([0.5, 0.0]), np.array([1.0, 1.0]), bound) == pytest.approx(0.5)
     assert largest_fraction(np.array([0.5, 0.0]), np.array([-3.0, 0.0]), bound) == pytest.approx(0.5)
     assert largest_fraction(np.zeros(2), np.array([0.1, -0.1]), bound) == 1.0
-    assert largest_fraction(np.array([1.5, 0.0]), np.array([-1.0, 0.0]), bound) == 0.0  # already out: no step
+    assert largest_fraction(np.array([1.5, 0.0]), np.array([1.0, 0.0]), bound) == 0.0  # already out: not further …
+    assert largest_fraction(np.array([1.5, 0.0]), np.array([-4.0, 0.0]), bound) == pytest.approx(0.75)  # … back
     for s in (0.0, 0.3, 0.7):  # the step found keeps every component in its bound
         start, step = np.array([s, -s]), np.array([2.0, 5.0])
         assert np.all(np.abs(start + largest_fraction(start, step, bound) * step) <= bound + 1e-12)

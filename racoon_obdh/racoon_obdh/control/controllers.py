@@ -99,12 +99,16 @@ class NMPC:
         v: np.ndarray,
         reference: np.ndarray,
         dampers: list[constraints.VelocityDamper] | None = None,
+        base_wrench: np.ndarray | None = None,
     ) -> tuple[np.ndarray, Diagnostics]:
         """``reference``: Np × 2n rows of [θ_ref, θ̇_ref] for k+1 … k+Np; ``dampers``: the passive
-        constraints active now (from the planner's control points and singular values)."""
+        constraints active now (from the planner's control points and singular values); ``base_wrench``:
+        the base's thrust and wheel torque (base frame), which the joints then carry (``pushed``)."""
         started = time.perf_counter()
         diagnostics = Diagnostics(self.name)
         dynamics = reduced_dynamics(self.model, self.data, q, v)
+        if base_wrench is not None:
+            dynamics = dynamics.pushed(base_wrench)
         t_model = time.perf_counter()
         state = np.concatenate([q[7:], v[6:]])
         p = self.hessian

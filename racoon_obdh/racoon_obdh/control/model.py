@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,10 +27,13 @@ class ReducedDynamics:
     bias: np.ndarray  # c* (n)
     transmission: np.ndarray  # H_bmᵀ H_b⁻¹ (n × 6): the joint torques a base wrench needs for θ̈ unchanged
 
-    def torque(self, acceleration: np.ndarray, base_wrench: np.ndarray | None = None) -> np.ndarray:
-        """Eq. 5.12: τ = Ĥ u + ĉ (+ H_bmᵀ H_b⁻¹ w_b when the base is pushed, w_b in the base frame)."""
-        torque = self.inertia @ acceleration + self.bias
-        return torque if base_wrench is None else torque + self.transmission @ base_wrench
+    def torque(self, acceleration: np.ndarray) -> np.ndarray:
+        """Eq. 5.12: τ = Ĥ u + ĉ."""
+        return self.inertia @ acceleration + self.bias
+
+    def pushed(self, base_wrench: np.ndarray) -> ReducedDynamics:
+        """The same with the base pushed by ``base_wrench`` (base frame; thrusters, wheels): ĉ + H_bmᵀ H_b⁻¹ w_b."""
+        return dataclasses.replace(self, bias=self.bias + self.transmission @ np.asarray(base_wrench, dtype=float))
 
     def acceleration(self, torque: np.ndarray) -> np.ndarray:
         """u = Ĥ⁻¹ (τ − ĉ)."""
@@ -48,13 +52,12 @@ def reduced_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
 
 
 def largest_fraction(start: np.ndarray, step: np.ndarray, bound: np.ndarray) -> float:
-    """The largest s in [0, 1] with |start + s·step| ≤ bound in every component (0 where start is already out)."""
+    """The largest s in [0, 1] with |start + s·step| ≤ bound in every component — or, where start is already out
+    of its bound, no larger than |start| (the step may bring it back, never further out)."""
     fraction = 1.0
     for a, b, limit in zip(start, step, bound, strict=True):
-        if abs(a) > limit:
-            return 0.0
         if b != 0.0:
-            fraction = min(fraction, (limit - (a if b > 0.0 else -a)) / abs(b))
+            fraction = min(fraction, (max(limit, abs(a)) - (a if b > 0.0 else -a)) / abs(b))
     return max(0.0, fraction)
 
 

@@ -87,7 +87,8 @@ DIFFERENCE_S = 0.05  # [s] the reference's rates and accelerations: central diff
 @dataclass(frozen=True)
 class Synchronisation:
     """The servicer flown from rest at ``start_s`` into the pose fixed in the target's frame (``centre_in_target``,
-    ``rotation_in_target``: its centre of mass and base attitude there) over ``duration_s``, then held in it.
+    ``rotation_in_target``: its centre of mass and base attitude there) over ``duration_s``, then held in it — or,
+    ``leaving``, the other way: from that pose at ``start_s`` to rest at ``start_centre`` and ``start_rotation``.
 
     The centre goes round the target, not through it: its distance from the target's centre and its direction
     from it each blend from where it started (fixed in the world) to the goal's (turning with the target),
