@@ -494,7 +494,8 @@ def test_an_abort_while_synchronised_leaves_the_synchronisation_for_rest_out_of_
     centre = pin.centerOfMass(model, data, simulator.q)
     distance = float(np.linalg.norm(centre - simulator.target_pose().translation))
     assert distance > computer.target_reach_m + 1.0  # beyond any attitude of the target (and the bus's size)
-    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 0.01  # come to rest, braking the rest
+    run.run_until(lambda: not computer.braking, 30.0)  # the exit's residual braked: at rest out there
+    assert float(np.linalg.norm(simulator.servicer_momentum()[:3])) / 522.0 < 1e-3
     assert computer.mission.state == amm.APPROACH
     run.run_until(run.in_state(amm.WAIT), 30.0)  # then the start's unfolding is flown (the retreat left it unfolded)
     assert run.record.min_distance > 0.02 and not run.record.contacts
