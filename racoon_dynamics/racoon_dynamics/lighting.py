@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from racoon_dynamics.spatial import norm
+
 
 @dataclass(frozen=True)
 class LightingConfig:
@@ -35,7 +37,7 @@ class LightingConfig:
     def __post_init__(self) -> None:
         if len(self.sun_direction) != 3 or not all(math.isfinite(x) for x in self.sun_direction):
             raise ValueError(f"sun_direction must be 3 finite numbers, got {list(self.sun_direction)!r}")
-        if float(np.linalg.norm(self.sun_direction)) < 1e-9:
+        if float(np.linalg.norm(self.sun_direction)) < 1e-9:  # (a sequence, as configured)
             raise ValueError("sun_direction must not be the zero vector")
         for start, end in self.eclipses:
             if not end > start:
@@ -47,10 +49,10 @@ class LightingConfig:
 def phase_angle_deg(sun_world: np.ndarray, camera: np.ndarray, target: np.ndarray) -> float:
     """The angle at the target between the sun's direction and the camera's [deg]."""
     to_camera = camera - target
-    norm = float(np.linalg.norm(to_camera))
-    if norm < 1e-9:
+    distance = norm(to_camera)
+    if distance < 1e-9:
         return 0.0
-    cosine = float(np.dot(sun_world, to_camera)) / (float(np.linalg.norm(sun_world)) * norm)
+    cosine = float(np.dot(sun_world, to_camera)) / (norm(sun_world) * distance)
     return math.degrees(math.acos(max(-1.0, min(1.0, cosine))))
 
 

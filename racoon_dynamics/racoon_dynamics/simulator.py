@@ -45,7 +45,7 @@ from racoon_dynamics.collision import CollisionMonitor
 from racoon_dynamics.contact import Contact, ContactParameters, contact_force, limit_friction
 from racoon_dynamics.models import NQ_BASE, NV_BASE, ServicerModel, TargetModel
 from racoon_dynamics.rigid_body import TorqueFreeBody
-from racoon_dynamics.spatial import cross, skew
+from racoon_dynamics.spatial import cross, norm, skew
 
 
 class FlyingMode(enum.IntEnum):
@@ -105,7 +105,7 @@ class AppliedCommand:
 def _extent(shape: object) -> float:
     """The largest distance from a coal shape's centre to its surface (box, capsule, sphere, cylinder)."""
     if hasattr(shape, "halfSide"):
-        return float(np.linalg.norm(shape.halfSide))
+        return norm(shape.halfSide)
     radius = float(getattr(shape, "radius", 0.0))
     return radius + float(getattr(shape, "halfLength", 0.0))
 
@@ -142,9 +142,9 @@ class Simulator:
         self.contact_monitor = CollisionMonitor(servicer, target) if self.config.contact is not None else None
         # How far a material point lies from its body's joint (servicer) or centre of mass (target), at most:
         # with the bodies' rates, a bound on how fast any pair can close (the contact gate).
-        self._servicer_reach = max(_extent(obj.geometry) + float(np.linalg.norm(obj.placement.translation))
+        self._servicer_reach = max(_extent(obj.geometry) + norm(obj.placement.translation)
                                    for obj in servicer.geometry.geometryObjects)  # fmt: skip
-        self._target_reach = max(_extent(o.shape) + float(np.linalg.norm(o.placement.translation))
+        self._target_reach = max(_extent(o.shape) + norm(o.placement.translation)
                                  for o in target.obstacles)  # fmt: skip
         self.period_contacts: dict[str, Contact] = {}  # the deepest contact of each pair in the last step() call
 
@@ -310,11 +310,11 @@ class Simulator:
         if self.config.contact is None or self.contact_monitor is None:
             return False
         pin.forwardKinematics(self.model, self.data, self.q, self.v)
-        servicer = max(float(np.linalg.norm(v.linear)) + float(np.linalg.norm(v.angular)) * self._servicer_reach
+        servicer = max(norm(v.linear) + norm(v.angular) * self._servicer_reach
                        for v in self.data.v[1:])  # fmt: skip
         target = 0.0
         if not self.attached:
-            target = float(np.linalg.norm(self.target.velocity)) + float(
+            target = norm(self.target.velocity) + float(
                 np.linalg.norm(self.target_body.world_rate(self.target))) * self._target_reach  # fmt: skip
         gate = self.config.contact.gate_distance + period * (servicer + target)
         return self._check_distances() <= gate
@@ -349,7 +349,7 @@ class Simulator:
             jacobians = [None if joint == 0 else self._point_jacobian(joint, point) for joint in joints]
             servicer_jacobian = np.zeros((3, model.nv))
             slip = relative - float(relative @ normal) * normal
-            direction = slip / max(float(np.linalg.norm(slip)), 1e-12)
+            direction = slip / max(norm(slip), 1e-12)
             inverse_mass = 0.0
             for jacobian, sign in zip(jacobians, (-1.0, 1.0), strict=True):
                 if jacobian is None:  # the free target
@@ -453,12 +453,12 @@ class Simulator:
         """Tool frame vs capture point: pose error and relative motion, and whether they allow a grasp."""
         tool = self.tool_pose()
         capture = self.capture_point_pose()
-        position_error = float(np.linalg.norm(tool.translation - capture.translation))
-        orientation_error = math.degrees(float(np.linalg.norm(pin.log3(tool.rotation.T @ capture.rotation))))
+        position_error = norm(tool.translation - capture.translation)
+        orientation_error = math.degrees(norm(pin.log3(tool.rotation.T @ capture.rotation)))
         tool_twist = self.tool_twist_world()
         capture_twist = self.capture_point_twist_world()
-        relative_speed = float(np.linalg.norm(capture_twist[:3] - tool_twist[:3]))
-        relative_rate = math.degrees(float(np.linalg.norm(capture_twist[3:] - tool_twist[3:])))
+        relative_speed = norm(capture_twist[:3] - tool_twist[:3])
+        relative_rate = math.degrees(norm(capture_twist[3:] - tool_twist[3:]))
         tol = self.config.capture
         failures = []
         if position_error > tol.position_m:

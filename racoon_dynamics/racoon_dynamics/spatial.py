@@ -1,9 +1,12 @@
 """Small 3-vector helpers of the spatial notation (thesis §3.2), fast for single vectors.
 
-``numpy.cross`` costs ~30–50 µs a call through its axis handling; these cost ~1 µs.
+``numpy.cross`` costs ~30–50 µs a call through its axis handling, ``numpy.linalg.norm`` ~5 µs through its
+dispatch; these cost ~1 µs, with the same arithmetic (the same numbers to the bit).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -16,3 +19,17 @@ def skew(a: np.ndarray) -> np.ndarray:
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b for two 3-vectors."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """aᵢ × bᵢ for each row i of two m × 3 arrays (``cross``'s arithmetic, row-wise)."""
+    result = np.empty_like(a)
+    result[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    result[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    result[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return result
+
+
+def norm(a: np.ndarray) -> float:
+    """|a| of a vector: ``numpy.linalg.norm``'s own sqrt(a·a), without its dispatch."""
+    return math.sqrt(a @ a)

@@ -86,6 +86,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import coal
 import numpy as np
@@ -95,7 +96,13 @@ from racoon_common.rotations import quaternion_of
 from racoon_dynamics.lighting import phase_angle_deg
 from racoon_dynamics.models import ServicerModel, TargetModel
 from racoon_obdh import amm
-from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
+from racoon_obdh.control.constraints import (
+    DamperParameters,
+    VelocityDamper,
+    collision_damper,
+    control_point_dampers,
+    singularity_dampers,
+)
 from racoon_obdh.control.controllers import NMPC, Diagnostics, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator, largest_fraction, reduced_dynamics
 from racoon_obdh.control.observer import JointKalmanFilter
@@ -781,21 +788,13 @@ class OnboardComputer:
         self.closest_distance = min([self.closest_distance, *(p.distance for _, p in points)])
         for ik, point in points:
             joint = ik.link_objects[point.link].parentJoint
-            candidates = [(point.nearest, point.distance)]
-            if point.mpd is not None and point.mpd_distance is not None:
-                candidates.append((point.mpd, point.mpd_distance))
-            for location, gap in candidates:
-                jacobian = self.kinematics.point_jacobian(joint, location)
-                damper = collision_damper(point.normal, jacobian, gap, self.dampers)
-                if damper is not None:
-                    dampers.append(damper)
+            dampers += control_point_dampers(point, partial(self.kinematics.point_jacobian, joint), self.dampers)
         if self.estimator.initialised and not self.mission.holding_target:
             for gap, on_gripper, normal in self.gripper_clearances(target):
                 self.closest_distance = min(self.closest_distance, gap)
-                jacobian = self.kinematics.point_jacobian(self.gripper_geometry.parentJoint, on_gripper)
-                damper = collision_damper(normal, jacobian, gap, self.dampers)
-                if damper is not None:
-                    dampers.append(damper)
+                if gap < self.dampers.distance_influence:  # (outside it, no damper: eq. 5.39's λ_ac = 0)
+                    jacobian = self.kinematics.point_jacobian(self.gripper_geometry.parentJoint, on_gripper)
+                    dampers.append(collision_damper(normal, jacobian, gap, self.dampers))
         return dampers
 
     def gripper_clearances(self, target: pin.SE3) -> list[tuple[float, np.ndarray, np.ndarray]]:

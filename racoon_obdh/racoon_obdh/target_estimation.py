@@ -25,10 +25,20 @@ import numpy as np
 import pinocchio as pin
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from racoon_dynamics.spatial import cross
+from racoon_dynamics.spatial import cross, cross_rows
 
 PREDICT_STEP_S = 0.01  # [s] ``predict``'s integration step (``predict_motion``'s default)
 PREDICT_CURSORS = 8  # ``predict`` keeps where its model got to for this many of its latest predictions
+
+Prediction = tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]  # target pose, twist [v, ω]; capture point's, world
+
+
+class _RowwiseUKF(UnscentedKalmanFilter):
+    """filterpy's UKF whose process model takes all sigma points at once (``fx(sigmas, dt)``, one row each)."""
+
+    def compute_process_sigmas(self, dt: float, fx: Callable | None = None, **fx_args: object) -> None:
+        fx = self.fx if fx is None else fx
+        self.sigmas_f = fx(self.points_fn.sigma_points(self.x, self.P), dt, **fx_args)
 
 
 class TargetEstimator:
@@ -46,7 +56,7 @@ class TargetEstimator:
         self.inertia_inv = None if inertia is None else np.linalg.inv(self.inertia)
         self.reference_rotation = np.eye(3)
         points = MerweScaledSigmaPoints(12, alpha=1e-3, beta=2.0, kappa=0.0)
-        self.filter = UnscentedKalmanFilter(12, 6, 1.0, hx=self._measure, fx=self._transition, points=points)
+        self.filter = _RowwiseUKF(12, 6, 1.0, hx=self._measure, fx=self._transitions, points=points)
         self.filter.R = np.diag([position_noise**2] * 3 + [attitude_noise**2] * 3)
         self.acceleration_noise = acceleration_noise
         self.angular_acceleration_noise = angular_acceleration_noise
@@ -59,11 +69,15 @@ class TargetEstimator:
         self._cursors: collections.deque[tuple[np.ndarray, float, float, np.ndarray]] = collections.deque(
             maxlen=PREDICT_CURSORS
         )  # (the estimate's state and reference attitude, flattened; its time; where it got)
+        # ``predict``'s latest answers, each with the estimate it came from (its state, its time) and its instant.
+        self._predictions: collections.deque[tuple[np.ndarray, float, float, Prediction]] = collections.deque(
+            maxlen=PREDICT_CURSORS
+        )
 
     def _rate_derivative(self, omega: np.ndarray) -> np.ndarray:
         if self.inertia is None:
             return np.zeros(3)
-        return self.inertia_inv @ (-cross(omega, self.inertia @ omega))
+        return -cross(omega, omega @ self.inertia.T) @ self.inertia_inv.T  # (``_rate_derivatives``' order of terms)
 
     def _transition(self, x: np.ndarray, dt: float) -> np.ndarray:
         p, v, phi, omega = x[:3], x[3:6], x[6:9], x[9:]
@@ -71,6 +85,26 @@ class TargetEstimator:
         new_omega = omega + dt * self._rate_derivative(midpoint)
         rotated = pin.log3(pin.exp3(phi) @ pin.exp3(midpoint * dt))  # R exp(ω dt), relative to R_ref
         return np.concatenate([p + v * dt, v, rotated, new_omega])
+
+    def _transitions(self, states: np.ndarray, dt: float) -> np.ndarray:
+        """``_transition`` of each row of ``states`` (the UKF's 25 sigma points) at once: the same arithmetic, the
+        same numbers to the bit (test), in a quarter of the time of 25 calls."""
+        result = np.empty_like(states)
+        result[:, :3] = states[:, :3] + states[:, 3:6] * dt
+        result[:, 3:6] = states[:, 3:6]
+        omega = states[:, 9:]
+        midpoint = omega + 0.5 * dt * self._rate_derivatives(omega)
+        result[:, 9:] = omega + dt * self._rate_derivatives(midpoint)
+        for row, phi, turn in zip(result, states[:, 6:9], midpoint * dt, strict=True):
+            row[6:9] = pin.log3(pin.exp3(phi) @ pin.exp3(turn))
+        return result
+
+    def _rate_derivatives(self, omegas: np.ndarray) -> np.ndarray:
+        """``_rate_derivative`` of each row."""
+        if self.inertia is None:
+            return np.zeros_like(omegas)
+        momenta = omegas @ self.inertia.T
+        return -cross_rows(omegas, momenta) @ self.inertia_inv.T
 
     @staticmethod
     def _measure(x: np.ndarray) -> np.ndarray:
@@ -155,12 +189,17 @@ class TargetEstimator:
         offset = capture.translation - target.translation
         return capture, np.concatenate([twist[:3] + cross(twist[3:], offset), twist[3:]])
 
-    def predict(self, time: float) -> tuple[pin.SE3, np.ndarray, pin.SE3, np.ndarray]:
+    def predict(self, time: float) -> Prediction:
         """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,
-        extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
-        numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time``."""
+                extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
+                numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time`` (an instant
+        asked for again, from the same estimate: the answer kept, copied)."""
         step = PREDICT_STEP_S
         estimate = np.concatenate([self.filter.x, self.reference_rotation.ravel()])
+        for key, fixed_at, at, prediction in self._predictions:  # a period asks for its instant several times
+            if at == time and fixed_at == self.time and np.array_equal(key, estimate):
+                target, twist, capture, capture_twist = prediction
+                return target.copy(), twist.copy(), capture.copy(), capture_twist.copy()
         now, state = self.time, self.filter.x
         for key, fixed_at, reached, propagated in self._cursors:
             # (ahead by a whole step at least: from the estimate the model passes through the cursor's instant too)
@@ -173,7 +212,9 @@ class TargetEstimator:
         if now > started:
             self._cursors.append((estimate, self.time, now, state))
         ((target, twist),) = self._motion(state, now, self.reference_rotation, [time], step)
-        return (target, twist, *self.capture_motion(target, twist))
+        prediction = (target, twist, *self.capture_motion(target, twist))
+        self._predictions.append((estimate, self.time, time, tuple(p.copy() for p in prediction)))
+        return prediction
 
     def fixture_sigma_m(self) -> Callable[[float], float]:
         """One standard deviation of the predicted capture point's position at a time t, from the filter's

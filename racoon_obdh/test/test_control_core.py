@@ -129,6 +129,15 @@ def test_the_steady_state_gain_is_the_riccati_solution_and_the_filter_converges_
     assert np.allclose(kf.filter.K, gain, atol=1e-6)  # and the gain settles on eq. 5.21's
     measured = np.array(errors[500:])
     assert measured[:, 0].std() < 1e-3  # better than the raw encoder noise
+    assert kf.converged  # so the filter went on with K_ob(∞) ...
+    varying = JointKalmanFilter(plant, 1e-3, 1e-2, 0.5)
+    varying.update(np.zeros(2), np.zeros(2), np.zeros(2))
+    varying.filter.x, varying.filter.P = kf.filter.x.copy(), kf.filter.P.copy()
+    for k in range(200):  # ... which is the time-varying filter's estimate to the convergence tolerance
+        u, y = np.array([0.1 * k, -0.2]), rng.normal(0, [1e-3, 1e-3, 1e-2, 1e-2])
+        steady, exact = kf.update(y[:2], y[2:], u), varying.update(y[:2], y[2:], u)
+        varying.converged = False
+        assert np.allclose(steady, exact, rtol=0.0, atol=1e-9)
 
 
 def test_the_nmpc_respects_the_torque_limits_for_a_reference_it_cannot_follow(servicer) -> None:

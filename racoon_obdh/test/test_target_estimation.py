@@ -114,3 +114,18 @@ def test_a_prediction_further_on_takes_only_the_steps_past_the_last_one(run) -> 
     steps.clear()
     probe.predict(60.01)
     assert len(steps) <= 2  # a whole step on from the cursor, and at most one partial
+
+
+def test_the_sigma_points_step_row_wise_to_the_bit_of_the_single_step(run) -> None:
+    """The UKF's sigma points go through the model at once (``_transitions``): each row is ``_transition``'s
+    number to the bit, with and without the inertia."""
+    _, _, estimator, _, _, target = run
+    sigmas = estimator.filter.points_fn.sigma_points(estimator.filter.x, estimator.filter.P)
+    sigmas[:, 9:] += np.radians([1.0, -2.0, 3.0])  # a brisk tumble, so Euler's equations matter
+    for probe in (estimator, TargetEstimator(target.capture_point)):
+        stepped = probe._transitions(sigmas, 0.05)
+        assert stepped.shape == sigmas.shape
+        for row, sigma in zip(stepped, sigmas, strict=True):
+            assert np.array_equal(row, probe._transition(sigma, 0.05))
+    with_inertia = estimator._transitions(sigmas, 0.05)
+    assert not np.array_equal(with_inertia[:, 9:], stepped[:, 9:])  # Euler's equations did turn the rates

@@ -17,6 +17,7 @@ Every builder returns a labelled ``ConstraintSet`` (G ΔU ≤ g):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,7 @@ import numpy as np
 from racoon_obdh.control.model import ReducedDynamics
 from racoon_obdh.control.prediction import Prediction
 from racoon_obdh.control.qp import ConstraintSet
+from racoon_obdh.planning.collision_avoidance import ControlPoint
 
 
 def _current_rows(n: int, blocks: int, repeats: int = 2) -> np.ndarray:
@@ -133,6 +135,23 @@ def collision_damper(
     approach = 0.0 if obstacle_velocity is None else float(obstacle_velocity @ normal)
     bound = approach - p.collision_gain * (distance - p.distance_aim) / (p.distance_influence - p.distance_aim)
     return VelocityDamper("collision", point_jacobian.T @ normal, bound, distance < p.distance_security)
+
+
+def control_point_dampers(point: ControlPoint, jacobian_at: Callable[[np.ndarray], np.ndarray],
+                          p: DamperParameters) -> list[VelocityDamper]:  # fmt: skip
+    """Eq. 5.41 at both points of a link's control point (P1, the nearest, and P2, the MPD of Table 4.1) that
+    lie inside the influence zone; ``jacobian_at``: a point's 3 × n Jacobian on the link, asked for only there
+    (a link far from everything costs no Jacobian)."""
+    candidates = [(point.nearest, point.distance)]
+    if point.mpd is not None and point.mpd_distance is not None:
+        candidates.append((point.mpd, point.mpd_distance))
+    dampers = []
+    for location, gap in candidates:
+        if gap < p.distance_influence:
+            damper = collision_damper(point.normal, jacobian_at(location), gap, p)
+            assert damper is not None  # inside the influence zone
+            dampers.append(damper)
+    return dampers
 
 
 def singularity_dampers(gradients: np.ndarray, sigmas: np.ndarray, p: DamperParameters) -> list[VelocityDamper]:

@@ -5,7 +5,9 @@ The feedback-linearised arm is a bank of double integrators x = [θ, θ̇] drive
 covariance Λ (unmodelled dynamics, torque saturation). ``JointKalmanFilter`` runs filterpy's
 ``KalmanFilter`` (eq. 5.16–5.18); ``steady_state_gain`` solves the discrete Riccati equation
 (eq. 5.20) with scipy and gives K_ob(∞) (eq. 5.21), which the filter may use in place of the
-time-varying gain.
+time-varying gain. The time-varying gain converges to it within a second (75 periods at the OBDH's noise
+figures): from when it agrees to ``GAIN_CONVERGED`` on, the filter steps with K_ob(∞) — the same numbers to
+that tolerance, without a covariance update each period.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
 from racoon_obdh.control.model import DoubleIntegrator
+
+GAIN_CONVERGED = 1e-12  # relative: the time-varying gain has become K_ob(∞) (eq. 5.21) to this
 
 
 def steady_state_gain(
@@ -47,6 +51,7 @@ class JointKalmanFilter:
         self.filter.P = np.eye(2 * n) * 1e-2  # P(0), eq. 5.19
         self.steady_state = steady_state
         self.steady_covariance, self.steady_gain = steady_state_gain(plant.a, plant.c, self.filter.Q, self.filter.R)
+        self.converged = False  # the time-varying gain has settled on K_ob(∞)
         self.initialised = False
 
     def reset(self, position: np.ndarray, rate: np.ndarray) -> None:
@@ -59,12 +64,15 @@ class JointKalmanFilter:
         if not self.initialised:
             self.reset(position, rate)
             return self.filter.x.copy()
+        if self.steady_state or self.converged:
+            f = self.filter
+            predicted = f.F @ f.x + f.B @ last_input  # (filterpy's predict of x; P stays P(∞))
+            f.x = predicted + self.steady_gain @ (measurement - f.H @ predicted)
+            return f.x.copy()
         self.filter.predict(u=last_input)
-        if self.steady_state:
-            innovation = measurement - self.filter.H @ self.filter.x
-            self.filter.x = self.filter.x + self.steady_gain @ innovation
-        else:
-            self.filter.update(measurement)
+        self.filter.update(measurement)
+        difference = float(np.max(np.abs(self.filter.K - self.steady_gain)))
+        self.converged = difference <= GAIN_CONVERGED * float(np.max(np.abs(self.steady_gain)))
         return self.filter.x.copy()
 
     @property

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ import pinocchio as pin
 from racoon_common.reproduction import output_folder, pyplot, save_figure, write_metrics
 from racoon_dynamics.core import DynamicsConfig, DynamicsCore
 from racoon_obdh.closed_loop import ClosedLoop
-from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, collision_damper, singularity_dampers
+from racoon_obdh.control.constraints import DamperParameters, VelocityDamper, control_point_dampers, singularity_dampers
 from racoon_obdh.control.controllers import NMPC, NMPCConfig
 from racoon_obdh.control.model import DoubleIntegrator
 from racoon_obdh.control.observer import JointKalmanFilter
@@ -75,14 +76,9 @@ def closed_loop(reference: manoeuvres.Reference, obstacles: list[Obstacle], coll
         if obstacles:
             for point in ik.control_points():
                 distance = min(distance, point.distance)
-                joint = ik.link_objects[point.link].parentJoint
-                candidates = [(point.nearest, point.distance)]
-                if point.mpd is not None and point.mpd_distance is not None:
-                    candidates.append((point.mpd, point.mpd_distance))  # the second control point
-                for location, gap in candidates:
-                    damper = collision_damper(point.normal, kinematics.point_jacobian(joint, location), gap, DAMPERS)
-                    if collision and damper is not None:
-                        dampers.append(damper)
+                if collision:
+                    joint = ik.link_objects[point.link].parentJoint
+                    dampers += control_point_dampers(point, partial(kinematics.point_jacobian, joint), DAMPERS)
         jacobian = kinematics.tool_jacobian()
         s = np.linalg.svd(jacobian, compute_uv=False)
         low = np.flatnonzero(s < DAMPERS.sigma_influence)

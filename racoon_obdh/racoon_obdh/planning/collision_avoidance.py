@@ -32,6 +32,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from racoon_dynamics.spatial import cross, norm
 from racoon_obdh.planning.task_priority import pseudo_inverse
 
 
@@ -115,12 +116,12 @@ def _transform(position: np.ndarray, rotation: np.ndarray | None = None) -> coal
 def capsule_placement(link: Capsule) -> tuple[coal.Capsule, coal.Transform3s]:
     """coal's capsule lies along its local z: rotate z onto the link's axis."""
     axis = link.end - link.start
-    length = float(np.linalg.norm(axis))
+    length = norm(axis)
     z = axis / length
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
+    x = cross(helper, z)
     x /= np.linalg.norm(x)
-    rotation = np.column_stack([x, np.cross(z, x), z])
+    rotation = np.column_stack([x, cross(z, x), z])
     return coal.Capsule(link.radius, length), _transform(0.5 * (link.start + link.end), rotation)
 
 
@@ -172,9 +173,9 @@ def clearances(shape: coal.CollisionGeometry, placement: coal.Transform3s, obsta
     for obstacle in obstacles:
         gap, on_shape, on_obstacle = distance_pair(shape, placement, obstacle)
         away = on_shape - on_obstacle if gap >= 0.0 else on_obstacle - on_shape
-        if float(np.linalg.norm(away)) < 1e-9:
+        if norm(away) < 1e-9:
             away = centre - np.asarray(obstacle.placement.getTranslation())
-        result.append((gap, on_shape, away / max(float(np.linalg.norm(away)), 1e-12)))
+        result.append((gap, on_shape, away / max(norm(away), 1e-12)))
     return result
 
 
@@ -227,14 +228,14 @@ def control_point_from_nearest(
 ) -> ControlPoint:
     """The control point, given coal's nearest pair between ``link`` and ``obstacle``."""
     gap = on_link - on_obstacle
-    norm = float(np.linalg.norm(gap))
-    if norm > 1e-12:
+    length = norm(gap)
+    if length > 1e-12:
         # coal's nearest points cross over once the shapes overlap (signed distance < 0): p1 − p2 then points
         # into the obstacle, and a damper along it would push the link deeper.
-        normal = gap / norm if distance >= 0.0 else -gap / norm
+        normal = gap / length if distance >= 0.0 else -gap / length
     else:  # touching: escape from the obstacle's centre
         normal = on_link - np.array(obstacle.placement.getTranslation())
-        normal /= max(float(np.linalg.norm(normal)), 1e-12)
+        normal /= max(norm(normal), 1e-12)
     # The nearest point on the link's axis (coal's point is on the capsule's surface).
     axis = link.end - link.start
     s = float(np.clip((on_link - link.start) @ axis / (axis @ axis), 0.0, 1.0))

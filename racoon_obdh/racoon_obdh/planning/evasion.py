@@ -28,7 +28,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from racoon_dynamics.spatial import cross
+from racoon_dynamics.spatial import cross, norm
 from racoon_obdh.planning.capture_planning import part_name
 from racoon_obdh.planning.collision_avoidance import BodyShape, clearances, obstacles_at
 
@@ -40,7 +40,7 @@ def bounding_radius(shapes: Iterable[tuple[coal.CollisionGeometry, pin.SE3]], ce
     for shape, placement in shapes:
         shape.computeLocalAABB()
         middle = placement.act(np.asarray(shape.aabb_center))
-        radius = max(radius, float(np.linalg.norm(middle - centre)) + float(shape.aabb_radius))
+        radius = max(radius, norm(middle - centre) + float(shape.aabb_radius))
     return radius
 
 
@@ -69,7 +69,7 @@ def evasion_goal(servicer_centre: np.ndarray, target_centre: np.ndarray, reach_m
     """Where the servicer's centre of mass is out of the target's reach: straight away from the target's centre
     until they are ``reach_m`` (the two bounding radii) plus ``margin_m`` apart."""
     away = servicer_centre - target_centre
-    distance = float(np.linalg.norm(away))
+    distance = norm(away)
     direction = away / distance if distance > 1e-9 else np.array([0.0, 0.0, 1.0])
     return target_centre + direction * max(distance, reach_m + margin_m)
 
@@ -80,7 +80,7 @@ AT_REST_RAD_S = 1e-4  # a base flight's turn is over this slow (the gyro's noise
 
 def at_rest(offset: np.ndarray, velocity: np.ndarray) -> bool:
     """Whether the centre of mass is at the evasion's goal (``offset`` from it) and at rest."""
-    return float(np.linalg.norm(offset)) < AT_REST_M and float(np.linalg.norm(velocity)) < AT_REST_MPS
+    return norm(offset) < AT_REST_M and norm(velocity) < AT_REST_MPS
 
 
 def evasion_force(offset: np.ndarray, velocity: np.ndarray, mass: float, force_limit: float, speed_gain: float
@@ -88,12 +88,12 @@ def evasion_force(offset: np.ndarray, velocity: np.ndarray, mass: float, force_l
     """The force [N, world] that brings the centre of mass to rest ``offset`` ahead: a velocity loop on the
     braking curve v = √(2·a·d) with half the thrusters' acceleration a (the rest is the loop's), at most
     ``force_limit`` in magnitude (so that no axis of the base is clipped)."""
-    distance = float(np.linalg.norm(offset))
+    distance = norm(offset)
     braking = 0.5 * force_limit / mass
     speed = min(math.sqrt(2.0 * braking * distance), speed_gain * distance)
     wanted = offset / distance * speed if distance > 1e-9 else np.zeros(3)
     force = mass * 4.0 * speed_gain * (wanted - velocity)
-    size = float(np.linalg.norm(force))
+    size = norm(force)
     return force * (force_limit / size) if size > force_limit else force
 
 
@@ -145,7 +145,7 @@ def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin
         centres = [target.act(s.placement.translation) for s in target_shapes]
         for shape, at, name, centre, radius in placed:
             for obstacle, middle, reach in zip(obstacles, centres, spheres, strict=True):
-                if float(np.linalg.norm(middle - centre)) - radius - reach >= clearance_m:
+                if norm(middle - centre) - radius - reach >= clearance_m:
                     continue
                 ((gap, _, _),) = clearances(shape, at, [obstacle])
                 if gap < clearance_m:

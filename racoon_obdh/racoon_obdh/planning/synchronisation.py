@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from racoon_dynamics.spatial import cross
+from racoon_dynamics.spatial import cross, norm
 from racoon_obdh.planning.capture_planning import ATTITUDE_BANDWIDTH, Motion
 
 TRANSLATION_BANDWIDTH = 0.5  # [rad/s] the centre of mass's loop on the reference (critically damped)
@@ -74,11 +74,11 @@ Turns = tuple[np.ndarray, np.ndarray]  # a blend's two rotation vectors at an in
 def unwrapped(turn: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     """The rotation vector of ``turn``'s rotation nearest to ``previous`` (θn or (θ − 2π)n): a blend's turn to a
     goal turning with the target stays continuous through half a turn, where the principal one flips."""
-    angle = float(np.linalg.norm(turn))
+    angle = norm(turn)
     if previous is None or angle < 1e-9:
         return turn
     other = turn * ((angle - 2.0 * math.pi) / angle)
-    return other if float(np.linalg.norm(other - previous)) < float(np.linalg.norm(turn - previous)) else turn
+    return other if norm(other - previous) < norm(turn - previous) else turn
 
 
 DIFFERENCE_S = 0.05  # [s] the reference's rates and accelerations: central differences this far apart
@@ -122,16 +122,14 @@ class Synchronisation:
         s = self.progress(time)
         start = self.start_centre - target.translation
         goal = target.rotation @ self.centre_in_target
-        start_distance, goal_distance = float(np.linalg.norm(start)), float(np.linalg.norm(goal))
+        start_distance, goal_distance = norm(start), norm(goal)
         start_direction, goal_direction = start / start_distance, goal / goal_distance
-        axis = np.cross(start_direction, goal_direction)
-        angle = math.atan2(float(np.linalg.norm(axis)), float(start_direction @ goal_direction))
-        if float(np.linalg.norm(axis)) < 1e-9:  # opposite (or the same) directions: any axis across them
+        axis = cross(start_direction, goal_direction)
+        angle = math.atan2(norm(axis), float(start_direction @ goal_direction))
+        if norm(axis) < 1e-9:  # opposite (or the same) directions: any axis across them
             across = np.eye(3)[int(np.argmin(np.abs(start_direction)))]
-            axis = np.cross(start_direction, across)
-        turn = unwrapped(
-            axis / max(float(np.linalg.norm(axis)), 1e-12) * angle, None if previous is None else previous[0]
-        )
+            axis = cross(start_direction, across)
+        turn = unwrapped(axis / max(norm(axis), 1e-12) * angle, None if previous is None else previous[0])
         direction = pin.exp3(s * turn) @ start_direction
         centre = target.translation + ((1.0 - s) * start_distance + s * goal_distance) * direction
         attitude_turn = unwrapped(pin.log3(target.rotation @ self.rotation_in_target @ self.start_rotation.T),
@@ -218,7 +216,7 @@ def exit_pose(sync: Synchronisation, target: pin.SE3, distance_m: float) -> tupl
     """Where an exit from ``sync`` at the target's pose ``target`` brings the servicer to rest: its centre of mass
     ``distance_m`` from the target's centre straight out along where it is held, its attitude as held there."""
     held = target.rotation @ sync.centre_in_target
-    return (target.translation + distance_m * held / max(float(np.linalg.norm(held)), 1e-12),
+    return (target.translation + distance_m * held / max(norm(held), 1e-12),
             target.rotation @ sync.rotation_in_target)  # fmt: skip
 
 
@@ -268,7 +266,7 @@ def rolls_by_turn(capture_point: pin.SE3, tool_in_base: pin.SE3, target: pin.SE3
 
     def turn(roll: float) -> float:
         _, in_target = synchronised_pose(capture_point, tool_in_base, np.zeros(3), 0.0, approach_axis, roll)
-        return float(np.linalg.norm(pin.log3(target.rotation @ in_target @ np.asarray(rotation).T)))
+        return norm(pin.log3(target.rotation @ in_target @ np.asarray(rotation).T))
 
     return sorted(ROLLS_DEG, key=turn)
 
@@ -287,7 +285,7 @@ def peak_accelerations(flight: Synchronisation, motion: Sequence[Motion], dt: fl
             yield
     velocities = [(b[0] - a[0]) / dt for a, b in itertools.pairwise(poses)]
     rates = [pin.log3(b[1] @ a[1].T) / dt for a, b in itertools.pairwise(poses)]
-    linear = max(float(np.linalg.norm(b - a)) / dt for a, b in itertools.pairwise(velocities))
-    angular = max(float(np.linalg.norm(b - a)) / dt for a, b in itertools.pairwise(rates))
+    linear = max(norm(b - a) / dt for a, b in itertools.pairwise(velocities))
+    angular = max(norm(b - a) / dt for a, b in itertools.pairwise(rates))
     yield
     return linear, angular
