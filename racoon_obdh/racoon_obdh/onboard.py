@@ -82,6 +82,7 @@ LinkStatus).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from collections.abc import Callable, Generator, Iterator, Sequence
@@ -184,6 +185,7 @@ def check_instants(time: float, moving_s: float, horizon_s: float) -> np.ndarray
 
 UNFOLDING_STEP_S = 0.1  # [s] the standby flies the unfolding ahead in steps of this (the midpoint rate)
 COMMAND_HELD_PERIODS = 2  # the dynamics holds a command this long (its deadline_periods), then commands no thrust
+BASE_POSES_KEPT = 5  # the base's poses of the last periods, for a fix taken in one of them (the camera's: the last)
 
 
 # What the operator may change in flight (telecommand set_parameter), with the accepted range.
@@ -408,6 +410,7 @@ class OnboardComputer:
         self.observer = JointKalmanFilter(DoubleIntegrator(7, c.sample_time), 1e-5, 1e-4, 0.5)
         self.observer_input = np.zeros(7)  # the joint acceleration last commanded (eq. 5.16's u(k−1))
         self.estimator = TargetEstimator(target.capture_point, target.inertia)
+        self.base_poses: collections.deque[tuple[float, pin.SE3]] = collections.deque(maxlen=BASE_POSES_KEPT)
         self.mission = amm.MissionManager(link_timeout_s=c.link_timeout_s, max_grasp_retries=c.max_grasp_retries)
         self.guards = amm.Guards()
         self.entered: str | None = None  # the state whose entry action ran
@@ -563,6 +566,13 @@ class OnboardComputer:
         v[3:6] = readings.base_rate  # the gyro, in the base frame
         return q, v
 
+    def _base_at(self, time: float, now: pin.SE3) -> pin.SE3:
+        """The base's pose (this OBDH's world) at the period ``time`` of one of the last few, else ``now``'s."""
+        for when, pose in self.base_poses:
+            if abs(when - time) < 1e-9:
+                return pose
+        return now
+
     def place_base(self, q: np.ndarray, data: pin.Data, centre: np.ndarray | None = None) -> None:
         """Put the base of ``q`` (attitude and joints given) where the centre of mass is (or at ``centre``): zero
         momentum keeps it where the base's thrust alone moved it (eq. 5.5)."""
@@ -611,7 +621,11 @@ class OnboardComputer:
         self.last_q = q
         base = pin.XYZQUATToSE3(q[:7])
         fix_time = time if readings.target_fix_time is None else readings.target_fix_time
-        self.estimator.step(fix_time, base, readings.target_in_base)
+        # The fix is the target in the base frame when it was taken (the period before, as the camera delivers it):
+        # to the world with the base's pose then, not now — the base turns meanwhile (a synchronisation with a
+        # 3 deg/s tumble: 0.03 deg a period, always the same way).
+        self.estimator.step(fix_time, self._base_at(fix_time, base), readings.target_in_base)
+        self.base_poses.append((time, base))
         self._watch_guards(time, base, readings.sun_in_base)
         if readings.sun_in_base is not None and float(np.linalg.norm(readings.sun_in_base)) >= 0.5:
             self.sun_world = base.rotation @ readings.sun_in_base

@@ -148,7 +148,10 @@ class TargetEstimator:
         if dt > 0.0:
             self.filter.Q = self._process_noise(dt)
             self.filter.predict(dt=dt)
-            self._fold()
+            # Not folded yet: the update compares the fix with the sigma points that ``predict`` left (their φ
+            # turned on by ω dt from this R_ref), so z must be taken from the same R_ref. Folded in between, z
+            # came from the turned reference while the sigma points still carried the turn: every update took
+            # ω dt back, and the attitude lagged the truth by ~70 ms (0.2 deg at 2.7 deg/s, 3× its σ).
             self.time = time
         pose = base_pose * measurement_in_base
         z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
@@ -191,9 +194,9 @@ class TargetEstimator:
 
     def predict(self, time: float) -> Prediction:
         """(target pose, target twist [v, ω] world, capture-point pose, capture-point twist) at ``time``,
-                extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
-                numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time`` (an instant
-        asked for again, from the same estimate: the answer kept, copied)."""
+        extrapolated from the last measurement's estimate along the model (used over the MPC horizon): the same
+        numbers as ``predict_motion([time])``, whole steps taken on from the nearest cursor before ``time``; an
+        instant asked for again, from the same estimate, is answered from the answers kept (copied)."""
         step = PREDICT_STEP_S
         estimate = np.concatenate([self.filter.x, self.reference_rotation.ravel()])
         for key, fixed_at, at, prediction in self._predictions:  # a period asks for its instant several times

@@ -6,9 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from racoon_dynamics.models import load_target
+from racoon_dynamics.models import load_servicer, load_target
 from racoon_dynamics.rigid_body import TorqueFreeBody
 from racoon_dynamics.sensors import SensorConfig, SensorSuite
+from racoon_obdh.onboard import OnboardComputer, OnboardConfig, Readings
 from racoon_obdh.target_estimation import TargetEstimator
 
 
@@ -129,3 +130,49 @@ def test_the_sigma_points_step_row_wise_to_the_bit_of_the_single_step(run) -> No
             assert np.array_equal(row, probe._transition(sigma, 0.05))
     with_inertia = estimator._transitions(sigmas, 0.05)
     assert not np.array_equal(with_inertia[:, 9:], stepped[:, 9:])  # Euler's equations did turn the rates
+
+
+def test_a_fix_goes_to_the_world_with_the_base_pose_of_the_period_it_was_taken_in() -> None:
+    """The camera's fix is the period before's (``Readings.target_fix_time``), the target in the base frame then:
+    the on-board computer takes it to the world with that period's base pose, not with this one's (the base
+    turned 10 deg in between here; a synchronisation with a 3 deg/s tumble turns it 0.03 deg a period)."""
+    computer = OnboardComputer(load_servicer(), load_target(), OnboardConfig())
+    joints, rates = np.array(computer.config.stowed_pose), np.zeros(7)
+    first = pin.rpy.rpyToMatrix(0.1, -0.2, 0.3)
+    computer.step(0.0, Readings(joints, rates, first, np.zeros(3), None))
+    ((_, base_then),) = computer.base_poses
+    truth = pin.SE3(pin.rpy.rpyToMatrix(-0.5, 0.4, 2.0), np.array([2.0, -0.5, 1.0]))
+    turned = first @ pin.exp3(np.radians([0.0, 0.0, 10.0]))
+    computer.step(0.01, Readings(joints, rates, turned, np.zeros(3), base_then.actInv(truth), target_fix_time=0.0))
+    estimator = computer.estimator
+    assert estimator.initialised and estimator.time == 0.0
+    assert np.allclose(estimator.reference_rotation, truth.rotation, atol=1e-12)
+    assert np.allclose(estimator.filter.x[:3], truth.translation, atol=1e-12)
+
+
+def test_the_attitude_estimate_is_consistent_and_does_not_lag_a_brisk_tumble() -> None:
+    """At 2.7 deg/s the attitude error's NEES (3 dof) averages 3, as its covariance says, and the estimate keeps up
+    with the truth. (With the error state folded between the UKF's predict and update, every update took ω dt
+    back: the estimate lagged by ~70 ms, a 0.2 deg error at three times its σ — NEES 10.6.)"""
+    target = load_target()
+    body = TorqueFreeBody(target.mass, target.inertia)
+    rotation = pin.rpy.rpyToMatrix(0.0, np.radians(-147.0), 0.0)
+    state = body.state_from_rate(np.array([-1.0, 0.0, 2.35]), rotation, np.array([0.002, 0.0, -0.001]),
+                                 rotation @ np.radians([2.0, -1.5, 1.0]))  # fmt: skip
+    sensors = SensorSuite(SensorConfig(seed=3, navigation_loss_probability=0.05))
+    estimator = TargetEstimator(target.capture_point, target.inertia)
+    nees, along = [], []
+    for k in range(6000):  # 60 s at 100 Hz
+        t = k * 0.01
+        truth = pin.SE3(state.rotation, state.position)
+        measurement = sensors.navigation(t, pin.SE3.Identity(), truth)
+        estimator.step(t, pin.SE3.Identity(), None if measurement is None else measurement.pose_in_base)
+        if estimator.initialised and t > 20.0:
+            estimate = estimator.predict(t)[0]
+            error = pin.log3(estimate.rotation.T @ truth.rotation)  # body axes, as the filter's φ
+            nees.append(float(error @ np.linalg.solve(estimator.filter.P[6:9, 6:9], error)))
+            rate = body.world_rate(state)
+            along.append(float((estimate.rotation @ error) @ rate / np.linalg.norm(rate)))  # ahead of the estimate
+        state = body.step(state, 0.01)
+    assert 2.5 < np.mean(nees) < 3.5  # χ²(3) has mean 3 (4000 correlated samples: measured 3.00)
+    assert abs(np.degrees(np.mean(along))) < 0.06  # the truth ahead along the rate by 0.035 deg: 13 ms (was 70 ms)
