@@ -34,6 +34,12 @@ def dynamics(r: dict) -> list[Row]:
     ]  # fmt: skip
 
 
+def runner(r: dict) -> list[Row]:
+    return [(f"runner: {name}, simulated / wall, one core", f"{m['real_time_factor']:.2f}× (OBDH "
+             f"{100 * m['obdh_share']:.0f} %, dynamics {100 * m['dynamics_share']:.0f} % of the wall)", "wall clock",
+             f"≥ {r['goal']:g}×", m["real_time_factor"] >= r["goal"]) for name, m in r["missions"].items()]  # fmt: skip
+
+
 def planning(r: dict) -> list[Row]:
     return [("task-priority IK step (STR, two control points) median", f"{r['ik_step']['median_us']:.0f} µs "
              f"({r['ik_step_over_baseline']:.1f}× a plain pseudo-inverse step)", "pinv step, same run",
@@ -115,8 +121,8 @@ def soak(r: dict) -> list[Row]:
 
 
 SECTIONS: dict[str, Callable[[dict], list[Row]]] = {
-    "dynamics": dynamics, "planning": planning, "nmpc": nmpc, "relay": relay, "dashboard": dashboard, "lab": lab,
-    "soak": soak,
+    "dynamics": dynamics, "runner": runner, "planning": planning, "nmpc": nmpc, "relay": relay,
+    "dashboard": dashboard, "lab": lab, "soak": soak,
 }  # fmt: skip
 FIGURES = {"soak": "soak.png"}  # a benchmark's figure, copied from bench/results/ into docs/figures/
 

@@ -15,6 +15,11 @@ judged by the scenario's own success checks. An envelope's inputs:
 - ``max_sim_s``: the runs' simulated-time limit (else the scenario's).
 - ``safe_hold_watch_s``: a run that ends in safe hold goes on this long (simulated s), so that what the
   servicer evaded, or would have met, happens inside the run and its safety is measured.
+- ``clear_start: true``: a draw that would start the servicer closer to the target than the look-out's
+  collision clearance (the OBDH's ``evade_clearance_m``; most such draws start with a panel through the bus:
+  no state at all) is drawn again from the run's own generator; the run records how many times
+  (``inputs.redrawn``) and its start's clearance. A servicer's hold point is outside the target: uniform on
+  SO(3), 35 of 200 attitudes (seed 1) put a panel through or against the bus.
 
 Writes ``DIR/runs.jsonl`` as the runs end (a line each, flushed: an interrupted campaign keeps what it
 flew, and ``--resume`` flies only the rest), then ``DIR/campaign.json`` (every run, and the summary:
@@ -62,7 +67,9 @@ ENVELOPE_KEYS = (
     "sensor_seed",
     "max_sim_s",
     "safe_hold_watch_s",
+    "clear_start",
 )
+MAX_REDRAWS = 100  # a clear start drawn again at most this often (an envelope that never starts clear is refused)
 D_UF_M = 0.02  # the planner's inner distance (thesis §4.3): closer than this to the target is unsafe
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 RUNS_LOG = "runs.jsonl"
@@ -83,6 +90,7 @@ class Envelope:
     sensor_seed_per_run: bool
     max_sim_s: float | None
     safe_hold_watch_s: float | None = None
+    clear_start: bool = False  # a draw starting the servicer within the look-out's clearance of the target: again
 
     @classmethod
     def of(cls, scenario: scenarios.Scenario, name: str) -> Envelope:
@@ -115,10 +123,13 @@ class Envelope:
         watch = spec.get("safe_hold_watch_s")
         if watch is not None and not (_number(watch) and watch >= 0):
             raise CampaignError(f"envelope {name}: safe_hold_watch_s must be a number ≥ 0, not {watch!r}")
+        clear = spec.get("clear_start", False)
+        if not isinstance(clear, bool):
+            raise CampaignError(f"envelope {name}: clear_start is true or false, not {clear!r}")
         return cls(name, str(spec.get("description", "")), interval("tumble_rate_deg_s", None),
                    None if attitude is None else float(attitude), interval("start_s", (0.0, 0.0)) or (0.0, 0.0),
                    seed == "per_run", None if limit is None else float(limit),
-                   None if watch is None else float(watch))  # fmt: skip
+                   None if watch is None else float(watch), clear)  # fmt: skip
 
 
 def _number(value: object) -> bool:
@@ -152,8 +163,39 @@ class Sample:
 
 
 def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int) -> Sample:
-    """Run ``index``'s inputs from its own generator (``seed``)."""
+    """Run ``index``'s inputs from its own generator (``seed``); with ``clear_start``, drawn again from it until
+    the servicer starts clear of the target (``start_clearance``)."""
+    from racoon_bringup.runner import RunnerConfig  # noqa: PLC0415 - the runner imports the whole stack
+
     rng = np.random.default_rng(seed)
+    if not envelope.clear_start:
+        return _drawn(scenario, envelope, index, seed, rng)
+    required = RunnerConfig.from_scenario(scenario).onboard.evade_clearance_m
+    for redrawn in range(MAX_REDRAWS + 1):
+        sample = _drawn(scenario, envelope, index, seed, rng)
+        clearance = start_clearance(scenario, sample.overrides)
+        if clearance >= required:
+            sample.inputs.update(redrawn=redrawn, start_clearance_m=clearance)
+            return sample
+    raise CampaignError(f"envelope {envelope.name}: run {index} started within {1000 * required:.0f} mm of the "
+                        f"target in {MAX_REDRAWS + 1} draws: the envelope has no clear start")  # fmt: skip
+
+
+def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str]) -> float:
+    """How far the servicer starts from the target [m]: its bodies (bus, links, gripper) against the target's bus
+    and panels, in the dynamics' initial state of the scenario with ``overrides`` (negative: overlapping)."""
+    from racoon_bringup.runner import RunnerConfig  # noqa: PLC0415
+    from racoon_dynamics.core import DynamicsCore  # noqa: PLC0415
+
+    config = RunnerConfig.from_scenario(scenario_with(scenario.source, scenario.name, overrides))
+    core = DynamicsCore(config.dynamics)
+    sim = core.simulator
+    report = core.collisions.check(sim.model, sim.data, sim.q, sim.target_pose())
+    return min(pair.distance for pair in report.pairs if "target" in pair.name_a or "target" in pair.name_b)
+
+
+def _drawn(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int, rng: np.random.Generator
+           ) -> Sample:  # fmt: skip
     inputs: dict[str, Any] = {}
     overrides: list[str] = []
     if envelope.tumble_rate_deg_s is not None:

@@ -27,7 +27,8 @@ campaign:                       # ./racoon campaign capture --envelope near|any 
   near:
     description: the tumbles the mission expects, from about the default attitude
     tumble_rate_deg_s: [0.0, 3.0]   # uniform, about an axis uniform on the sphere (body frame)
-    attitude_within_deg: 30.0       # the initial attitude: uniform on SO(3) within 30 deg of the default
+    attitude_within_deg: 30.0       # the initial attitude: uniform on SO(3) within 30 deg of the default …
+    clear_start: true               # … where the servicer starts clear of the target (all 200 of seed 1 do)
     start_s: [0.0, 20.0]            # the operator's start telecommand, uniform
     sensor_seed: per_run            # the sensors' noise: a seed per run
     max_sim_s: 200                  # an evasion, a synchronisation (≤ 60 s) and the compound's detumble fit
@@ -35,7 +36,8 @@ campaign:                       # ./racoon campaign capture --envelope near|any 
   any:
     description: the same tumbles from any attitude
     tumble_rate_deg_s: [0.0, 3.0]
-    attitude_within_deg: 180.0      # uniform on SO(3)
+    attitude_within_deg: 180.0      # uniform on SO(3) …
+    clear_start: true               # … where the servicer starts clear of the target (35 of 200 start inside it)
     start_s: [0.0, 20.0]
     sensor_seed: per_run
     max_sim_s: 300

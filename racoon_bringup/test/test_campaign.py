@@ -3,6 +3,7 @@ process pool and on a local Ray cluster."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -60,6 +61,24 @@ def test_any_attitude_is_uniform_on_so3() -> None:
     assert np.allclose(campaign.rotation_within(rng, 0.0), np.eye(3))  # a point, drawn at once
 
 
+def test_a_draw_that_starts_inside_the_target_is_drawn_again() -> None:
+    """`any` (clear_start): from anywhere on SO(3) a panel may start through the servicer's bus — run 4 of seed 1
+    would start 0.87 m into it, run 13 26 mm from it (and met it at 17.5 mm while evading): each is drawn again
+    from its own generator until the servicer starts at least the look-out's 30 mm from the target."""
+    scenario = load("capture")
+    anywhere = campaign.Envelope.of(scenario, "any")
+    assert anywhere.clear_start
+    clear = campaign.samples(scenario, anywhere, 14, seed=1)
+    unchecked = campaign.samples(scenario, dataclasses.replace(anywhere, clear_start=False), 14, seed=1)
+    for k in (4, 13):
+        assert campaign.start_clearance(scenario, unchecked[k].overrides) < 0.03
+        assert clear[k].inputs["redrawn"] >= 1 and clear[k].inputs["start_clearance_m"] >= 0.03
+        assert campaign.start_clearance(scenario, clear[k].overrides) == clear[k].inputs["start_clearance_m"]
+    for k in (0, 1, 2, 3):  # a draw that starts clear is kept as it was
+        assert clear[k].inputs["redrawn"] == 0
+        assert {key: clear[k].inputs[key] for key in unchecked[k].inputs} == unchecked[k].inputs
+
+
 def test_the_wilson_interval() -> None:
     assert campaign.wilson_interval(0, 4) == pytest.approx((0.0, 0.4899), abs=1e-4)
     assert campaign.wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
@@ -87,6 +106,9 @@ def test_bad_envelopes_and_usage_are_refused_with_the_reason(tmp_path: Path, cap
         campaign.Envelope.of(scenario, "odd")
     scenario.campaign["odd"] = {"spin": 1}
     with pytest.raises(campaign.CampaignError, match="unknown inputs"):
+        campaign.Envelope.of(scenario, "odd")
+    scenario.campaign["odd"] = {"clear_start": "yes"}
+    with pytest.raises(campaign.CampaignError, match="clear_start is true or false"):
         campaign.Envelope.of(scenario, "odd")
 
 
