@@ -190,8 +190,7 @@ def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str]) -> f
     config = RunnerConfig.from_scenario(scenario_with(scenario.source, scenario.name, overrides))
     core = DynamicsCore(config.dynamics)
     sim = core.simulator
-    report = core.collisions.check(sim.model, sim.data, sim.q, sim.target_pose())
-    return min(pair.distance for pair in report.pairs if "target" in pair.name_a or "target" in pair.name_b)
+    return core.collisions.check(sim.model, sim.data, sim.q, sim.target_pose()).target_distance
 
 
 def _drawn(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int, rng: np.random.Generator
@@ -261,6 +260,7 @@ def row(sample: Sample, summary: dict[str, Any], checks: list[dict[str, Any]], f
         "final_state": summary.get("final_state"), "reason": reason,
         "last_transition": phases[-1]["reason"] if phases else None, "abort_reason": abort, "decline_reason": decline,
         "capture": summary.get("capture"), "min_distance_m": summary.get("min_distance_m"),
+        "target_clearance_m": summary.get("target_clearance_m"),
         "unplanned_contacts": summary.get("unplanned_contacts"), "deepest_contact_m": summary.get("deepest_contact_m"),
         "max_torque_ratio": summary.get("max_torque_ratio"),
         "torque_saturated_periods": summary.get("torque_saturated_periods"), "simulated_s": summary.get("simulated_s"),
@@ -385,11 +385,13 @@ def summarise_runs(rows: list[dict[str, Any]]) -> dict[str, Any]:
     low, high = wilson_interval(captured, len(rows))
     reasons = Counter(short_reason(r) for r in rows if not r["success"])
     distances = [r["min_distance_m"] for r in rows if r["min_distance_m"] is not None]
+    to_target = [r["target_clearance_m"] for r in rows if r.get("target_clearance_m") is not None]
     return {
         "runs": len(rows), "captured": captured, "captured_fraction": captured / len(rows) if rows else None,
         "captured_ci95": [low, high], "declined": declined, "unsafe": len(unsafe), "unsafe_runs": unsafe,
         "not_captured_reasons": dict(reasons.most_common()),
         "min_clearance_m": min(distances) if distances else None,
+        "min_target_clearance_m": min(to_target) if to_target else None,
         "simulated_s": float(sum(r["simulated_s"] or 0.0 for r in rows)),
         "run_wall_s": float(sum(r["wall_s"] for r in rows)),
     }  # fmt: skip
@@ -464,6 +466,10 @@ def write_outputs(out: Path, header: dict[str, Any], rows: list[dict[str, Any]])
     return summary
 
 
+def millimetres(metres: float | None) -> str:
+    return "—" if metres is None else f"{1000 * metres:.1f} mm"
+
+
 def markdown(document: dict[str, Any]) -> str:
     s = document["summary"]
     low, high = s["captured_ci95"]
@@ -473,15 +479,17 @@ def markdown(document: dict[str, Any]) -> str:
         f"{document['description']}. {s['runs']} runs, seed {document['seed']}, {document['engine']}; "
         f"written by `{document['command']}` on {document['started']}.",
         "",
-        "| runs | captured | 95 % interval (Wilson) | declined | unsafe | closest approach |",
-        "|---:|---:|---|---:|---:|---:|",
+        "| runs | captured | 95 % interval (Wilson) | declined | unsafe | closest to the target | closest pair |",
+        "|---:|---:|---|---:|---:|---:|---:|",
         f"| {s['runs']} | {s['captured']} ({100 * (s['captured_fraction'] or 0):.1f} %) | "
         f"[{100 * low:.1f} %, {100 * high:.1f} %] | {s['declined']} | {s['unsafe']} | "
-        f"{'—' if s['min_clearance_m'] is None else f'{1000 * s["min_clearance_m"]:.1f} mm'} |",
+        f"{millimetres(s.get('min_target_clearance_m'))} | {millimetres(s['min_clearance_m'])} |",
         "",
         "Captured: the scenario's success checks all held (final state, capture within its tolerances, "
         "stabilised, clearance ≥ d_uf, no contact but the grasp, torques within their limits). Unsafe: a contact "
-        "other than the grasp, the arm closer than d_uf = 20 mm to the target, or a torque above its limit.",
+        "other than the grasp, any monitored pair closer than d_uf = 20 mm, or a torque above its limit. Closest "
+        "to the target: the servicer's bus, links and gripper against the target's bus and panels; closest pair: "
+        "every monitored pair, the arm's own included (stowed, link 5 is 71 mm from the gripper).",
         "",
         "## Why runs were not captured",
         "",
@@ -491,13 +499,13 @@ def markdown(document: dict[str, Any]) -> str:
         "",
         "## Runs",
         "",
-        "| run | rate [deg/s] | attitude offset [deg] | start [s] | outcome | final state | clearance [mm] | contacts "
-        "| torque / limit | reason |",
+        "| run | rate [deg/s] | attitude offset [deg] | start [s] | outcome | final state | to the target [mm] "
+        "| contacts | torque / limit | reason |",
         "|---:|---:|---:|---:|---|---|---:|---:|---:|---|",
     ]
     for r in document["runs"]:
         inputs = r["inputs"]
-        clearance = "—" if r["min_distance_m"] is None else f"{1000 * r['min_distance_m']:.1f}"
+        clearance = "—" if r.get("target_clearance_m") is None else f"{1000 * r['target_clearance_m']:.1f}"
         outcome = "captured" if r["success"] else ("declined" if r["decline_reason"] else "not captured")
         if r["unsafe"]:
             outcome += " · **unsafe**"
@@ -543,11 +551,11 @@ def plot(out: Path, rows: list[dict[str, Any]]) -> list[str]:
                 ylim=(-90, 90), title="outcome against tumble axis")  # fmt: skip
     axes[1].legend(fontsize=8)
     names.append(save_figure(figure, out / "success_vs_tumble.png").name)
-    distances = np.array([r["min_distance_m"] for r in rows if r["min_distance_m"] is not None]) * 1000
+    distances = np.array([r["target_clearance_m"] for r in rows if r.get("target_clearance_m") is not None]) * 1000
     figure, axes = plt.subplots(1, 2, figsize=(11, 4))
     axes[0].hist(distances, bins=20 if distances.size and np.ptp(distances) > 1e-9 else 1, color="tab:blue", alpha=0.8)
     axes[0].axvline(1000 * D_UF_M, color="tab:red", linestyle="--", label="d_uf")
-    axes[0].set(xlabel="closest arm–target distance of the run [mm]", ylabel="runs", title="clearance")
+    axes[0].set(xlabel="closest servicer–target distance of the run [mm]", ylabel="runs", title="clearance")
     axes[0].legend(fontsize=8)
     reasons = summarise_runs(rows)["not_captured_reasons"]
     labels = [reason[:45] for reason in reasons] or ["(every run captured)"]

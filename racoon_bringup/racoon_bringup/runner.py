@@ -278,6 +278,7 @@ class MissionRunner:
             np.array(sim.target_twist_world()[3:]),
         )  # fmt: skip
         self.record.min_distance = min(self.record.min_distance, result.collisions.min_distance)
+        self.record.target_clearance = min(self.record.target_clearance, result.collisions.target_distance)
         self.record.contacts = self.core.contact_events
         self.record.deepest_contact = self.core.deepest_contact
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from racoon_bringup.bag import read_messages
+from racoon_dynamics.collision import involves_target
 
 TOPICS = ("/space/obdh/mission_status", "/space/servicer/state", "/space/target/state", "/space/servicer/collisions",
           "/space/obdh/controller_status", "/ground/link/status")  # fmt: skip
@@ -88,6 +89,7 @@ class RunRecord:
     servicer: dict[float, ServicerSample] = field(default_factory=dict)
     target: dict[float, TargetSample] = field(default_factory=dict)
     min_distance: float = math.inf
+    target_clearance: float = math.inf  # of those pairs, the servicer against the target's bus and panels
     contacts: int = 0  # contact events (the dynamics' count): a pair that began to touch
     deepest_contact: float = 0.0  # [m] the deepest penetration of the run
     planner_min_distance: float = math.inf  # what the OBDH's planner saw: the target estimate, keep-out volumes
@@ -135,6 +137,10 @@ def read_run(bag: Path) -> RunRecord:
             )
         elif topic == "/space/servicer/collisions":
             run.min_distance = min(run.min_distance, float(msg.min_distance))
+            to_target = [
+                d for a, b, d in zip(msg.name_a, msg.name_b, msg.distance, strict=True) if involves_target(a, b)
+            ]
+            run.target_clearance = min([run.target_clearance, *to_target])
             if hasattr(msg, "contact_events"):  # cumulative since the reset: a dropped message loses nothing
                 run.contacts = max(run.contacts, int(msg.contact_events))
                 run.deepest_contact = max(run.deepest_contact, float(msg.deepest_contact))
@@ -188,6 +194,9 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         "capture": None,
         "stabilisation": None,
         "min_distance_m": None if math.isinf(run.min_distance) else run.min_distance,
+        # The same, the servicer against the target only (the arm's own pairs aside: stowed, link 5 is 71 mm from
+        # the gripper, closer than most runs come to the target).
+        "target_clearance_m": None if math.isinf(run.target_clearance) else run.target_clearance,
         # Every contact is unplanned: the grasp's own pairs are not monitored once the target is held.
         "unplanned_contacts": run.contacts,
         "deepest_contact_m": run.deepest_contact,

@@ -134,6 +134,8 @@ def test_a_four_run_campaign_on_the_local_pool_writes_its_record(local_campaign:
         assert run["final_state"] in ("station_keeping", "robotic_operations.approach")
         assert {"seed", "inputs", "success", "final_state", "reason", "capture", "min_distance_m",
                 "unplanned_contacts", "max_torque_ratio"} <= set(run)  # fmt: skip
+        assert run["target_clearance_m"] > run["min_distance_m"]  # the folded arm's own pair is the closest
+    assert summary["min_target_clearance_m"] == min(r["target_clearance_m"] for r in runs)
     assert summary["captured"] == 0 and summary["captured_ci95"] == pytest.approx([0.0, 0.4899], abs=1e-4)
     assert summary["unsafe"] == sum(bool(r["unsafe"]) for r in runs) and summary["declined"] == 0
     markdown = (out / "campaign.md").read_text()

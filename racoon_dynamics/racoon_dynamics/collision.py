@@ -14,6 +14,7 @@ A negative distance is a penetration depth; ``contact`` is any distance ≤ ``co
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,11 @@ from racoon_dynamics.models import ARM_LINKS, ServicerModel, TargetModel
 # Pairs that touch at a joint by construction: links fewer than three joints apart.
 SELF_COLLISION_MIN_SEPARATION = 3
 HELD_TARGET_EXEMPT_LINKS = ("link_6", "link_7", "gripper")
+
+
+def involves_target(name_a: str, name_b: str) -> bool:
+    """Whether a pair (by its shapes' names) is the servicer against the target's bus or a panel."""
+    return name_a.startswith("target") or name_b.startswith("target")
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,12 @@ class CollisionReport:
                 for (a, b), r in zip(names, self._results(), strict=True)
             )
         return self._pairs
+
+    @property
+    def target_distance(self) -> float:
+        """The smallest distance between the servicer and the target's bus and panels [m] (inf: no such pair)."""
+        mask = self._monitor.target_pairs
+        return float(self.distances[mask].min()) if mask.any() else math.inf
 
     @property
     def closest(self) -> PairDistance:
@@ -125,6 +137,7 @@ class CollisionMonitor:
             self.geometry.addCollisionPair(pin.CollisionPair(a, b))
         self.pair_indices = tuple(pairs)  # geometry objects of each pair, as in pair_names
         self.pair_names = tuple((self.names[a], self.names[b]) for a, b in pairs)
+        self.target_pairs = np.array([involves_target(a, b) for a, b in self.pair_names], dtype=bool)
         self.data = pin.GeometryData(self.geometry)
 
     def set_target_held(self, attachment: pin.SE3 | None) -> None:

@@ -32,6 +32,15 @@ def test_the_folded_arm_is_clear_of_everything(sim, servicer, target) -> None:
     assert ("gripper", "target_panel_left") in names and ("base", "target_bus") in names
 
 
+def test_the_target_clearance_is_the_closest_pair_with_the_target(sim, servicer, target) -> None:
+    """The folded arm's closest pair is its own (link 5 and the gripper); the target's clearance leaves it out."""
+    report = CollisionMonitor(servicer, target).check(sim.model, sim.data, sim.q, sim.target_pose())
+    with_target = [p.distance for p in report.pairs if p.name_a.startswith("target") or p.name_b.startswith("target")]
+    assert len(with_target) == sum(p.name_b.startswith("target") for p in report.pairs) > 0
+    assert report.target_distance == min(with_target)
+    assert not report.closest.name_b.startswith("target") and report.target_distance > report.min_distance
+
+
 def test_a_distance_matches_coal_directly(sim, servicer, target) -> None:
     report = CollisionMonitor(servicer, target).check(sim.model, sim.data, sim.q, sim.target_pose())
     pair = next(p for p in report.pairs if (p.name_a, p.name_b) == ("gripper", "target_bus"))
