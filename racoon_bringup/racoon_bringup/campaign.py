@@ -174,8 +174,8 @@ def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int
     for redrawn in range(MAX_REDRAWS + 1):
         sample = _drawn(scenario, envelope, index, seed, rng)
         clearance = start_clearance(scenario, sample.overrides)
-        if clearance >= required:
-            sample.inputs.update(redrawn=redrawn, start_clearance_m=clearance)
+        if clearance >= required:  # (to the nm: a resume compares the inputs, coal's last bits may differ)
+            sample.inputs.update(redrawn=redrawn, start_clearance_m=round(clearance, 9))
             return sample
     raise CampaignError(f"envelope {envelope.name}: run {index} started within {1000 * required:.0f} mm of the "
                         f"target in {MAX_REDRAWS + 1} draws: the envelope has no clear start")  # fmt: skip
@@ -612,9 +612,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"campaign: {error}", file=sys.stderr)
         return EXIT_BAD_USAGE
     args.out.mkdir(parents=True, exist_ok=True)
-    drawn = samples(scenario, envelope, args.runs, args.seed)
     log_line = log_header(scenario, envelope, args.seed)
     try:
+        drawn = samples(scenario, envelope, args.runs, args.seed)  # (an envelope without a clear start: refused)
         kept = resumed_rows(args.out, drawn, log_line) if args.resume else []
     except CampaignError as error:
         print(f"campaign: {error}", file=sys.stderr)

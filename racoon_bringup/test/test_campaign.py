@@ -73,7 +73,9 @@ def test_a_draw_that_starts_inside_the_target_is_drawn_again() -> None:
     for k in (4, 13):
         assert campaign.start_clearance(scenario, unchecked[k].overrides) < 0.03
         assert clear[k].inputs["redrawn"] >= 1 and clear[k].inputs["start_clearance_m"] >= 0.03
-        assert campaign.start_clearance(scenario, clear[k].overrides) == clear[k].inputs["start_clearance_m"]
+        assert campaign.start_clearance(scenario, clear[k].overrides) == pytest.approx(
+            clear[k].inputs["start_clearance_m"], abs=1e-9
+        )
     for k in (0, 1, 2, 3):  # a draw that starts clear is kept as it was
         assert clear[k].inputs["redrawn"] == 0
         assert {key: clear[k].inputs[key] for key in unchecked[k].inputs} == unchecked[k].inputs

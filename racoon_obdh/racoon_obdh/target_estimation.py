@@ -153,6 +153,9 @@ class TargetEstimator:
             # came from the turned reference while the sigma points still carried the turn: every update took
             # ω dt back, and the attitude lagged the truth by ~70 ms (0.2 deg at 2.7 deg/s, 3× its σ).
             self.time = time
+        else:  # a second fix of the same instant: no prediction, so the sigma points drawn afresh around the
+            # folded estimate (``predict``'s still carry the turn its update took back: the lag again)
+            self.filter.sigmas_f = self.filter.points_fn.sigma_points(self.filter.x, self.filter.P)
         pose = base_pose * measurement_in_base
         z = np.concatenate([pose.translation, pin.log3(self.reference_rotation.T @ pose.rotation)])
         self.filter.update(z)

@@ -176,3 +176,18 @@ def test_the_attitude_estimate_is_consistent_and_does_not_lag_a_brisk_tumble() -
         state = body.step(state, 0.01)
     assert 2.5 < np.mean(nees) < 3.5  # χ²(3) has mean 3 (4000 correlated samples: measured 3.00)
     assert abs(np.degrees(np.mean(along))) < 0.06  # the truth ahead along the rate by 0.035 deg: 13 ms (was 70 ms)
+
+
+def test_a_second_fix_of_the_same_instant_is_weighed_against_the_folded_estimate(run) -> None:
+    """Without a prediction between them, the update's sigma points are drawn around the estimate as folded (its
+    φ zero), not left where the last prediction put them (turned on by ω dt: the lag's cause again)."""
+    target = run[5]
+    probe = TargetEstimator(target.capture_point, target.inertia)
+    probe.initialise(pin.SE3(pin.exp3(np.array([0.2, 0.1, -0.3])), np.array([0.5, 1.0, 2.0])), 0.0)
+    probe.filter.x[9:] = np.radians([2.0, -1.5, 1.0])
+    fix = pin.SE3(pin.exp3(np.array([0.2, 0.1, -0.3])) @ pin.exp3(probe.filter.x[9:] * 0.05), np.array([0.5, 1.0, 2.0]))
+    probe.step(0.05, pin.SE3.Identity(), fix)
+    assert np.abs(probe.filter.sigmas_f[0][6:9]).max() > 1e-4  # the predicted centre point: turned by ω dt
+    folded = probe.filter.x.copy()
+    probe.step(0.05, pin.SE3.Identity(), fix)
+    assert np.allclose(probe.filter.sigmas_f[0], folded, atol=1e-15)  # the centre sigma point: the folded estimate
