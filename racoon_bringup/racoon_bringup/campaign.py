@@ -417,7 +417,9 @@ def log_header(scenario: scenarios.Scenario, envelope: Envelope, seed: int) -> d
 def resumed_rows(out: Path, drawn: Sequence[Sample], header: dict[str, Any]) -> list[dict[str, Any]]:
     """The rows ``DIR/runs.jsonl`` already holds of these samples (same index, seed and inputs), each once; a
     line that is not such a row (cut short by the interruption) is dropped, and so is a run that raised (it
-    is flown again). CampaignError if the log is another campaign's (``log_header``)."""
+    is flown again); a run drawn with other inputs is flown again, and the log is first moved to
+    ``runs.jsonl.stale`` (its rows are never lost). CampaignError if the log is another campaign's
+    (``log_header``)."""
     log = out / RUNS_LOG
     if not log.is_file():
         return []
@@ -433,14 +435,23 @@ def resumed_rows(out: Path, drawn: Sequence[Sample], header: dict[str, Any]) -> 
         )
     wanted = {s.index: json.loads(json.dumps({"seed": s.seed, "inputs": s.inputs})) for s in drawn}
     kept: dict[int, dict[str, Any]] = {}
+    stale = 0
     for line in lines[1:]:
         try:
             r = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if (isinstance(r, dict) and wanted.get(r.get("index")) == {"seed": r.get("seed"), "inputs": r.get("inputs")}
-                and not str(r.get("reason")).startswith(RAISED)):  # fmt: skip
+        if not isinstance(r, dict) or str(r.get("reason")).startswith(RAISED):
+            continue
+        if wanted.get(r.get("index")) == {"seed": r.get("seed"), "inputs": r.get("inputs")}:
             kept[r["index"]] = r
+        else:
+            stale += 1
+    if stale:  # not this campaign's draws any more (the code that draws them changed): never lost, set aside
+        aside = log.with_name(RUNS_LOG + ".stale")
+        log.replace(aside)
+        print(f"campaign: {stale} logged run(s) were drawn with other inputs than this campaign draws now (the code "
+              f"changed?): not kept, flown again; the old log is {aside}", file=sys.stderr)  # fmt: skip
     return list(kept.values())
 
 

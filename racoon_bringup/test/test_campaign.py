@@ -173,6 +173,8 @@ def test_a_resumed_campaign_keeps_the_logged_runs_and_flies_only_the_rest(local_
         assert (a["seed"], a["inputs"], a["final_state"], a["reason"]) == (b["seed"], b["inputs"], b["final_state"],
                                                                            b["reason"])  # fmt: skip
     assert len((out / campaign.RUNS_LOG).read_text().splitlines()) == 5  # the header and the four runs
+    # The run drawn with another seed was not this campaign's: the log it came in was set aside, whole.
+    assert (out / (campaign.RUNS_LOG + ".stale")).read_text().splitlines() == log
 
 
 def test_a_resume_refuses_another_campaigns_log(local_campaign: tuple[str, Path], tmp_path: Path,
