@@ -569,7 +569,7 @@ def plot(out: Path, rows: list[dict[str, Any]]) -> list[str]:
     axes[0].set(xlabel="closest servicer–target distance of the run [mm]", ylabel="runs", title="clearance")
     axes[0].legend(fontsize=8)
     reasons = summarise_runs(rows)["not_captured_reasons"]
-    labels = [reason[:45] for reason in reasons] or ["(every run captured)"]
+    labels = reason_labels(list(reasons)) or ["(every run captured)"]
     axes[1].barh(range(len(labels)), list(reasons.values()) or [0], color="tab:orange")
     axes[1].set_yticks(range(len(labels)), labels, fontsize=7)
     axes[1].invert_yaxis()
@@ -579,6 +579,16 @@ def plot(out: Path, rows: list[dict[str, Any]]) -> list[str]:
 
 
 # --- the command ---------------------------------------------------------------------------------------------------
+
+
+def reason_labels(reasons: list[str], width: int = 55) -> list[str]:
+    """Short labels for a figure: what sets each reason apart (most begin alike, "not capturable from here: no
+    capture window …": a shared beginning over 20 characters is left out, marked …), ``width`` characters."""
+    shared = 0
+    while len(reasons) > 1 and shared < min(map(len, reasons)) and len({r[shared] for r in reasons}) == 1:
+        shared += 1
+    cut = shared if shared > 20 else 0
+    return [("…" if cut else "") + reason[cut:][:width] for reason in reasons]
 
 
 def progress_bar(total: int) -> Callable[[Iterable[dict]], Iterator[dict]]:

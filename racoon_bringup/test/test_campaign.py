@@ -81,6 +81,14 @@ def test_a_draw_that_starts_inside_the_target_is_drawn_again() -> None:
         assert {key: clear[k].inputs[key] for key in unchecked[k].inputs} == unchecked[k].inputs
 
 
+def test_a_figures_reasons_are_labelled_by_what_sets_them_apart() -> None:
+    common = "not capturable from here: no capture window in N s of waiting; the last rehearsal: "
+    labels = campaign.reason_labels([common + "the gripper would pass N mm", common + "the arm would near a singul"])
+    assert labels == ["…gripper would pass N mm", "…arm would near a singul"]  # ("the " is shared too)
+    assert campaign.reason_labels(["max_sim_s: 1 simulated seconds"]) == ["max_sim_s: 1 simulated seconds"]
+    assert campaign.reason_labels(["a short one", "a shorter"]) == ["a short one", "a shorter"]  # little shared
+
+
 def test_the_wilson_interval() -> None:
     assert campaign.wilson_interval(0, 4) == pytest.approx((0.0, 0.4899), abs=1e-4)
     assert campaign.wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
