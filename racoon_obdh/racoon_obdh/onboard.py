@@ -118,6 +118,7 @@ from racoon_obdh.planning.capture_planning import (
     Rehearsal,
     RehearsalLimits,
     RepositionLimits,
+    TargetSigma,
     plan_base_approach,
 )
 from racoon_obdh.planning.collision_avoidance import Obstacle, clearances, obstacles_at
@@ -147,7 +148,7 @@ from racoon_obdh.planning.synchronisation import (
     rolls_by_turn,
 )
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
-from racoon_obdh.target_estimation import TargetEstimator
+from racoon_obdh.target_estimation import PointUncertainty, TargetEstimator
 from racoon_obdh.teleop import TeleopTwist, parse_teleop
 
 THETA_0 = np.array([0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])  # stowed (folded), docs/architecture.md §6
@@ -869,7 +870,7 @@ class OnboardComputer:
             for when, target in zip(elapsed, poses, strict=False):
                 sample = q.copy()
                 sample[7:] = trajectory(when)[0]
-                gap, link, _ = self.capture_planner.clearance(sample, target)
+                gap, link, _, _ = self.capture_planner.clearance(sample, target)
                 closest = min(closest, (gap, float(when), link))
                 yield
             gap, when, link = closest
@@ -1063,7 +1064,7 @@ class OnboardComputer:
         self.capture_planner.limits = self.rehearsal_limits()  # the tolerances may have been set in flight
         estimator = self.estimator
         predict = self.target_motion
-        sigma = estimator.fixture_sigma_m()
+        sigma = estimator.target_sigma_m()
         here = yield from self.capture_planner.rehearse(q, start_s, predict, estimator.capture_motion, sigma)
         if here.capturable:
             return here
@@ -1085,22 +1086,23 @@ class OnboardComputer:
         if self.synchronisations < c.max_synchronisations and self.synchronisation is None:
             steps = self.synchronise_steps
             later = self.time + math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
-            there = yield from self._synchronise(q, later, sigma)
+            there = yield from self._synchronise(q, later)
             if there.capturable:
                 return there
             reasons.append(f"synchronised with the tumble: {there.reason}")
         return dataclasses.replace(here, reason="; ".join(reasons))
 
     def _base_approach(self, q: np.ndarray, start_s: float, predict: PredictMotion,
-                       sigma: Callable[[float], float]) -> Generator[None, None, Rehearsal]:  # fmt: skip
+                       sigma: TargetSigma) -> Generator[None, None, Rehearsal]:  # fmt: skip
         """The capture after a base flight from ``start_s`` and a joint path to ``capture_pose`` after it, which
         bring the tool to the fixture's standoff, aligned with the capture frame, when the path ends
         (``plan_base_approach`` with the tool where the path from here leaves it: zero momentum makes the path's
         motion the same wherever the servicer flew): the flight checked against the predicted target, the servicer
         as it flies (its bus, its arm held) every ``BaseApproachLimits.check_interval_s``, ``retreat_clearance_m``
-        and 3σ of the predicted fixture position from it (what the waiting arm keeps), then what the look-out
-        will check where it ends (the servicer with its arm stowed, over ``evade_lookahead_s``), then the joint path
-        flown ahead from there like the waiting arm's, then the capture rehearsed from its end."""
+        and 3σ of the predicted position of the target's point nearest it from it (what the waiting arm keeps),
+        then what the look-out will check where it ends (the servicer with its arm stowed, over
+        ``evade_lookahead_s``), then the joint path flown ahead from there like the waiting arm's, then the
+        capture rehearsed from its end."""
         c = self.config
         limits = self.base_approach_limits
         goal = np.array(c.capture_pose)
@@ -1125,10 +1127,14 @@ class OnboardComputer:
         yield
         count = math.ceil(flight.path.duration / limits.check_interval_s - 1e-9)
         instants = start_s + np.linspace(0.0, flight.path.duration, count + 1)[1:]
+        uncertainty = self.estimator.uncertainty()
         for when, (pose, _) in zip(instants, predict(instants), strict=True):
             flown = self._flown_base(q, flight, when)
             shapes = self.servicer_shapes(flown, q[7:], self.centre.position + flight.path(when - start_s)[0])
-            needed = c.retreat_clearance_m + 3.0 * sigma(when)
+
+            def needed(lever: float, when: float = when) -> float:  # (a flight fixed in the world)
+                return c.retreat_clearance_m + 3.0 * uncertainty.predicted(when, lever)
+
             course = yield from collision_course(shapes, self.target_shapes, [pose], [when], needed)
             if course is not None:
                 return Rehearsal(False, f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
@@ -1162,21 +1168,21 @@ class OnboardComputer:
                                    reason=f"{flown} base flight in {flight.path.duration:.1f} s{then}, then "
                                    f"{there.reason}")  # fmt: skip
 
-    def _synchronise(self, q: np.ndarray, start_s: float, sigma: Callable[[float], float]
-                     ) -> Generator[None, None, Rehearsal]:  # fmt: skip
+    def _synchronise(self, q: np.ndarray, start_s: float) -> Generator[None, None, Rehearsal]:
         """The capture after synchronising with the tumble from ``start_s`` (``plan_synchronisation``: the servicer
         flown, its arm held, into the pose in the target's frame that puts the waiting tool at the fixture's
         standoff, then moving with it): the blend checked against the predicted target every
         ``SynchronisationLimits.check_interval_s``, the servicer as it flies (its bus, its arm held),
-        ``retreat_clearance_m`` and 3σ of the predicted fixture position from it (what a base approach keeps);
-        then the capture rehearsed from where it ends, against the target held still in the servicer's frame,
-        with the fixture's σ of now (the pose is held on the live estimate, so its error does not grow with the
-        prediction's time)."""
+        ``retreat_clearance_m`` and 3σ of the target's point nearest it (``_check_synchronisation``); then the
+        capture rehearsed from where it ends, against the target held still in the servicer's frame, with the
+        estimate's σ of now (the pose is held on the live estimate, so its error does not grow with the
+        prediction's time: ``PointUncertainty.followed``)."""
         c = self.config
         limits = SynchronisationLimits(max_duration_s=c.synchronise_max_s)
         dt = limits.check_interval_s
         after = math.ceil(self.capture_planner.limits.duration_s / dt - 1e-9)  # the capture, rehearsed after it
         instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
+        uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
         motion: list[Motion] = []
         for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
             motion.append(motion_at)
@@ -1199,7 +1205,7 @@ class OnboardComputer:
             if isinstance(flight, str):
                 why.append(f"the tool's roll {roll:g} deg: {flight}")
                 continue
-            course = yield from self._check_synchronisation(q, flight, motion, sigma, centre_in_base, after, dt)
+            course = yield from self._check_synchronisation(q, flight, motion, uncertainty, centre_in_base, after, dt)
             if course is None:
                 break
             why.append(f"the tool's roll {roll:g} deg: {course}")
@@ -1211,10 +1217,17 @@ class OnboardComputer:
         arrived = np.array(q, dtype=float)
         arrived[3:7] = pin.Quaternion(rotation).coeffs()
         self.place_base(arrived, self.look_out_data, centre)
-        held = sigma(self.time)
-        rehearsed = yield from self.capture_planner.rehearse(arrived, flight.end_s, lambda times: ((target, np.zeros(6))
-                                                             for _ in times), self.estimator.capture_motion,
-                                                             lambda _: held)  # fmt: skip
+
+        def held(when: float, lever: float) -> float:  # moving with the estimate: its own error only
+            return uncertainty.followed(when, lever, 0.0, c.track_timeout_s)
+
+        rehearsed = yield from self.capture_planner.rehearse(
+            arrived,
+            flight.end_s,
+            lambda times: ((target, np.zeros(6)) for _ in times),
+            self.estimator.capture_motion,
+            held,
+        )
         turn = math.degrees(float(np.linalg.norm(pin.log3(rotation @ base.rotation.T))))
         flown_m = float(np.linalg.norm(centre - self.centre.position))
         what = (f"a {flight.duration_s:g}-s synchronisation ({flown_m:.2f} m, {turn:.0f} deg, the tool's roll "
@@ -1225,13 +1238,16 @@ class OnboardComputer:
                                    reason=f"{what}, then {rehearsed.reason}")  # fmt: skip
 
     def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
-                               sigma: Callable[[float], float], centre_in_base: np.ndarray, after: int,
+                               uncertainty: PointUncertainty, centre_in_base: np.ndarray, after: int,
                                dt: float) -> Generator[None, None, str | None]:  # fmt: skip
         """Whether the servicer, flown along ``flight`` with its arm held at ``q``'s joints, comes closer to the
         target predicted at ``motion`` (``check_interval_s`` apart from the start) than ``retreat_clearance_m``
-        and 3σ, or its camera (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit
-        (the sun at a phase angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on
-        ages) — over the blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
+        and 3σ of the target's point nearest it (``PointUncertainty.followed``, ``uncertainty`` the prediction's:
+        the flight follows the live estimate, so the error since the prediction's fix counts only for the part
+        of its pose still fixed in the world, 1 − s; the track is guarded to ``track_timeout_s``), or its camera
+        (at the base, ``centre_in_base`` from the centre of mass) would see the target unlit (the sun at a phase
+        angle over ``max_phase_angle_deg``: no fix, the estimate the synchronisation holds on ages) — over the
+        blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
         c = self.config
         count = math.ceil(flight.duration_s / dt - 1e-9)
         turns = flight.start_turns
@@ -1249,7 +1265,11 @@ class OnboardComputer:
             flown = np.array(q, dtype=float)
             flown[3:7] = pin.Quaternion(rotation).coeffs()
             shapes = self.servicer_shapes(flown, q[7:], centre)
-            needed = c.retreat_clearance_m + 3.0 * sigma(when)
+            world_fixed = 1.0 - flight.progress(when)
+
+            def needed(lever: float, when: float = when, world_fixed: float = world_fixed) -> float:
+                return c.retreat_clearance_m + 3.0 * uncertainty.followed(when, lever, world_fixed, c.track_timeout_s)
+
             course = yield from collision_course(shapes, self.target_shapes, [target], [when], needed)
             if course is not None:
                 return (f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from the synchronising "
@@ -1333,6 +1353,7 @@ class OnboardComputer:
         limits = SynchronisationLimits(max_duration_s=c.synchronise_max_s)
         dt = limits.check_interval_s
         instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 3)
+        uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
         motion: list[Motion] = []
         for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
             motion.append(motion_at)
@@ -1344,8 +1365,7 @@ class OnboardComputer:
             return flight
         base = pin.XYZQUATToSE3(q[:7])
         centre_in_base = base.inverse().act(self.centre.position)
-        course = yield from self._check_synchronisation(q, flight, motion, self.estimator.fixture_sigma_m(),
-                                                        centre_in_base, 0, dt)  # fmt: skip
+        course = yield from self._check_synchronisation(q, flight, motion, uncertainty, centre_in_base, 0, dt)
         return flight if course is None else course.replace("synchronising", "leaving")
 
     def _synchronised_wrench(self, time: float, q: np.ndarray, v: np.ndarray, rotation: np.ndarray,
@@ -1406,15 +1426,15 @@ class OnboardComputer:
     def _sweep(self, time: float, arm: Callable[[float], np.ndarray], times: np.ndarray, margin_sigmas: float = 0.0
                ) -> Generator[None, None, str | None]:  # fmt: skip
         """Whether the target, where the estimator predicts it at ``times`` (lazily), comes closer than
-        ``retreat_clearance_m`` (plus ``margin_sigmas`` standard deviations of the predicted fixture position) to
-        the arm at ``arm(t)`` (why, or None), an instant per ``next``."""
+        ``retreat_clearance_m`` (plus ``margin_sigmas`` standard deviations of the predicted position of its point
+        nearest the arm) to the arm at ``arm(t)`` (why, or None), an instant per ``next``."""
         c = self.config
-        sigma = self.estimator.fixture_sigma_m()
+        sigma = self.estimator.target_sigma_m()
         poses = self.target_motion(times)
         yield
         for when, (target, _) in zip(times, poses, strict=True):
-            gap, link, part = self.capture_planner.clearance(arm(when), target)
-            needed = c.retreat_clearance_m + margin_sigmas * sigma(when)
+            gap, link, part, lever = self.capture_planner.clearance(arm(when), target)
+            needed = c.retreat_clearance_m + margin_sigmas * sigma(when, lever)
             if gap < needed:
                 return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
                         f"{when - time:.1f} s (< {needed * 1000:.0f} mm)")  # fmt: skip

@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import math
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -222,10 +223,8 @@ class TargetEstimator:
         self._predictions.append((estimate, self.time, time, tuple(p.copy() for p in prediction)))
         return prediction
 
-    def fixture_sigma_m(self) -> Callable[[float], float]:
-        """One standard deviation of the predicted capture point's position at a time t, from the filter's
-        covariance now: the centre's position and velocity, and the attitude and rate on the fixture's lever arm
-        (the largest eigenvalue of each block; first order in t's distance from the last measurement)."""
+    def uncertainty(self) -> PointUncertainty:
+        """One standard deviation of each block of the filter's covariance now (``PointUncertainty``)."""
         covariance = self.filter.P
 
         def sigma(block: int) -> float:
@@ -235,6 +234,44 @@ class TargetEstimator:
                 return math.inf  # an unknown covariance: no clearance is enough
             return math.sqrt(max(largest, 0.0))
 
-        lever = float(np.linalg.norm(self.capture_point.translation))
-        at_fix, per_second, fixed_at = sigma(0) + lever * sigma(6), sigma(3) + lever * sigma(9), self.time
-        return lambda time: at_fix + per_second * max(0.0, time - fixed_at)
+        return PointUncertainty(sigma(0), sigma(6), sigma(3), sigma(9), self.time)
+
+    def target_sigma_m(self) -> Callable[[float, float], float]:
+        """One standard deviation of the predicted position at a time of the target's point a lever [m] from its
+        centre (``PointUncertainty.predicted``, from the covariance now): ``sigma(time, lever)``."""
+        return self.uncertainty().predicted
+
+
+@dataclass(frozen=True)
+class PointUncertainty:
+    """How far off a point of the target is, one standard deviation, a ``lever`` [m] from its centre: the
+    largest eigenvalue of each block of the filter's covariance at its last fix (``fixed_at``), first order —
+    the centre's position and velocity, the attitude and the rate on the lever arm (a panel's tip 2.6 m out is
+    four times as uncertain as the fixture 0.6 m out, from the attitude alone)."""
+
+    position_m: float
+    attitude_rad: float
+    velocity_m_s: float
+    rate_rad_s: float
+    fixed_at: float
+
+    def at_fix(self, lever: float) -> float:
+        return self.position_m + lever * self.attitude_rad
+
+    def growth(self, lever: float) -> float:
+        """[m/s] how fast the prediction's σ grows without a fix."""
+        return self.velocity_m_s + lever * self.rate_rad_s
+
+    def predicted(self, time: float, lever: float) -> float:
+        """The prediction's σ at ``time``, no fix after the last: what a flight fixed in the world meets."""
+        return self.at_fix(lever) + self.growth(lever) * max(0.0, time - self.fixed_at)
+
+    def followed(self, time: float, lever: float, world_fixed: float, track_timeout_s: float) -> float:
+        """The σ of the target against a servicer that follows the *live* estimate at ``time``: a synchronisation
+        (racoon_obdh.planning.synchronisation) puts the servicer at (1 − s) a pose fixed in the world and s one
+        fixed in the target's frame, both placed on the estimate of that period. The part fixed in the target's
+        frame moves with the estimate, so only the estimate's own error counts, at most ``track_timeout_s`` old
+        (older, the AMM's track guard holds); the part fixed in the world (``world_fixed`` = 1 − s) meets the
+        prediction's error since the last fix as well."""
+        age = track_timeout_s + world_fixed * max(0.0, time - self.fixed_at)
+        return self.at_fix(lever) + self.growth(lever) * age

@@ -80,7 +80,7 @@ def rehearse(planner: CapturePlanner, q: np.ndarray, start_s: float, estimator: 
              with_uncertainty: bool = False) -> tuple[Rehearsal, int]:  # fmt: skip
     """The whole rehearsal, and how many ``next`` it took."""
     steps = planner.rehearse(q, start_s, estimator.predict_motion, estimator.capture_motion,
-                             estimator.fixture_sigma_m() if with_uncertainty else None)  # fmt: skip
+                             estimator.target_sigma_m() if with_uncertainty else None)  # fmt: skip
     return run_to_the_end(steps)
 
 

@@ -27,15 +27,16 @@ import dataclasses
 import math
 from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import coal
 import numpy as np
 import pinocchio as pin
 
 from racoon_dynamics.models import ServicerModel
+from racoon_dynamics.spatial import norm
 from racoon_obdh.control.model import reduced_dynamics
-from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Obstacle, clearances, obstacles_at
+from racoon_obdh.planning.collision_avoidance import BodyShape, ControlPoint, Obstacle, distance_pair, obstacles_at
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
@@ -46,6 +47,17 @@ if TYPE_CHECKING:
 Motion = tuple[pin.SE3, np.ndarray]  # a pose and its twist [v, ω], world axes
 PredictMotion = Callable[[Sequence[float]], Iterable[Motion]]  # the target's, at increasing times (lazily)
 CaptureMotion = Callable[[pin.SE3, np.ndarray], Motion]  # the capture point's, from the target's
+TargetSigma = Callable[[float, float], float]  # [m] σ of a target's point predicted at a time, a lever from its centre
+
+
+class Closest(NamedTuple):
+    """The arm's closest pair with the target: the gap [m], the link (or the gripper), the target's part, and
+    how far from the target's centre its nearest point is (the lever of its uncertainty) [m]."""
+
+    gap: float
+    link: str
+    part: str
+    lever: float
 
 
 @dataclass(frozen=True)
@@ -258,28 +270,32 @@ class CapturePlanner:
         self.gripper = servicer.geometry.geometryObjects[servicer.link_geometry_ids["gripper"]]
         self.dynamics_data = servicer.model.createData()
 
-    def clearance(self, q: np.ndarray, target: pin.SE3) -> tuple[float, str, str]:
+    def clearance(self, q: np.ndarray, target: pin.SE3) -> Closest:
         """The arm at ``q`` and the target at ``target``: the smallest distance between a link or the gripper and
-        the bus or a panel, that link and that part (the fixture is no obstacle)."""
+        the bus or a panel (the fixture is no obstacle)."""
         self.kinematics.update(q)
         obstacles = self._place_target(target)
-        return self._closest(self.ik.control_points(), obstacles)
+        return self._closest(self.ik.control_points(), obstacles, target)
 
     def _place_target(self, target: pin.SE3) -> list[Obstacle]:
         self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
         return obstacles_at(self.target_shapes, target)
 
-    def _closest(self, points: Sequence[ControlPoint], obstacles: Sequence[Obstacle]) -> tuple[float, str, str]:
-        """The links' control points (the kinematics at their configuration) and the gripper: the closest pair."""
-        gaps = [(p.distance, self.ik.link_names[p.link], part_name(obstacles[k].name)) for k, p in enumerate(points)]
+    def _closest(self, points: Sequence[ControlPoint], obstacles: Sequence[Obstacle], target: pin.SE3) -> Closest:
+        """The links' control points (the kinematics at their configuration) and the gripper: the closest pair,
+        the target at ``target``."""
+        nearest = [(p.distance, self.ik.link_names[p.link], obstacles[k].name, p.on_obstacle)
+                   for k, p in enumerate(points)]  # fmt: skip
         placement = self.kinematics.data.oMi[self.gripper.parentJoint] * self.gripper.placement
         gripper_at = coal.Transform3s(placement.rotation, placement.translation)
-        gripper_gaps = clearances(self.gripper.geometry, gripper_at, obstacles)
-        gaps += [(gap, "gripper", part_name(obstacles[k].name)) for k, (gap, _, _) in enumerate(gripper_gaps)]
-        return min(gaps)
+        for obstacle in obstacles:
+            gap, _, on_obstacle = distance_pair(self.gripper.geometry, gripper_at, obstacle)
+            nearest.append((gap, "gripper", obstacle.name, on_obstacle))
+        gap, link, name, point = min(nearest, key=lambda pair: pair[0])
+        return Closest(gap, link, part_name(name), norm(point - target.translation))
 
     def reposition(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
-                   fixture_sigma_m: Callable[[float], float] | None = None,
+                   target_sigma_m: TargetSigma | None = None,
                    limits: RepositionLimits | None = None) -> Generator[None, None, Rehearsal]:  # fmt: skip
         """Where to close in from, when not from here: the joints that put the tool on the fixture's approach axis
         at the standoff where the fixture will be ``duration_s`` after ``start_s`` (closed-loop IK on the align
@@ -327,8 +343,8 @@ class CapturePlanner:
             for t in np.arange(previous, when - 1e-9, dt):  # the base's zero-momentum turn along the path
                 flown = self.advance(flown, path(t + 0.5 * dt)[1], dt)
             previous = when
-            gap, link, part = self.clearance(flown, pose)
-            sigma = 0.0 if fixture_sigma_m is None else fixture_sigma_m(start_s + when)
+            gap, link, part, lever = self.clearance(flown, pose)
+            sigma = 0.0 if target_sigma_m is None else target_sigma_m(start_s + when, lever)
             needed = self.limits.clearance_m + 3.0 * sigma
             if not gap >= needed:
                 why = (f"the path to the standoff would take the {link} {gap * 1000:.0f} mm from the target's {part} "
@@ -336,7 +352,7 @@ class CapturePlanner:
                 return Rehearsal(False, why, start_s)
             yield
         flown[7:] = goal
-        capture_flown = yield from self.rehearse(flown, arrive_s, predict, capture_of, fixture_sigma_m)
+        capture_flown = yield from self.rehearse(flown, arrive_s, predict, capture_of, target_sigma_m)
         if not capture_flown.capturable:
             return dataclasses.replace(capture_flown, reason=f"from the standoff: {capture_flown.reason}",
                                        start_s=start_s)  # fmt: skip
@@ -355,14 +371,20 @@ class CapturePlanner:
         moved[:3] -= pin.centerOfMass(model, self.dynamics_data, moved) - centre
         return moved
 
-    def rehearse(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
-                 fixture_sigma_m: Callable[[float], float] | None = None
-                 ) -> Generator[None, None, Rehearsal]:  # fmt: skip
+    def rehearse(
+        self,
+        q: np.ndarray,
+        start_s: float,
+        predict: PredictMotion,
+        capture_of: CaptureMotion,
+        target_sigma_m: TargetSigma | None = None,
+    ) -> Generator[None, None, Rehearsal]:
         """The capture flown from configuration ``q`` (the arm at rest) at ``start_s``, a step per ``next``; its
         ``Rehearsal`` is the generator's value. ``predict``: the target's motion at given times (the estimator's
-        ``predict_motion``); ``capture_of``: the capture point's on it; ``fixture_sigma_m(t)``: one standard
-        deviation of the predicted fixture position at time t (the estimator's ``fixture_sigma_m``); none: the
-        prediction is taken as exact."""
+        ``predict_motion``); ``capture_of``: the capture point's on it; ``target_sigma_m(t, lever)``: one
+        standard deviation of the predicted position at time t of the target's point ``lever`` [m] from its
+        centre (the estimator's ``target_sigma_m``), at the target's point nearest the arm; none: the prediction
+        is taken as exact."""
         limits, servicer, gains = self.limits, self.servicer, self.gains
         dt = limits.step_s
         times = start_s + dt * np.arange(limits.steps + 1)
@@ -401,9 +423,9 @@ class CapturePlanner:
             if not result.sigma_min >= limits.min_singular_value:
                 return verdict(False, f"the arm would near a singularity (sigma_min {result.sigma_min:.3f} < "
                                f"{limits.min_singular_value:g}) {into}", step)  # fmt: skip
-            gap, link, shape = self._closest(result.control_points, obstacles)
+            gap, link, shape, lever = self._closest(result.control_points, obstacles, target)
             worst_clearance = min(worst_clearance, gap)
-            needed = limits.clearance_m + (0.0 if fixture_sigma_m is None else 3.0 * fixture_sigma_m(now))
+            needed = limits.clearance_m + (0.0 if target_sigma_m is None else 3.0 * target_sigma_m(now, lever))
             if not gap >= needed:
                 return verdict(False, f"the {link} would pass {gap * 1000:.0f} mm from the target's {shape} {into} "
                                f"(< {needed * 1000:.0f} mm)", step)  # fmt: skip

@@ -94,6 +94,7 @@ class ControlPoint:
     nearest: np.ndarray  # P1
     mpd: np.ndarray | None  # P2, the maximum-projection-distance point (two-point method)
     mpd_distance: float | None  # d2 [m]
+    on_obstacle: np.ndarray | None = None  # coal's nearest point on the obstacle, world [m]
 
 
 @dataclass(frozen=True)
@@ -241,14 +242,14 @@ def control_point_from_nearest(
     s = float(np.clip((on_link - link.start) @ axis / (axis @ axis), 0.0, 1.0))
     nearest = link.start + s * axis
     if not two_points:
-        return ControlPoint(index, nearest, normal, distance, nearest, None, None)
+        return ControlPoint(index, nearest, normal, distance, nearest, None, None, np.array(on_obstacle))
     # P2: Table 4.1's maximum over the Voronoi-clipped pieces, which is the farther end of the axis.
     end_sphere = coal.Sphere(link.radius)
     start_distance = distance_to(end_sphere, _transform(link.start), obstacle)
     end_distance = distance_to(end_sphere, _transform(link.end), obstacle)
     mpd, mpd_distance = (link.start, start_distance) if start_distance >= end_distance else (link.end, end_distance)
     blended = blend_control_points(nearest, distance, mpd, mpd_distance, influence)
-    return ControlPoint(index, blended, normal, distance, nearest, mpd.copy(), mpd_distance)
+    return ControlPoint(index, blended, normal, distance, nearest, mpd.copy(), mpd_distance, np.array(on_obstacle))
 
 
 def avoidance_velocities(

@@ -21,7 +21,7 @@ servicer: the angular momentum about the centre of mass stays zero (eq. 5.5 keep
 from __future__ import annotations
 
 import math
-from collections.abc import Generator, Iterable, Sequence
+from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from racoon_dynamics.spatial import cross, norm
 from racoon_obdh.planning.capture_planning import part_name
-from racoon_obdh.planning.collision_avoidance import BodyShape, clearances, obstacles_at
+from racoon_obdh.planning.collision_avoidance import BodyShape, distance_pair, obstacles_at
 
 
 def bounding_radius(shapes: Iterable[tuple[coal.CollisionGeometry, pin.SE3]], centre: np.ndarray) -> float:
@@ -130,25 +130,30 @@ class Course:
 
 def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin.SE3, str]],
                      target_shapes: Sequence[BodyShape], motion: Iterable[pin.SE3], times: Sequence[float],
-                     clearance_m: float) -> Generator[None, None, Course | None]:  # fmt: skip
+                     clearance_m: float | Callable[[float], float]
+                     ) -> Generator[None, None, Course | None]:  # fmt: skip
     """The first predicted instant the target comes closer than ``clearance_m`` to the servicer's shapes (its
     bus and stowed arm, where they are now), or None; one instant per ``next``, so that no control period
-    pays for the whole look ahead. Pairs whose bounding spheres stay apart by ``clearance_m`` are not
-    measured."""
+    pays for the whole look ahead. ``clearance_m`` may be a function of the lever: how far from the target's
+    centre its point nearest the servicer is (its prediction's uncertainty grows with it:
+    racoon_obdh.target_estimation.PointUncertainty). Pairs whose bounding spheres stay apart by the clearance
+    at their farthest lever are not measured."""
+    needed = clearance_m if callable(clearance_m) else (lambda _lever: clearance_m)
     placed = []
     for shape, at, name in servicer_shapes:
         radius = bounding_radius([(shape, at)], at.translation)
         placed.append((shape, coal.Transform3s(at.rotation, at.translation), name, at.translation.copy(), radius))
     spheres = [bounding_radius([(s.shape, pin.SE3.Identity())], np.zeros(3)) for s in target_shapes]
+    levers = [norm(s.placement.translation) + reach for s, reach in zip(target_shapes, spheres, strict=True)]
     for time, target in zip(times, motion, strict=False):
         obstacles = obstacles_at(target_shapes, target)
         centres = [target.act(s.placement.translation) for s in target_shapes]
         for shape, at, name, centre, radius in placed:
-            for obstacle, middle, reach in zip(obstacles, centres, spheres, strict=True):
-                if norm(middle - centre) - radius - reach >= clearance_m:
+            for obstacle, middle, reach, lever in zip(obstacles, centres, spheres, levers, strict=True):
+                if norm(middle - centre) - radius - reach >= needed(lever):
                     continue
-                ((gap, _, _),) = clearances(shape, at, [obstacle])
-                if gap < clearance_m:
+                gap, _, on_target = distance_pair(shape, at, obstacle)
+                if gap < needed(norm(on_target - target.translation)):
                     return Course(float(time), float(gap), name, part_name(obstacle.name))
         yield
     return None
