@@ -166,6 +166,26 @@ def test_an_uncertain_prediction_needs_more_clearance(servicer, target) -> None:
     assert not uncertain.capturable and "would pass" in uncertain.reason, uncertain.reason
 
 
+def test_the_clearance_needed_is_the_uncertainty_of_the_targets_point_nearest_the_arm(servicer, target) -> None:
+    # σ by the lever of that point: none beyond the target's reach (2.6 m) lets the capture go (its clearance is
+    # 170 mm at least); 100 mm a metre of lever stops it — any point of the bus or a panel is ≥ 0.4 m from the
+    # target's centre, 3σ ≥ 120 mm more.
+    estimator = estimator_of(servicer, target, DEFAULT_TUMBLE)
+    planner = planner_with(servicer, target)
+
+    def rehearsed(sigma_m):
+        steps = planner.rehearse(unfolded(servicer), APPROACH_END_S, estimator.predict_motion, estimator.capture_motion,
+                                 sigma_m)  # fmt: skip
+        return run_to_the_end(steps)[0]
+
+    levers: list[float] = []
+    beyond = rehearsed(lambda _time, lever: levers.append(lever) or 0.03 * max(0.0, lever - 2.6))
+    assert beyond.capturable, beyond.reason
+    assert min(levers) > 0.4 and max(levers) < 2.6
+    near = rehearsed(lambda _time, lever: 0.1 * lever)
+    assert not near.capturable and "would pass" in near.reason, near.reason
+
+
 def test_limits_are_checked(servicer, target) -> None:
     with pytest.raises(ValueError, match="step_s"):
         RehearsalLimits(step_s=0.0)

@@ -111,3 +111,30 @@ def test_the_look_ahead_finds_the_first_instant_a_part_comes_too_close_one_insta
         while True:
             next(look)
     assert done.value.value is None
+
+
+def test_the_clearance_may_grow_with_the_lever_of_the_targets_point_nearest_the_servicer() -> None:
+    # A 1-m cube (the servicer) at the origin; a target whose only part, a 0.2-m cube, sits 2 m from its centre:
+    # the centre 2.65 m out along x, the part's near face at 0.55 m, 50 mm from the cube's, 2.1 m from the centre.
+    servicer = [(coal.Box(1.0, 1.0, 1.0), pin.SE3.Identity(), "base")]
+    target = [Shape("panel_left", coal.Box(0.2, 0.2, 0.2), pin.SE3(np.eye(3), np.array([-2.0, 0.0, 0.0])))]
+    pose = pin.SE3(np.eye(3), np.array([2.65, 0.0, 0.0]))  # the part's centre at 0.65 m: its near face 50 mm away
+    levers: list[float] = []
+
+    def clearance(lever: float) -> float:  # 30 mm and 10 mm a metre of lever
+        levers.append(lever)
+        return 0.03 + 0.01 * lever
+
+    def course_of(clearance_m):
+        look = collision_course(servicer, target, iter([pose]), [1.0], clearance_m)
+        with pytest.raises(StopIteration) as done:
+            while True:
+                next(look)
+        return done.value.value
+
+    assert course_of(0.03) is None  # 50 mm ≥ 30 mm
+    course = course_of(clearance)  # the nearest point on the part, 2.1 m from the target's centre: 51 mm needed
+    assert course is not None and course.gap_m == pytest.approx(0.05, abs=1e-6)
+    assert levers[-1] == pytest.approx(2.1, abs=0.15)  # (coal's nearest point: somewhere on the near face)
+    assert 2.1 <= levers[-1] <= np.hypot(2.1, np.hypot(0.1, 0.1)) + 1e-9
+    assert course_of(lambda lever: 0.03 + 0.001 * lever) is None  # 32 mm at that lever: clear

@@ -191,3 +191,26 @@ def test_a_second_fix_of_the_same_instant_is_weighed_against_the_folded_estimate
     folded = probe.filter.x.copy()
     probe.step(0.05, pin.SE3.Identity(), fix)
     assert np.allclose(probe.filter.sigmas_f[0], folded, atol=1e-15)  # the centre sigma point: the folded estimate
+
+
+def test_a_points_uncertainty_grows_with_its_lever_and_only_the_world_fixed_part_with_the_predictions_age(run) -> None:
+    _, _, estimator, _, _, target = run
+    uncertainty = estimator.uncertainty()
+    blocks = [np.sqrt(np.linalg.eigvalsh(estimator.filter.P[k : k + 3, k : k + 3]).max()) for k in (0, 3, 6, 9)]
+    position, velocity, attitude, rate = blocks
+    now, lever = estimator.time, float(np.linalg.norm(target.capture_point.translation))
+    sigma = estimator.target_sigma_m()
+    # At the fixture's lever: σ_p + ℓ σ_θ, and σ_v + ℓ σ_ω a second later on; a panel's tip 2.5 m out: more.
+    assert sigma(now, lever) == pytest.approx(position + lever * attitude, rel=1e-12)
+    assert sigma(now + 4.0, lever) - sigma(now, lever) == pytest.approx(4.0 * (velocity + lever * rate), rel=1e-9)
+    assert sigma(now - 1.0, lever) == sigma(now, lever)  # (no less than at the fix)
+    assert sigma(now, 2.5) - sigma(now, lever) == pytest.approx((2.5 - lever) * attitude, rel=1e-9)
+    # Followed on the live estimate: the part of the pose fixed in the target's frame sees the estimate's own error
+    # (at most the track timeout old) however far on; the part fixed in the world, the prediction's too.
+    timeout = 2.0
+    held = uncertainty.followed(now + 30.0, lever, 0.0, timeout)
+    assert held == pytest.approx(sigma(now + timeout, lever), rel=1e-12)
+    assert uncertainty.followed(now + 60.0, lever, 0.0, timeout) == held
+    assert uncertainty.followed(now + 30.0, lever, 1.0, timeout) == pytest.approx(sigma(now + 32.0, lever), rel=1e-12)
+    half = uncertainty.followed(now + 30.0, lever, 0.5, timeout)
+    assert half == pytest.approx(sigma(now + timeout + 15.0, lever), rel=1e-12)
