@@ -214,3 +214,36 @@ def test_a_points_uncertainty_grows_with_its_lever_and_only_the_world_fixed_part
     assert uncertainty.followed(now + 30.0, lever, 1.0, timeout) == pytest.approx(sigma(now + 32.0, lever), rel=1e-12)
     half = uncertainty.followed(now + 30.0, lever, 0.5, timeout)
     assert half == pytest.approx(sigma(now + timeout + 15.0, lever), rel=1e-12)
+
+
+@pytest.mark.parametrize("rate_deg_s", [(0.2, 0.3, -0.1), (2.0, -1.5, 1.0)])
+def test_the_rate_and_velocity_are_estimated_within_their_covariance_to_hundredths_of_a_degree(rate_deg_s) -> None:
+    """The prediction's uncertainty grows at σ_v + ℓ σ_ω (``PointUncertainty``): what the filter says of them must
+    hold (NEES at most 3, their 3 dof), and be small — 0.006 deg/s and 0.07 mm/s rms at the process noise chosen
+    (at 1e-4: 0.013 deg/s, 0.17 mm/s)."""
+    target = load_target()
+    body = TorqueFreeBody(target.mass, target.inertia)
+    rotation = pin.rpy.rpyToMatrix(0.0, np.radians(-147.0), 0.0)
+    state = body.state_from_rate(np.array([-1.0, 0.0, 2.35]), rotation, np.array([0.002, 0.0, -0.001]),
+                                 rotation @ np.radians(rate_deg_s))  # fmt: skip
+    sensors = SensorSuite(SensorConfig(seed=3))
+    estimator = TargetEstimator(target.capture_point, target.inertia)
+    rate_nees, velocity_nees, rate_errors, velocity_errors = [], [], [], []
+    for k in range(9000):  # 90 s at 100 Hz
+        t = k * 0.01
+        truth = pin.SE3(state.rotation, state.position)
+        measurement = sensors.navigation(t, pin.SE3.Identity(), truth)
+        estimator.step(t, pin.SE3.Identity(), None if measurement is None else measurement.pose_in_base)
+        if estimator.initialised and t > 30.0:
+            estimate, twist = estimator.predict(t)[:2]
+            covariance = estimator.filter.P
+            rate_error = estimate.rotation.T @ (twist[3:] - body.world_rate(state))  # body axes, as the filter's ω
+            velocity_error = twist[:3] - state.velocity
+            rate_nees.append(float(rate_error @ np.linalg.solve(covariance[9:, 9:], rate_error)))
+            velocity_nees.append(float(velocity_error @ np.linalg.solve(covariance[3:6, 3:6], velocity_error)))
+            rate_errors.append(np.linalg.norm(rate_error))
+            velocity_errors.append(np.linalg.norm(velocity_error))
+        state = body.step(state, 0.01)
+    assert np.mean(rate_nees) < 3.0 and np.mean(velocity_nees) < 3.0  # (measured 0.8–1.0 and 0.5–0.6)
+    assert np.degrees(np.sqrt(np.mean(np.square(rate_errors)))) < 0.01  # [deg/s] (measured 0.005–0.006)
+    assert np.sqrt(np.mean(np.square(velocity_errors))) < 1e-4  # [m/s] (measured 0.07 mm/s)
