@@ -139,7 +139,6 @@ from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.synchronisation import (
     POSES_PER_STEP,
-    ROLLS_DEG,
     Synchronisation,
     SynchronisationLimits,
     Turns,
@@ -1084,9 +1083,7 @@ class OnboardComputer:
                 return there
             reasons.append(f"after a base approach: {there.reason}")
         if self.synchronisations < c.max_synchronisations and self.synchronisation is None:
-            steps = self.synchronise_steps
-            later = self.time + math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
-            there = yield from self._synchronise(q, later)
+            there = yield from self._synchronise(q)
             if there.capturable:
                 return there
             reasons.append(f"synchronised with the tumble: {there.reason}")
@@ -1138,7 +1135,8 @@ class OnboardComputer:
             course = yield from collision_course(shapes, self.target_shapes, [pose], [when], needed)
             if course is not None:
                 return Rehearsal(False, f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from "
-                                 f"the flying {course.body} {when - start_s:.1f} s into it", start_s)  # fmt: skip
+                                 f"the flying {course.body} {when - start_s:.1f} s into it "
+                                 f"(< {course.needed_m * 1000:.0f} mm)", start_s)  # fmt: skip
         centre = self.centre.position + flight.shift
         arrived = self._flown_base(q, flight, flight.end_s)
         self.place_base(arrived, self.look_out_data, centre)
@@ -1168,10 +1166,13 @@ class OnboardComputer:
                                    reason=f"{flown} base flight in {flight.path.duration:.1f} s{then}, then "
                                    f"{there.reason}")  # fmt: skip
 
-    def _synchronise(self, q: np.ndarray, start_s: float) -> Generator[None, None, Rehearsal]:
-        """The capture after synchronising with the tumble from ``start_s`` (``plan_synchronisation``: the servicer
-        flown, its arm held, into the pose in the target's frame that puts the waiting tool at the fixture's
-        standoff, then moving with it): the blend checked against the predicted target every
+    def _synchronise(self, q: np.ndarray) -> Generator[None, None, Rehearsal]:
+        """The capture after synchronising with the tumble (``plan_synchronisation``: the servicer flown, its arm
+        held, into the pose in the target's frame that puts the waiting tool at the fixture's standoff, then
+        moving with it), each of the tool's rolls (``rolls_by_turn``) planned in turn from an instant just far
+        enough ahead for its own search (``synchronise_steps``), on the estimate of when it begins — the part of
+        the blend still fixed in the world meets the prediction's error since then: one lead for all four rolls
+        was ~10 s of it. Each blend checked against the predicted target every
         ``SynchronisationLimits.check_interval_s``, the servicer as it flies (its bus, its arm held),
         ``retreat_clearance_m`` and 3σ of the target's point nearest it (``_check_synchronisation``); then the
         capture rehearsed from where it ends, against the target held still in the servicer's frame, with the
@@ -1181,13 +1182,7 @@ class OnboardComputer:
         limits = SynchronisationLimits(max_duration_s=c.synchronise_max_s)
         dt = limits.check_interval_s
         after = math.ceil(self.capture_planner.limits.duration_s / dt - 1e-9)  # the capture, rehearsed after it
-        instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
-        uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
-        motion: list[Motion] = []
-        for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
-            motion.append(motion_at)
-            if len(motion) % SYNC_PREDICTIONS_PER_STEP == 0:
-                yield
+        lead = math.ceil(self.synchronise_steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         base = pin.XYZQUATToSE3(q[:7])
         kinematics = self.planner_kinematics
         kinematics.update(q)
@@ -1195,9 +1190,18 @@ class OnboardComputer:
         centre_in_base = base.inverse().act(self.centre.position)
         linear, angular = self.base_acceleration_limits(q)
         c_gains = c.capture_gains
+        rolls = rolls_by_turn(self.target_model.capture_point, tool_in_base, self.estimator.predict(self.time)[0],
+                              base.rotation, c_gains.approach_axis)  # fmt: skip
         why = []
-        for roll in rolls_by_turn(self.target_model.capture_point, tool_in_base, motion[0][0], base.rotation,
-                                  c_gains.approach_axis):  # fmt: skip
+        for roll in rolls:
+            start_s = self.time + lead
+            instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
+            uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
+            motion: list[Motion] = []
+            for motion_at in self.estimator.motion_along(instants, PREDICTION_STEP_S):
+                motion.append(motion_at)
+                if len(motion) % SYNC_PREDICTIONS_PER_STEP == 0:
+                    yield
             flight = yield from plan_synchronisation(self.centre.position, base.rotation, tool_in_base, centre_in_base,
                                                      start_s, motion, self.target_model.capture_point,
                                                      c_gains.standoff, c_gains.approach_axis, linear, angular, roll,
@@ -1210,7 +1214,7 @@ class OnboardComputer:
                 break
             why.append(f"the tool's roll {roll:g} deg: {course}")
         else:
-            return Rehearsal(False, "; ".join(why), start_s)
+            return Rehearsal(False, "; ".join(why), self.time)
         count = math.ceil(flight.duration_s / dt - 1e-9)
         target, _ = motion[count]
         centre, rotation, _ = flight.pose(flight.end_s, target)  # (at its end the turns' branch makes no difference)
@@ -1272,16 +1276,19 @@ class OnboardComputer:
 
             course = yield from collision_course(shapes, self.target_shapes, [target], [when], needed)
             if course is not None:
-                return (f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from the synchronising "
-                        f"{course.body} {when - flight.start_s:.1f} s into it")  # fmt: skip
+                return (
+                    f"the target's {course.part} would pass {course.gap_m * 1000:.0f} mm from the synchronising "
+                    f"{course.body} {when - flight.start_s:.1f} s into it (< {course.needed_m * 1000:.0f} mm)"
+                )
         return None
 
     @property
     def synchronise_steps(self) -> int:
-        """The most ``next`` steps a synchronisation's search takes (its lead: planned by the time it starts)."""
+        """The most ``next`` steps a synchronisation's search of one roll takes (its lead: planned by the time it
+        starts)."""
         after = math.ceil(self.capture_planner.limits.duration_s / SynchronisationLimits.check_interval_s - 1e-9)
         predictions, per_roll = self._blend_steps(after)
-        return predictions + len(ROLLS_DEG) * per_roll + self.capture_planner.limits.steps + 4
+        return predictions + per_roll + self.capture_planner.limits.steps + 4
 
     def _blend_steps(self, after: int) -> tuple[int, int]:
         """The most ``next`` steps a blend's search takes, ``after`` instants checked after it: the target's

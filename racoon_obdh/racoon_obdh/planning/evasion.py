@@ -126,6 +126,7 @@ class Course:
     gap_m: float
     body: str  # the servicer's
     part: str  # the target's
+    needed_m: float = math.nan  # the clearance it needed there
 
 
 def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin.SE3, str]],
@@ -153,7 +154,8 @@ def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin
                 if norm(middle - centre) - radius - reach >= needed(lever):
                     continue
                 gap, _, on_target = distance_pair(shape, at, obstacle)
-                if gap < needed(norm(on_target - target.translation)):
-                    return Course(float(time), float(gap), name, part_name(obstacle.name))
+                clearance = needed(norm(on_target - target.translation))
+                if gap < clearance:
+                    return Course(float(time), float(gap), name, part_name(obstacle.name), clearance)
         yield
     return None
