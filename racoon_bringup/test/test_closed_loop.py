@@ -163,14 +163,14 @@ def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() ->
 
 
 def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
-    """The default tumble with the start 6 s late, no other pose allowed: from the unfolded pose the fixture is
+    """The default tumble with the start 6 s late, no other pose allowed and no flight (the mechanism under test
+    is the wait; with them the OBDH synchronises at once, a 60-s blend): from the unfolded pose the fixture is
     out of the arm's reach (the rehearsals run a joint into its limit or near a singularity) until the tumble
     brings it back; the OBDH waits there, then captures — a window whose joints keep only 2° from their limits,
-    taken here with the rehearsal's reach allowance off (the mechanism under test is the wait). With the
-    default allowance (6°: `near` run 63 was rehearsed 3° from a limit and flown into it), the same wait
-    declines with the joint margin as its reason."""
-    marginal = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0",
-                           "obdh.rehearsal_reach_allowance_deg=0.001", start_s=6.0).run()  # fmt: skip
+    taken here with the rehearsal's reach allowance off. With the default allowance (6°: `near` run 63 was
+    rehearsed 3° from a limit and flown into it), the same wait declines with the joint margin as its reason."""
+    alone = ("obdh.max_repositions=0", "obdh.max_base_approaches=0", "obdh.max_synchronisations=0")
+    marginal = capture_run(*alone, "obdh.rehearsal_reach_allowance_deg=0.001", start_s=6.0).run()
     summary = marginal.summary
     assert marginal.success, marginal.checks
     wait = next(p for p in summary["phases"] if p["name"] == amm.WAIT)
@@ -178,7 +178,7 @@ def test_the_obdh_waits_for_a_capture_window_then_captures() -> None:
     align = next(p for p in summary["phases"] if p["name"] == amm.ALIGN)
     assert re.match(r"capture window rehearsed: aligned in .*; joints at least [2-7] deg from their limits",
                     align["reason"]), align["reason"]  # fmt: skip
-    declined = capture_run("obdh.max_repositions=0", "obdh.max_base_approaches=0", start_s=6.0).run()
+    declined = capture_run(*alone, start_s=6.0).run()
     assert not declined.success
     assert not any(p["name"] == amm.ALIGN for p in declined.summary["phases"])
     assert declined.summary["unplanned_contacts"] == 0 and declined.summary["min_distance_m"] >= 0.02
@@ -416,19 +416,37 @@ def test_a_new_start_after_an_abort_on_the_way_to_a_standoff_unfolds_afresh() ->
     assert math.isnan(computer.waiting_since) and computer.reposition_goal is None
 
 
-def test_a_tumble_that_would_sweep_a_panel_through_the_servicer_is_declined_without_contact() -> None:
+def test_issue_18s_first_tumble_is_evaded_then_captured_after_synchronising_without_contact() -> None:
     """Issue 18's first tumble, [1.5, -1.0, 2.5] deg/s (3.1 deg/s, past the `near` envelope): the gripper sat 12 mm
     inside the bus, the retreat drove links 1–2 22 mm into a panel. Now, 7 s into the wait, the look-out finds the
     left panel coming within 30 mm of the servicer's bus 15 s later: the arm stows and the base flies out of reach
-    (a standby, to synchronise from there); out there no synchronisation keeps its clearance, lighting and
-    accelerations, and the wait's bound declines it with every reason. Nothing touches, nothing within d_uf."""
-    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]", "max_sim_s=120", "obdh.max_synchronisations=1").run()
+    (a standby, to synchronise from there); out there, a synchronisation keeps its clearance, lighting and
+    accelerations (sessions before 18 found none: the margin grew as if no fix would come), and the capture after
+    it is stabilised. Nothing touches, nothing within d_uf."""
+    result = capture_run("target.omega_deg_s=[1.5,-1.0,2.5]", "max_sim_s=200", "obdh.max_synchronisations=1").run()
     summary = result.summary
     phases = [(p["name"], p["reason"]) for p in summary["phases"]]
     evaded = next(reason for name, reason in phases if name == amm.STANDBY)
     assert re.match(r"the target's panel left would pass \d+ mm from the servicer's base \(its arm stowed\) in "
                     r"[\d.]+ s \(< 30 mm\); the base flies [\d.]+ m away, out of its reach, to synchronise with the "
                     r"tumble from there", evaded), phases  # fmt: skip
+    assert result.success, result.checks
+    assert any(reason.startswith("capture window rehearsed after synchronising with the tumble: ")
+               for _, reason in phases), phases  # fmt: skip
+    assert summary["unplanned_contacts"] == 0 and summary["min_distance_m"] >= 0.02
+    assert summary["torque_saturated_periods"] == 0
+
+
+def test_a_tumble_twice_the_envelopes_fastest_is_declined_without_contact() -> None:
+    """6.2 deg/s ([3, -2, 5]): the panel would come through the stowed arm 13 s after the start, the base flies out
+    of reach; out there no synchronisation is within the thrust, the wheels and the lighting, and no pose or base
+    approach has a window: the wait's bound declines it with every reason, and the arm is stowed in safe hold.
+    Nothing touches, nothing within d_uf, no torque beyond its limit."""
+    result = capture_run("target.omega_deg_s=[3.0,-2.0,5.0]", "max_sim_s=120", "obdh.max_synchronisations=1").run()
+    summary = result.summary
+    phases = [(p["name"], p["reason"]) for p in summary["phases"]]
+    evaded = [reason for name, reason in phases if name == amm.STANDBY]
+    assert evaded and evaded[0].startswith("the target's panel left would pass "), phases
     assert summary["final_state"] == amm.SAFE_HOLD
     reason = summary["decline_reason"]
     assert reason.startswith("not capturable from here: no capture window in 60 s of waiting"), reason
