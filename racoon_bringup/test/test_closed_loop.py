@@ -590,7 +590,7 @@ def test_a_lost_track_holds_and_the_track_coming_back_resumes() -> None:
 
 def test_an_eclipse_while_tracking_holds_with_the_reason_and_sunlight_resumes() -> None:
     # The wait for a capture window starts at 4.3 s (the unfolding's end); the Earth's shadow from 4.5 to 6.5 s.
-    run = capture_run("dynamics.eclipses='4.5:6.5'")
+    run = capture_run("dynamics.eclipses='4.5:6.5'", "obdh.max_synchronisations=0")  # (a 58-s blend comes first)
     run.run_until(run.in_state(amm.HOLD), 6.0)
     hold = run.computer.mission.history[-1]
     assert hold.source == amm.WAIT and hold.reason == "target not lit: the servicer is in the Earth's shadow"

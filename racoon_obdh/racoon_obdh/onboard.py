@@ -1594,7 +1594,8 @@ class OnboardComputer:
         lead = math.ceil(steps / c.rehearsal_steps_per_period + 1) * c.sample_time
         last = self.last_rehearsal
         due = last is None or time + lead >= last.start_s + c.rehearsal_interval_s - 1e-9
-        flying = self.base_flight is not None or self.braking or self.blending  # (the search waits for rest, or sync)
+        # (The search waits for rest, or the synchronisation: a rehearsal starts the servicer at rest where it is.)
+        flying = self.base_flight is not None or self.braking or self.blending or self.evasion_goal is not None
         if self.window is None and self.rehearsing is None and self.estimator.initialised and due and not flying:
             self.rehearsing = self._window_search(time, q, time + lead)
         if self.rehearsing is not None:
@@ -1625,6 +1626,14 @@ class OnboardComputer:
                                f"{self.window.reason}")  # fmt: skip
         sync = None if self.window is None else self.window.synchronisation
         if sync is not None and self.synchronisation is None and sync.start_s - 1e-9 <= time < sync.end_s - 1e-9:
+            away = float(np.linalg.norm(self.centre.position - sync.start_centre))
+            if self.evasion_goal is not None or away > SYNC_SETTLED[0]:
+                # The blend starts at rest where it was planned: flown from elsewhere (an evasion since, the
+                # look-out's, which also ends a synchronisation under way) it would jump to its reference mid-way.
+                self.last_rehearsal = dataclasses.replace(self.window, capturable=False, reason=(
+                    f"the servicer was {away:.2f} m from where its synchronisation starts, or evading"))  # fmt: skip
+                self.window = None
+                return command
             self.synchronisation, self.sync_settled, self.sync_turns = sync, False, sync.start_turns  # ``_keep_clear``
             self.course_check, self.next_course_check = None, sync.end_s  # (the look-out resumes at the blend's end)
             self.synchronisations += 1
