@@ -1440,9 +1440,13 @@ class OnboardComputer:
         poses = self.target_motion(times)
         yield
         for when, (target, _) in zip(times, poses, strict=True):
-            gap, link, part, lever = self.capture_planner.clearance(arm(when), target)
-            needed = c.retreat_clearance_m + margin_sigmas * sigma(when, lever)
-            if gap < needed:
+
+            def needed_at(lever: float, when: float = when) -> float:
+                return c.retreat_clearance_m + margin_sigmas * sigma(when, lever)
+
+            gap, link, part, lever = self.capture_planner.clearance(arm(when), target, needed_at)
+            needed = needed_at(lever)
+            if not gap >= needed:  # (NaN: no clearance is enough)
                 return (f"the target's {part} would pass {gap * 1000:.0f} mm from the waiting {link} in "
                         f"{when - time:.1f} s (< {needed * 1000:.0f} mm)")  # fmt: skip
             yield
@@ -1630,10 +1634,10 @@ class OnboardComputer:
             if self.evasion_goal is not None or away > SYNC_SETTLED[0]:
                 # The blend starts at rest where it was planned: flown from elsewhere (an evasion since, the
                 # look-out's, which also ends a synchronisation under way) it would jump to its reference mid-way.
-                self.last_rehearsal = dataclasses.replace(self.window, capturable=False, reason=(
+                self.last_rehearsal = dataclasses.replace(self.window, capturable=False, start_s=time, reason=(
                     f"the servicer was {away:.2f} m from where its synchronisation starts, or evading"))  # fmt: skip
-                self.window = None
-                return command
+                self.window, sync = None, None
+        if sync is not None and self.synchronisation is None and sync.start_s - 1e-9 <= time < sync.end_s - 1e-9:
             self.synchronisation, self.sync_settled, self.sync_turns = sync, False, sync.start_turns  # ``_keep_clear``
             self.course_check, self.next_course_check = None, sync.end_s  # (the look-out resumes at the blend's end)
             self.synchronisations += 1

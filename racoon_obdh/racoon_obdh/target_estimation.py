@@ -50,10 +50,10 @@ class TargetEstimator:
         position_noise: float = 0.005,
         attitude_noise: float = np.radians(0.5),
         # Process noise on the centre's velocity [m/s²] and on the body rate [rad/s²] (without the inertia use
-        # ~3e-3: ω drifts ~ω²). The torque-free model with the design's inertia leaves little to absorb: at 1e-4
-        # both the rate and the velocity came out twice as accurate as their covariance said (NEES 0.9 and 0.6 of
-        # 3), and 2.4 times less accurate than at 3e-5 — where they keep within it (NEES 0.9 and 0.6, the attitude
-        # 2.6–2.8): 0.006 deg/s and 0.07 mm/s rms (test).
+        # ~3e-3: ω drifts ~ω²). The torque-free model with the design's inertia (the simulator's: a wrong one is
+        # not tried) leaves little to absorb: at 3e-5 the rate and the velocity are 2.4 times as accurate as at
+        # 1e-4 (0.006 deg/s and 0.07 mm/s rms), and at either the covariance still says about twice their error
+        # (NEES 0.9 and 0.6 of 3; the attitude's 2.6–2.8 at 3e-5) (test).
         acceleration_noise: float = 3e-5,
         angular_acceleration_noise: float = 3e-5,
     ) -> None:
@@ -269,14 +269,16 @@ class PointUncertainty:
 
     def predicted(self, time: float, lever: float) -> float:
         """The prediction's σ at ``time``, no fix after the last: what a flight fixed in the world meets."""
-        return self.at_fix(lever) + self.growth(lever) * max(0.0, time - self.fixed_at)
+        age = time - self.fixed_at
+        return self.at_fix(lever) + (self.growth(lever) * age if age > 0.0 else 0.0)  # (an unknown σ stays unknown)
 
     def followed(self, time: float, lever: float, world_fixed: float, track_timeout_s: float) -> float:
         """The σ of the target against a servicer that follows the *live* estimate at ``time``: a synchronisation
         (racoon_obdh.planning.synchronisation) puts the servicer at (1 − s) a pose fixed in the world and s one
         fixed in the target's frame, both placed on the estimate of that period. The part fixed in the target's
         frame moves with the estimate, so only the estimate's own error counts, at most ``track_timeout_s`` old
-        (older, the AMM's track guard holds); the part fixed in the world (``world_fixed`` = 1 − s) meets the
-        prediction's error since the last fix as well."""
+        (older, the AMM's track guard holds — but a synchronisation under way flies on, on the prediction: a
+        limit of this margin); the part fixed in the world (``world_fixed`` = 1 − s) meets the prediction's
+        error since the last fix as well."""
         age = track_timeout_s + world_fixed * max(0.0, time - self.fixed_at)
         return self.at_fix(lever) + self.growth(lever) * age

@@ -19,8 +19,10 @@ from racoon_obdh.planning.capture_planning import (
     BaseApproachLimits,
     BaseFlight,
     CapturePlanner,
+    Closest,
     Rehearsal,
     RehearsalLimits,
+    binding,
     plan_base_approach,
 )
 from racoon_obdh.planning.evasion import CentreOfMass
@@ -374,3 +376,11 @@ def test_a_rehearsal_keeps_the_centre_of_mass_where_it_is(servicer, target) -> N
     assert here.capturable and there.capturable
     assert there.align_s == here.align_s and there.close_in_s == here.close_in_s
     assert abs(there.min_clearance_m - here.min_clearance_m) < 1e-6
+
+
+def test_the_pair_checked_is_the_one_that_misses_its_margin_most_not_the_closest() -> None:
+    # The gripper 60 mm from the bus, 0.6 m from the target's centre; a link 70 mm from a panel's tip 2.6 m out. At
+    # 30 mm and 10 mm a metre of lever the link needs 56 mm (14 to spare), the gripper 36 mm (24 to spare).
+    pairs = [Closest(0.060, "gripper", "bus", 0.6), Closest(0.070, "link_4", "panel left", 2.6)]
+    assert binding(pairs).link == "gripper"
+    assert binding(pairs, lambda lever: 0.03 + 0.01 * lever).link == "link_4"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import coal
@@ -20,6 +21,7 @@ from racoon_obdh.planning.evasion import (
     evasion_goal,
     target_radius,
 )
+from racoon_obdh.target_estimation import PointUncertainty
 
 MASS = 522.0  # [kg] the servicer
 FORCE_LIMIT = 20.0  # [N]
@@ -138,3 +140,26 @@ def test_the_clearance_may_grow_with_the_lever_of_the_targets_point_nearest_the_
     assert levers[-1] == pytest.approx(2.1, abs=0.15)  # (coal's nearest point: somewhere on the near face)
     assert 2.1 <= levers[-1] <= np.hypot(2.1, np.hypot(0.1, 0.1)) + 1e-9
     assert course_of(lambda lever: 0.03 + 0.001 * lever) is None  # 32 mm at that lever: clear
+
+
+def test_the_look_ahead_measures_a_pair_whose_spheres_clear_the_margin_at_the_parts_centre_but_not_its_far_side(
+) -> None:  # fmt: skip
+    # A 0.1-m cube (the servicer) at the origin; the target's 0.2-m cube part 2 m from its centre, 0.65 m out: the
+    # faces 0.5 m apart, the bounding spheres 0.39 m, the near face's lever 2.1 m. The margin grows steeply with the
+    # lever (0.3 m at the part's centre, 0.8 m at the near face): a prefilter at the part's centre would skip it.
+    servicer = [(coal.Box(0.1, 0.1, 0.1), pin.SE3.Identity(), "base")]
+    target = [Shape("panel_left", coal.Box(0.2, 0.2, 0.2), pin.SE3(np.eye(3), np.array([-2.0, 0.0, 0.0])))]
+    look = collision_course(servicer, target, iter([pin.SE3(np.eye(3), np.array([2.65, 0.0, 0.0]))]), [1.0],
+                            lambda lever: 0.3 + 5.0 * (lever - 2.0))  # fmt: skip
+    with pytest.raises(StopIteration) as done:
+        while True:
+            next(look)
+    course = done.value.value
+    assert course is not None and course.gap_m == pytest.approx(0.5, abs=1e-6)
+    assert course.needed_m == pytest.approx(0.8, abs=0.05)  # (coal's nearest point: on the near face)
+
+
+def test_an_unknown_uncertainty_needs_more_than_any_clearance() -> None:
+    unknown = PointUncertainty(math.inf, 0.0, 0.0, 0.0, fixed_at=10.0)
+    assert unknown.predicted(10.0, 0.6) == math.inf  # not inf · 0 = NaN, which every comparison would pass
+    assert unknown.followed(10.0, 0.6, 0.0, 0.0) == math.inf

@@ -14,9 +14,9 @@ The rehearsal goes — the capture window is open — when, from the start throu
 ``grasp_hold_s`` after it, every joint keeps ``reach_margin_deg`` from its limits (the margin whose loss
 makes the AMM abort: ``out_of_reach``), the tool's σ_min stays at least ``min_singular_value`` (STR's
 influence level σ_if, eq. 4.11: the thesis's planner would start bending the task there), every link
-and the gripper keep ``clearance_m`` plus three standard deviations of the predicted fixture position
-from the bus and panels (the fixture itself is no obstacle), following the fixture near it (closer
-than ``near_fixture_m`` in the close-in, and while the gripper closes) takes at most
+and the gripper keep ``clearance_m`` plus three standard deviations of the predicted position of the
+target's point nearest it from the bus and panels (the fixture itself is no obstacle), following the
+fixture near it (closer than ``near_fixture_m`` in the close-in, and while the gripper closes) takes at most
 ``torque_fraction`` of each joint's torque, and each subtask meets its tolerance within its time.
 Anything else is the reason it does not, with where and when.
 """
@@ -58,6 +58,14 @@ class Closest(NamedTuple):
     link: str
     part: str
     lever: float
+
+
+def binding(pairs: Sequence[Closest], margin: Callable[[float], float] | None = None) -> Closest:
+    """The closest of ``pairs``, or with ``margin`` (the clearance needed at a lever) the one whose gap falls
+    shortest of it: a panel's tip far out may need more than the closer bus."""
+    if margin is None:
+        return min(pairs, key=lambda pair: pair.gap)
+    return min(pairs, key=lambda pair: pair.gap - margin(pair.lever))
 
 
 @dataclass(frozen=True)
@@ -270,29 +278,31 @@ class CapturePlanner:
         self.gripper = servicer.geometry.geometryObjects[servicer.link_geometry_ids["gripper"]]
         self.dynamics_data = servicer.model.createData()
 
-    def clearance(self, q: np.ndarray, target: pin.SE3) -> Closest:
-        """The arm at ``q`` and the target at ``target``: the smallest distance between a link or the gripper and
-        the bus or a panel (the fixture is no obstacle)."""
+    def clearance(self, q: np.ndarray, target: pin.SE3, margin: Callable[[float], float] | None = None) -> Closest:
+        """The arm at ``q`` and the target at ``target``: the pair of a link or the gripper and the bus or a panel
+        (the fixture is no obstacle) with the smallest distance — with ``margin`` (the clearance a pair needs by
+        its lever), the one it misses most (``binding``)."""
         self.kinematics.update(q)
         obstacles = self._place_target(target)
-        return self._closest(self.ik.control_points(), obstacles, target)
+        return binding(self._pairs(self.ik.control_points(), obstacles, target), margin)
 
     def _place_target(self, target: pin.SE3) -> list[Obstacle]:
         self.ik.move_obstacles([target * shape.placement for shape in self.target_shapes])
         return obstacles_at(self.target_shapes, target)
 
-    def _closest(self, points: Sequence[ControlPoint], obstacles: Sequence[Obstacle], target: pin.SE3) -> Closest:
-        """The links' control points (the kinematics at their configuration) and the gripper: the closest pair,
+    def _pairs(self, points: Sequence[ControlPoint], obstacles: Sequence[Obstacle], target: pin.SE3
+               ) -> list[Closest]:  # fmt: skip
+        """The links' control points (the kinematics at their configuration) and the gripper against each part,
         the target at ``target``."""
-        nearest = [(p.distance, self.ik.link_names[p.link], obstacles[k].name, p.on_obstacle)
-                   for k, p in enumerate(points)]  # fmt: skip
+        pairs = [(p.distance, self.ik.link_names[p.link], obstacles[k].name, p.on_obstacle)
+                 for k, p in enumerate(points)]  # fmt: skip
         placement = self.kinematics.data.oMi[self.gripper.parentJoint] * self.gripper.placement
         gripper_at = coal.Transform3s(placement.rotation, placement.translation)
         for obstacle in obstacles:
             gap, _, on_obstacle = distance_pair(self.gripper.geometry, gripper_at, obstacle)
-            nearest.append((gap, "gripper", obstacle.name, on_obstacle))
-        gap, link, name, point = min(nearest, key=lambda pair: pair[0])
-        return Closest(gap, link, part_name(name), norm(point - target.translation))
+            pairs.append((gap, "gripper", obstacle.name, on_obstacle))
+        return [Closest(gap, link, part_name(name), norm(point - target.translation))
+                for gap, link, name, point in pairs]  # fmt: skip
 
     def reposition(self, q: np.ndarray, start_s: float, predict: PredictMotion, capture_of: CaptureMotion,
                    target_sigma_m: TargetSigma | None = None,
@@ -343,9 +353,13 @@ class CapturePlanner:
             for t in np.arange(previous, when - 1e-9, dt):  # the base's zero-momentum turn along the path
                 flown = self.advance(flown, path(t + 0.5 * dt)[1], dt)
             previous = when
-            gap, link, part, lever = self.clearance(flown, pose)
-            sigma = 0.0 if target_sigma_m is None else target_sigma_m(start_s + when, lever)
-            needed = self.limits.clearance_m + 3.0 * sigma
+
+            def needed_at(lever: float, now: float = start_s + when) -> float:
+                sigma = 0.0 if target_sigma_m is None else target_sigma_m(now, lever)
+                return self.limits.clearance_m + 3.0 * sigma
+
+            gap, link, part, lever = self.clearance(flown, pose, needed_at)
+            needed = needed_at(lever)
             if not gap >= needed:
                 why = (f"the path to the standoff would take the {link} {gap * 1000:.0f} mm from the target's {part} "
                        f"{when:.1f} s into it (< {needed * 1000:.0f} mm)")  # fmt: skip
@@ -423,9 +437,14 @@ class CapturePlanner:
             if not result.sigma_min >= limits.min_singular_value:
                 return verdict(False, f"the arm would near a singularity (sigma_min {result.sigma_min:.3f} < "
                                f"{limits.min_singular_value:g}) {into}", step)  # fmt: skip
-            gap, link, shape, lever = self._closest(result.control_points, obstacles, target)
-            worst_clearance = min(worst_clearance, gap)
-            needed = limits.clearance_m + (0.0 if target_sigma_m is None else 3.0 * target_sigma_m(now, lever))
+
+            def needed_at(lever: float, now: float = now) -> float:
+                return limits.clearance_m + (0.0 if target_sigma_m is None else 3.0 * target_sigma_m(now, lever))
+
+            pairs = self._pairs(result.control_points, obstacles, target)
+            worst_clearance = min(worst_clearance, binding(pairs).gap)
+            gap, link, shape, lever = binding(pairs, needed_at)
+            needed = needed_at(lever)
             if not gap >= needed:
                 return verdict(False, f"the {link} would pass {gap * 1000:.0f} mm from the target's {shape} {into} "
                                f"(< {needed * 1000:.0f} mm)", step)  # fmt: skip

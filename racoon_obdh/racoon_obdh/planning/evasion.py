@@ -137,8 +137,10 @@ def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin
     bus and stowed arm, where they are now), or None; one instant per ``next``, so that no control period
     pays for the whole look ahead. ``clearance_m`` may be a function of the lever: how far from the target's
     centre its point nearest the servicer is (its prediction's uncertainty grows with it:
-    racoon_obdh.target_estimation.PointUncertainty). Pairs whose bounding spheres stay apart by the clearance
-    at their farthest lever are not measured."""
+    racoon_obdh.target_estimation.PointUncertainty), growing with it: pairs whose bounding spheres stay apart
+    by the clearance at the part's farthest lever are not measured. (The nearest point's lever, not the
+    largest a point nearly as near has: on a panel seen edge-on, a point a little farther and farther out may
+    need a few millimetres more.)"""
     needed = clearance_m if callable(clearance_m) else (lambda _lever: clearance_m)
     placed = []
     for shape, at, name in servicer_shapes:
@@ -155,7 +157,7 @@ def collision_course(servicer_shapes: Sequence[tuple[coal.CollisionGeometry, pin
                     continue
                 gap, _, on_target = distance_pair(shape, at, obstacle)
                 clearance = needed(norm(on_target - target.translation))
-                if gap < clearance:
+                if not gap >= clearance:  # (NaN: no clearance is enough)
                     return Course(float(time), float(gap), name, part_name(obstacle.name), clearance)
         yield
     return None
