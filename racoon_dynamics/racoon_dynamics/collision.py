@@ -139,6 +139,8 @@ class CollisionMonitor:
         self.pair_names = tuple((self.names[a], self.names[b]) for a, b in pairs)
         self.target_pairs = np.array([involves_target(a, b) for a, b in self.pair_names], dtype=bool)
         self.data = pin.GeometryData(self.geometry)
+        self._checked: tuple[bytes, bytes] | None = None  # the state the last check was of (``check``)
+        self._closest = 0
 
     def set_target_held(self, attachment: pin.SE3 | None) -> None:
         """Move the target's shapes onto joint 7 (held, at ``attachment``) or back to the world."""
@@ -147,15 +149,24 @@ class CollisionMonitor:
             obj = self.geometry.geometryObjects[target_id]
             obj.parentJoint = self.servicer.last_joint_id if held else 0
             obj.placement = attachment * obstacle.placement if held else obstacle.placement
+        self._checked = None
         if held != self._held:
             self._held = held
             self._build_pairs()
 
     def check(self, model: pin.Model, data: pin.Data, q: np.ndarray, target_pose: pin.SE3 | None) -> CollisionReport:
-        """Distances for configuration ``q``; ``target_pose`` places a free target (None when held)."""
+        """Distances for configuration ``q``; ``target_pose`` places a free target (None when held).
+
+        The same state checked again (the simulator asks at a period's start what the dynamics' check found
+        at the last one's end) is answered from coal's results of the last check, not computed again: its
+        earlier reports stay readable. ``data``'s kinematics are then not updated to ``q``."""
+        checked = (q.tobytes(), b"" if target_pose is None else target_pose.homogeneous.tobytes())
+        if checked == self._checked:
+            return CollisionReport(self, self.generation, self._closest)
         if target_pose is not None:
             for target_id, obstacle in zip(self.target_ids, self.target.obstacles, strict=True):
                 self.geometry.geometryObjects[target_id].placement = target_pose * obstacle.placement
-        closest = pin.computeDistances(model, data, self.geometry, self.data, q)
+        self._closest = int(pin.computeDistances(model, data, self.geometry, self.data, q))
+        self._checked = checked
         self.generation += 1
-        return CollisionReport(self, self.generation, int(closest))
+        return CollisionReport(self, self.generation, self._closest)

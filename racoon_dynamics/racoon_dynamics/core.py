@@ -194,7 +194,10 @@ class DynamicsCore:
         rotation = pin.rpy.rpyToMatrix(*np.radians(c.target_orientation_rpy_deg))
         omega_world = rotation @ np.radians(c.target_omega_deg_s)
         self.simulator.set_target(np.array(c.target_position), rotation, np.array(c.target_velocity), omega_world)
-        self.collisions = CollisionMonitor(self.servicer, self.target, c.contact_margin)
+        # The simulator's own monitor when it has one: its check at a period's start is then this one's at the
+        # last period's end, answered without a second pass of coal (``CollisionMonitor.check``).
+        self.collisions = self.simulator.contact_monitor or CollisionMonitor(self.servicer, self.target)
+        self.collisions.contact_margin = c.contact_margin
         self.lighting = Lighting(c.lighting())
         self.sensors = SensorSuite(
             SensorConfig(

@@ -21,13 +21,10 @@ import pinocchio as pin
 from racoon_common.reproduction import pyplot, save_figure, write_metrics
 from racoon_dynamics import graph_tools as g
 from racoon_dynamics.models import load_servicer
+from racoon_dynamics.spatial import symmetric_from_upper
 
 K_RANGE = range(1, 7)  # §3.5: k = 1..6, n = 4k + 6 DOF in all (10..30)
 CONFIGURATIONS = 20
-
-
-def symmetric(upper: np.ndarray) -> np.ndarray:
-    return np.triu(upper) + np.triu(upper, 1).T
 
 
 def random_configurations(model: pin.Model, count: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -57,7 +54,7 @@ def check_algorithms(rng: np.random.Generator) -> dict[str, object]:
         imm = g.augmented_inertia_mapping_matrix(g.path_matrix(parents))
         scalar = g.scalar_parents(parents)
         for q in random_configurations(model, CONFIGURATIONS, rng):
-            reference = symmetric(pin.crba(model, data, q))
+            reference = symmetric_from_upper(pin.crba(model, data, q))
             crba_error = max(crba_error, float(np.abs(g.modified_crba(model, data, q) - reference).max()))
             patterns_match &= bool(np.array_equal(block_pattern(reference, parents), imm != 0))
             lower = g.ltl(reference, scalar)
@@ -67,7 +64,7 @@ def check_algorithms(rng: np.random.Generator) -> dict[str, object]:
     servicer = load_servicer()
     data = servicer.model.createData()
     for q in random_configurations(servicer.model, CONFIGURATIONS, rng):
-        reference = symmetric(pin.crba(servicer.model, data, q))
+        reference = symmetric_from_upper(pin.crba(servicer.model, data, q))
         crba_error = max(crba_error, float(np.abs(g.modified_crba(servicer.model, data, q) - reference).max()))
     return {
         "modified_crba_max_abs_error": crba_error,

@@ -45,7 +45,7 @@ from racoon_dynamics.collision import CollisionMonitor
 from racoon_dynamics.contact import Contact, ContactParameters, contact_force, limit_friction
 from racoon_dynamics.models import NQ_BASE, NV_BASE, ServicerModel, TargetModel
 from racoon_dynamics.rigid_body import TorqueFreeBody
-from racoon_dynamics.spatial import cross, norm, skew
+from racoon_dynamics.spatial import cross, norm, skew, symmetric_from_upper
 
 
 class FlyingMode(enum.IntEnum):
@@ -108,11 +108,6 @@ def _extent(shape: object) -> float:
         return norm(shape.halfSide)
     radius = float(getattr(shape, "radius", 0.0))
     return radius + float(getattr(shape, "halfLength", 0.0))
-
-
-def _symmetric(upper: np.ndarray) -> np.ndarray:
-    """Pinocchio's CRBA fills the upper triangle only."""
-    return np.triu(upper) + np.triu(upper, 1).T
 
 
 class Simulator:
@@ -332,7 +327,7 @@ class Simulator:
         monitor, model, data = self.contact_monitor, self.model, self.data
         pin.forwardKinematics(model, data, self.q, self.v)
         pin.computeJointJacobians(model, data, self.q)
-        inertia_inverse = np.linalg.inv(_symmetric(pin.crba(model, data, self.q)))
+        inertia_inverse = np.linalg.inv(symmetric_from_upper(pin.crba(model, data, self.q)))
         target_inertia_inverse = self.target.rotation @ self.target_body.inertia_inv @ self.target.rotation.T
         generalized = np.zeros(model.nv)
         target_wrench = np.zeros(6)  # [force, torque about the centre of mass]
@@ -414,7 +409,7 @@ class Simulator:
             return False
         self.joint_limit_hits += 1
         self.q[NQ_BASE:] = np.clip(position, low, high)
-        inertia = _symmetric(pin.crba(self.model, self.data, self.q))
+        inertia = symmetric_from_upper(pin.crba(self.model, self.data, self.q))
         selector = np.zeros((blocked.size, self.model.nv))
         selector[np.arange(blocked.size), NV_BASE + blocked] = 1.0
         inertia_inv_st = np.linalg.solve(inertia, selector.T)
@@ -504,7 +499,7 @@ class Simulator:
         joint_pose = data.oMi[joint].copy()
         target_pose = pin.SE3(self.target.rotation, self.target.position)
         # Augmented velocity u = [v_servicer, v_cm, ω_target] with the kinetic-energy metric.
-        inertia_servicer = _symmetric(pin.crba(servicer_model, data, q))
+        inertia_servicer = symmetric_from_upper(pin.crba(servicer_model, data, q))
         rotation = self.target.rotation
         inertia_target_world = rotation @ self.target_model.inertia @ rotation.T
         nv = servicer_model.nv

@@ -1,11 +1,13 @@
 """Small 3-vector helpers of the spatial notation (thesis §3.2), fast for single vectors.
 
 ``numpy.cross`` costs ~30–50 µs a call through its axis handling, ``numpy.linalg.norm`` ~5 µs through its
-dispatch; these cost ~1 µs, with the same arithmetic (the same numbers to the bit).
+dispatch; these cost ~1 µs, with the same arithmetic (the same numbers to the bit). So does the symmetric mass
+matrix from CRBA's upper triangle.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -28,6 +30,21 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     result[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     result[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     return result
+
+
+def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
+    """The symmetric matrix whose upper triangle is ``upper``'s (Pinocchio's CRBA fills only that one): a copy
+    with the strict lower triangle mirrored, ~6 µs against ``triu(M) + triu(M, 1)ᵀ``'s ~27 µs at 13 × 13; the
+    same numbers to the bit."""
+    result = np.array(upper)
+    lower = _strict_lower(result.shape[0])
+    result[lower] = result.T[lower]
+    return result
+
+
+@functools.cache
+def _strict_lower(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.tril_indices(n, -1)
 
 
 def norm(a: np.ndarray) -> float:

@@ -87,7 +87,22 @@ def test_a_held_target_does_not_collide_with_the_hand_holding_it(sim, servicer, 
 def test_a_stale_report_refuses_to_be_read(sim, servicer, target) -> None:
     monitor = CollisionMonitor(servicer, target)
     first = monitor.check(sim.model, sim.data, sim.q, sim.target_pose())
-    monitor.check(sim.model, sim.data, sim.q, sim.target_pose())
+    moved = sim.q.copy()
+    moved[-1] += 0.1
+    monitor.check(sim.model, sim.data, moved, sim.target_pose())
     assert first.min_distance > 0  # read at check time: still fine
     with pytest.raises(RuntimeError, match="after the monitor's next check"):
         _ = first.pairs
+
+
+def test_the_same_state_checked_again_is_answered_from_the_last_check(sim, servicer, target) -> None:
+    monitor = CollisionMonitor(servicer, target)
+    first = monitor.check(sim.model, sim.data, sim.q, sim.target_pose())
+    again = monitor.check(sim.model, sim.data, sim.q.copy(), sim.target_pose())
+    assert monitor.generation == 1  # not computed again: the earlier report stays readable
+    assert np.array_equal(first.distances, again.distances) and again.closest_index == first.closest_index
+    turned = sim.target_pose() * pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.3), np.zeros(3))
+    fresh = CollisionMonitor(servicer, target).check(sim.model, sim.data, sim.q, turned)
+    moved = monitor.check(sim.model, sim.data, sim.q, turned)  # the target elsewhere: a new check
+    assert monitor.generation == 2  # (coal's GJK, warm-started from the last check, agrees to round-off)
+    assert np.allclose(moved.distances, fresh.distances, rtol=0.0, atol=1e-9)

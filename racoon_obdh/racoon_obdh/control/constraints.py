@@ -17,6 +17,7 @@ Every builder returns a labelled ``ConstraintSet`` (G ΔU ≤ g):
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,19 +29,22 @@ from racoon_obdh.control.qp import ConstraintSet
 from racoon_obdh.planning.collision_avoidance import ControlPoint
 
 
+@functools.cache
 def _current_rows(n: int, blocks: int, repeats: int = 2) -> np.ndarray:
-    """Rows of the first control step in a [upper; lower] stack of ``blocks`` blocks of n rows."""
+    """Rows of the first control step in a [upper; lower] stack of ``blocks`` blocks of n rows (read only)."""
     mask = np.zeros(blocks * n, dtype=bool)
     mask[:n] = True
-    return np.tile(mask, repeats)
+    rows = np.tile(mask, repeats)
+    rows.flags.writeable = False  # one array for every period's sets
+    return rows
 
 
 def torque_exact(
     dynamics: ReducedDynamics, prediction: Prediction, last_input: np.ndarray, torque_limit: np.ndarray
 ) -> ConstraintSet:
     n, nc = prediction.n, prediction.control_horizon
-    psi = prediction.input_sum()
-    rows = np.kron(np.eye(nc), dynamics.inertia) @ psi  # Ĥ Σ Δu
+    # Ĥ Σ Δu: diag(Ĥ, …, Ĥ) Ψ, which is Ψ's pattern of ones with Ĥ for each (the same numbers, without the product).
+    rows = np.kron(prediction.sum_pattern, dynamics.inertia)
     offset = np.tile(dynamics.inertia @ last_input + dynamics.bias, nc)  # Ĥ u(k−1) + ĉ
     limit = np.tile(torque_limit, nc)
     return ConstraintSet(

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from racoon_dynamics.spatial import symmetric_from_upper
+
 NV_BASE = 6
 
 
@@ -42,8 +44,7 @@ class ReducedDynamics:
 
 def reduced_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> ReducedDynamics:
     """Eq. 5.7 at the configuration q and velocity v of the free-flyer model."""
-    inertia = pin.crba(model, data, q)
-    inertia = np.triu(inertia) + np.triu(inertia, 1).T
+    inertia = symmetric_from_upper(pin.crba(model, data, q))
     bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
     h_b, h_bm, h_m = inertia[:NV_BASE, :NV_BASE], inertia[:NV_BASE, NV_BASE:], inertia[NV_BASE:, NV_BASE:]
     coupling = np.linalg.solve(h_b, np.column_stack([h_bm, bias[:NV_BASE]]))

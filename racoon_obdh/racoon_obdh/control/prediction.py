@@ -79,6 +79,15 @@ class Prediction:
         """[Θ; −Θ]: the constant rows of the output limits (eq. 5.37)."""
         return np.vstack([self.theta, -self.theta])
 
+    @cached_property
+    def sum_pattern(self) -> np.ndarray:
+        """Nc × Nc lower-triangular ones: which increments Δu(k+j) make up u(k+i) (``input_sum``)."""
+        return np.tril(np.ones((self.control_horizon, self.control_horizon)))
+
+    @cached_property
+    def _input_sum(self) -> np.ndarray:
+        return np.kron(self.sum_pattern, np.eye(self.n))
+
     def input_sum(self) -> np.ndarray:
-        """Ψ of eq. 5.36: u(k+i) = u(k−1) + Σ_{j≤i} Δu(k+j) for i < Nc."""
-        return np.kron(np.tril(np.ones((self.control_horizon, self.control_horizon))), np.eye(self.n))
+        """Ψ of eq. 5.36: u(k+i) = u(k−1) + Σ_{j≤i} Δu(k+j) for i < Nc (constant: computed once; a copy)."""
+        return self._input_sum.copy()

@@ -92,7 +92,7 @@ class ControlPoint:
     normal: np.ndarray  # n0 = n1, unit, obstacle → link
     distance: float  # d1 [m]
     nearest: np.ndarray  # P1
-    mpd: np.ndarray | None  # P2, the maximum-projection-distance point (two-point method)
+    mpd: np.ndarray | None  # P2, the maximum-projection-distance point (two-point method, inside d_if)
     mpd_distance: float | None  # d2 [m]
     on_obstacle: np.ndarray | None = None  # coal's nearest point on the obstacle, world [m]
 
@@ -241,7 +241,9 @@ def control_point_from_nearest(
     axis = link.end - link.start
     s = float(np.clip((on_link - link.start) @ axis / (axis @ axis), 0.0, 1.0))
     nearest = link.start + s * axis
-    if not two_points:
+    if not two_points or distance >= influence:
+        # (Beyond d_if the farther point is not sought: d2 ≥ d1 ≥ d_if, so eq. 4.32's clamped weights give P0 = P1
+        # and no damper acts at either point.)
         return ControlPoint(index, nearest, normal, distance, nearest, None, None, np.array(on_obstacle))
     # P2: Table 4.1's maximum over the Voronoi-clipped pieces, which is the farther end of the axis.
     end_sphere = coal.Sphere(link.radius)

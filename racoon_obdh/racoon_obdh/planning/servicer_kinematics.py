@@ -19,8 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from racoon_dynamics.models import NV_BASE, ServicerModel, load_servicer
-
-_UPPER_6 = np.triu(np.ones((NV_BASE, NV_BASE), dtype=bool))
+from racoon_dynamics.spatial import symmetric_from_upper
 
 
 class ServicerKinematics:
@@ -42,8 +41,7 @@ class ServicerKinematics:
         self.q = np.asarray(q, dtype=float)
         model, data = self.model, self.data
         inertia = pin.crba(model, data, self.q)  # upper triangle only
-        upper = inertia[:NV_BASE, :NV_BASE]
-        h_b = np.where(_UPPER_6, upper, upper.T)
+        h_b = symmetric_from_upper(inertia[:NV_BASE, :NV_BASE])
         h_bm = inertia[:NV_BASE, NV_BASE:]
         self._base_map = -np.linalg.solve(h_b, h_bm)  # ẋ_b = base_map θ̇ (eq. 5.5)
         pin.computeJointJacobians(model, data, self.q)
