@@ -138,6 +138,7 @@ from racoon_obdh.planning.evasion import (
 from racoon_obdh.planning.servicer_ik import ServicerIK
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics, singular_value_gradients
 from racoon_obdh.planning.synchronisation import (
+    BULGES_M,
     POSES_PER_STEP,
     Synchronisation,
     SynchronisationLimits,
@@ -1169,8 +1170,9 @@ class OnboardComputer:
     def _synchronise(self, q: np.ndarray) -> Generator[None, None, Rehearsal]:
         """The capture after synchronising with the tumble (``plan_synchronisation``: the servicer flown, its arm
         held, into the pose in the target's frame that puts the waiting tool at the fixture's standoff, then
-        moving with it), each of the tool's rolls (``rolls_by_turn``) planned in turn from an instant just far
-        enough ahead for its own search (``synchronise_steps``), on the estimate of when it begins — the part of
+        moving with it), each of the tool's rolls (``rolls_by_turn``), straight and then wider (``BULGES_M``: a
+        blend the check refused), planned in turn from an instant just far enough ahead for its own search
+        (``synchronise_steps``), on the estimate of when it begins — the part of
         the blend still fixed in the world meets the prediction's error since then: one lead for all four rolls
         was ~10 s of it. Each blend checked against the predicted target every
         ``SynchronisationLimits.check_interval_s``, the servicer as it flies (its bus, its arm held),
@@ -1193,7 +1195,10 @@ class OnboardComputer:
         rolls = rolls_by_turn(self.target_model.capture_point, tool_in_base, self.estimator.predict(self.time)[0],
                               base.rotation, c_gains.approach_axis)  # fmt: skip
         why = []
-        for roll in rolls:
+        # Each roll straight, then — refused by its check (too close, unlit), not by the thrust — bulged; each
+        # candidate planned afresh from its own lead.
+        candidates = iter((roll, bulge) for roll in rolls for bulge in BULGES_M)
+        for roll, bulge in candidates:
             start_s = self.time + lead
             instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
             uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
@@ -1205,14 +1210,17 @@ class OnboardComputer:
             flight = yield from plan_synchronisation(self.centre.position, base.rotation, tool_in_base, centre_in_base,
                                                      start_s, motion, self.target_model.capture_point,
                                                      c_gains.standoff, c_gains.approach_axis, linear, angular, roll,
-                                                     limits)  # fmt: skip
+                                                     limits, bulge)  # fmt: skip
+            which = f"the tool's roll {roll:g} deg" + (f", {bulge:g} m wider" if bulge else "")
             if isinstance(flight, str):
-                why.append(f"the tool's roll {roll:g} deg: {flight}")
+                why.append(f"{which}: {flight}")
+                if not bulge:
+                    next(candidates, None)  # wider needs more thrust still
                 continue
             course = yield from self._check_synchronisation(q, flight, motion, uncertainty, centre_in_base, after, dt)
             if course is None:
                 break
-            why.append(f"the tool's roll {roll:g} deg: {course}")
+            why.append(f"{which}: {course}")
         else:
             return Rehearsal(False, "; ".join(why), self.time)
         count = math.ceil(flight.duration_s / dt - 1e-9)
@@ -1234,8 +1242,9 @@ class OnboardComputer:
         )
         turn = math.degrees(float(np.linalg.norm(pin.log3(rotation @ base.rotation.T))))
         flown_m = float(np.linalg.norm(centre - self.centre.position))
+        wider = f", {flight.bulge_m:g} m wider mid-way" if flight.bulge_m else ""
         what = (f"a {flight.duration_s:g}-s synchronisation ({flown_m:.2f} m, {turn:.0f} deg, the tool's roll "
-                f"{flight.roll_deg:g} deg)")  # fmt: skip
+                f"{flight.roll_deg:g} deg{wider})")  # fmt: skip
         if not rehearsed.capturable:
             return dataclasses.replace(rehearsed, reason=f"{rehearsed.reason} (after {what})", start_s=start_s)
         return dataclasses.replace(rehearsed, synchronisation=flight, start_s=flight.end_s,

@@ -4,6 +4,7 @@ can fly."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Generator
 
@@ -120,6 +121,30 @@ def test_the_blend_goes_round_the_target_not_through_it(target: TargetModel) -> 
     for t in np.linspace(flight.start_s, flight.end_s, 201):
         centre, _, turns = flight.pose(float(t), start, turns)
         assert float(np.linalg.norm(centre)) >= nearest - TOLERANCE
+
+
+def test_a_wider_blend_bulges_by_its_bulge_at_its_middle_and_keeps_both_ends(target: TargetModel) -> None:
+    """b = 0.5 m: the centre's distance from the target's centre is the straight blend's plus 4 s (1 − s) b — all
+    of b half-way in s, none at either end — along the same directions."""
+    start, twist = spinning(2.5, np.array([0.2, 0.1, 1.0]), np.array([0.0, 0.3, 0.0]))
+    straight = flight_for(target, start)
+    wider = dataclasses.replace(straight, bulge_m=0.5)
+    turns_straight = turns_wider = None
+    for t in np.linspace(straight.start_s, straight.end_s + 2.0, 121):
+        body = pose_at(start, twist, float(t))
+        c_straight, r_straight, turns_straight = straight.pose(float(t), body, turns_straight)
+        c_wider, r_wider, turns_wider = wider.pose(float(t), body, turns_wider)
+        s = straight.progress(float(t))
+        offset_straight, offset_wider = c_straight - body.translation, c_wider - body.translation
+        assert np.linalg.norm(offset_wider) == pytest.approx(np.linalg.norm(offset_straight) + 2.0 * s * (1 - s),
+                                                             abs=TOLERANCE)  # fmt: skip
+        np.testing.assert_allclose(offset_wider / np.linalg.norm(offset_wider),
+                                   offset_straight / np.linalg.norm(offset_straight), atol=TOLERANCE)  # fmt: skip
+        np.testing.assert_allclose(r_wider, r_straight, atol=TOLERANCE)
+    middle = straight.start_s + 0.5 * straight.duration_s  # s = 1/2: the whole bulge
+    body = pose_at(start, twist, middle)
+    gap = np.linalg.norm(wider.pose(middle, body)[0] - body.translation)
+    assert gap == pytest.approx(np.linalg.norm(straight.pose(middle, body)[0] - body.translation) + 0.5, abs=TOLERANCE)
 
 
 def test_a_turn_through_half_a_revolution_stays_continuous() -> None:

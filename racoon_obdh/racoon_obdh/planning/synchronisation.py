@@ -13,12 +13,14 @@ is). The servicer gets there along a blend that starts at rest where it is and e
 target: with s(t) a rest-to-rest quintic from 0 to 1 (eq. 5.55's profile), the goal c*(t) = p_T + R_T c_rel
 and R*(t) = R_T R_rel (the target's pose (p_T, R_T) where the estimator has it each period),
 
-    c(t) = p_T + ((1 − s) ρ₀ + s ρ*) exp(s θ n) u₀,    R(t) = exp(s log(R*(t) R₀ᵀ)) R₀,
+    c(t) = p_T + ((1 − s) ρ₀ + s ρ* + 4 s (1 − s) b) exp(s θ n) u₀,    R(t) = exp(s log(R*(t) R₀ᵀ)) R₀,
 
 the centre of mass c going round the target, not through it: ρ and u its distance from the target's centre
 and its direction from it, u₀ → u* along the great circle θ n (each rotation vector continued through half a
-turn, ``unwrapped``). Its force is m (c̈ + PD) and its torque I (ω̇ + PD) + ω × Iω about the centre of mass,
-the reference's accelerations from differences of the predicted target's motion fed forward.
+turn, ``unwrapped``); b a bulge (0, or ``BULGES_M``' others: a blend that would pass too close to a panel
+mid-way flies that much wider at its middle, none at either end). Its force is m (c̈ + PD) and its torque
+I (ω̇ + PD) + ω × Iω about the centre of mass, the reference's accelerations from differences of the predicted
+target's motion fed forward.
 
 Its exit (``plan_exit``) is the same blend flown backwards: s from 1 to 0, from moving with the target to
 rest at a point straight out from the target's centre, beyond its reach, turned as the servicer was held
@@ -42,6 +44,7 @@ from racoon_obdh.planning.capture_planning import ATTITUDE_BANDWIDTH, Motion
 TRANSLATION_BANDWIDTH = 0.5  # [rad/s] the centre of mass's loop on the reference (critically damped)
 POSES_PER_STEP = 25  # a blend's poses evaluated per ``next`` of its search (~30 µs each)
 ROLLS_DEG = (0.0, 90.0, 180.0, 270.0)  # the tool's roll about the approach axis a synchronised pose may take
+BULGES_M = (0.0, 0.5)  # [m] how much wider than the straight blend its middle may go round the target (b)
 
 
 def blend(elapsed: float, duration: float) -> tuple[float, float, float]:
@@ -102,6 +105,7 @@ class Synchronisation:
     rotation_in_target: np.ndarray
     roll_deg: float  # the tool's roll about the approach axis there
     start_turns: Turns | None = None  # the blend's turns at its start, as planned (the flight continues from them)
+    bulge_m: float = 0.0  # b: the blend's distance from the target's centre this much more at its middle
     # An exit: from moving with the target at ``start_s`` to rest at ``start_centre`` and ``start_rotation`` at
     # ``end_s`` (the blend backwards: s from 1 to 0).
     leaving: bool = False
@@ -131,7 +135,8 @@ class Synchronisation:
             axis = cross(start_direction, across)
         turn = unwrapped(axis / max(norm(axis), 1e-12) * angle, None if previous is None else previous[0])
         direction = pin.exp3(s * turn) @ start_direction
-        centre = target.translation + ((1.0 - s) * start_distance + s * goal_distance) * direction
+        distance = (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
+        centre = target.translation + distance * direction
         attitude_turn = unwrapped(pin.log3(target.rotation @ self.rotation_in_target @ self.start_rotation.T),
                                   None if previous is None else previous[1])  # world axes  # fmt: skip
         return centre, pin.exp3(s * attitude_turn) @ self.start_rotation, (turn, attitude_turn)
@@ -192,19 +197,20 @@ def plan_synchronisation(centre: np.ndarray, rotation: np.ndarray, tool_in_base:
                          start_s: float, predict_at: Sequence[Motion], capture_point: pin.SE3,
                          standoff: float, approach_axis: int, acceleration_limit: float,
                          angular_acceleration_limit: float, roll_deg: float,
-                         limits: SynchronisationLimits | None = None
+                         limits: SynchronisationLimits | None = None, bulge_m: float = 0.0
                          ) -> Generator[None, None, Synchronisation | str]:  # fmt: skip
     """The quickest synchronisation from ``start_s`` (the servicer at rest, its centre of mass at ``centre``, its
     base's attitude ``rotation``) whose reference keeps within ``acceleration_limit`` [m/s²] and
     ``angular_acceleration_limit`` [rad/s²] at every instant of its blend, or why there is none. ``predict_at``:
     the target's predicted motion at ``start_s + k · check_interval_s`` for k = 0 … the longest blend; ``roll_deg``:
-    the tool's roll about the approach axis there (``synchronised_pose``). A duration tried per ``next``."""
+    the tool's roll about the approach axis there (``synchronised_pose``); ``bulge_m``: the blend's bulge (b). A
+    duration tried per ``next``."""
     centre_in_target, rotation_in_target = synchronised_pose(capture_point, tool_in_base, centre_in_base, standoff,
                                                              approach_axis, roll_deg)  # fmt: skip
 
     def joining(duration: float) -> Synchronisation:
         return Synchronisation(start_s, duration, np.array(centre, dtype=float), np.array(rotation, dtype=float),
-                               centre_in_target, rotation_in_target, roll_deg)  # fmt: skip
+                               centre_in_target, rotation_in_target, roll_deg, bulge_m=bulge_m)  # fmt: skip
 
     # Over the blend and then held as long as the prediction goes (the capture after it): a nutating tumble's hold
     # asks for a changing acceleration too.
