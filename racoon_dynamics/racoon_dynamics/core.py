@@ -265,12 +265,12 @@ class DynamicsCore:
             grasp = sim.close_gripper()
             self.grasp_attempts += 1
             self.last_grasp = grasp
-            if grasp.captured:
+            if grasp.captured and self.collisions is not sim.contact_monitor:  # (the simulator moves its own)
                 self.collisions.set_target_held(sim.attachment)
         elif self.pending_gripper == GRIPPER_OPEN:
             was_held = sim.attached
             sim.open_gripper()
-            if was_held:
+            if was_held and self.collisions is not sim.contact_monitor:
                 self.collisions.set_target_held(None)
         self.pending_gripper = None
         torque, wrench, state, reason = self._choose_torque()

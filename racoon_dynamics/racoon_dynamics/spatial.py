@@ -44,7 +44,9 @@ def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
 
 @functools.cache
 def _strict_lower(n: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.tril_indices(n, -1)
+    rows, columns = np.tril_indices(n, -1)
+    rows.flags.writeable = columns.flags.writeable = False  # shared by every call
+    return rows, columns
 
 
 def norm(a: np.ndarray) -> float:

@@ -469,6 +469,9 @@ class OnboardComputer:
         self.target_shapes = target.obstacles
         self.gripper_geometry = servicer.geometry.geometryObjects[servicer.link_geometry_ids["gripper"]]
         self.dampers = DamperParameters()
+        # The control points' farther point (P2) is sought only inside the planner's influence distance; the
+        # dampers act at it inside theirs: the same distance, or P2's dampers would be missed.
+        assert self.dampers.distance_influence <= self.ik.avoidance.influence
         target_obstacles = [
             Obstacle(f"target_{o.name}", o.shape, coal.Transform3s(np.eye(3), np.zeros(3))) for o in target.obstacles
         ]
@@ -1194,11 +1197,9 @@ class OnboardComputer:
         c_gains = c.capture_gains
         rolls = rolls_by_turn(self.target_model.capture_point, tool_in_base, self.estimator.predict(self.time)[0],
                               base.rotation, c_gains.approach_axis)  # fmt: skip
-        why = []
-        # Each roll straight, then — refused by its check (too close, unlit), not by the thrust — bulged; each
-        # candidate planned afresh from its own lead.
-        candidates = iter((roll, bulge) for roll in rolls for bulge in BULGES_M)
-        for roll, bulge in candidates:
+        why: list[str] = []
+        thrust_refused: list[bool] = []  # each candidate's: refused for the thrust (else by its check)
+        for roll, bulge in self._synchronisation_candidates(rolls, thrust_refused):
             start_s = self.time + lead
             instants = start_s + dt * np.arange(math.ceil(limits.max_duration_s / dt - 1e-9) + 2 + after)
             uncertainty = self.estimator.uncertainty()  # (the prediction's, from the same estimate)
@@ -1212,10 +1213,9 @@ class OnboardComputer:
                                                      c_gains.standoff, c_gains.approach_axis, linear, angular, roll,
                                                      limits, bulge)  # fmt: skip
             which = f"the tool's roll {roll:g} deg" + (f", {bulge:g} m wider" if bulge else "")
+            thrust_refused.append(isinstance(flight, str))
             if isinstance(flight, str):
                 why.append(f"{which}: {flight}")
-                if not bulge:
-                    next(candidates, None)  # wider needs more thrust still
                 continue
             course = yield from self._check_synchronisation(q, flight, motion, uncertainty, centre_in_base, after, dt)
             if course is None:
@@ -1250,6 +1250,18 @@ class OnboardComputer:
         return dataclasses.replace(rehearsed, synchronisation=flight, start_s=flight.end_s,
                                    reason=f"{what}, then {rehearsed.reason}")  # fmt: skip
 
+    @staticmethod
+    def _synchronisation_candidates(rolls: Sequence[float], thrust_refused: list[bool]
+                                    ) -> Iterator[tuple[float, float]]:  # fmt: skip
+        """(roll, bulge) in the order tried: each roll straight, then wider (``BULGES_M``) while the last one tried
+        was refused by its check — too close, unlit — and not for the thrust (``thrust_refused``, appended by the
+        caller for each: a wider blend turns and accelerates more)."""
+        for roll in rolls:
+            for bulge in BULGES_M:
+                if bulge and thrust_refused and thrust_refused[-1]:
+                    break
+                yield roll, bulge
+
     def _check_synchronisation(self, q: np.ndarray, flight: Synchronisation, motion: Sequence[Motion],
                                uncertainty: PointUncertainty, centre_in_base: np.ndarray, after: int,
                                dt: float) -> Generator[None, None, str | None]:  # fmt: skip
@@ -1278,7 +1290,7 @@ class OnboardComputer:
             flown = np.array(q, dtype=float)
             flown[3:7] = pin.Quaternion(rotation).coeffs()
             shapes = self.servicer_shapes(flown, q[7:], centre)
-            world_fixed = 1.0 - flight.progress(when)
+            world_fixed = flight.world_fixed_share(when, target)
 
             def needed(lever: float, when: float = when, world_fixed: float = world_fixed) -> float:
                 return c.retreat_clearance_m + 3.0 * uncertainty.followed(when, lever, world_fixed, c.track_timeout_s)
@@ -1293,8 +1305,8 @@ class OnboardComputer:
 
     @property
     def synchronise_steps(self) -> int:
-        """The most ``next`` steps a synchronisation's search of one roll takes (its lead: planned by the time it
-        starts)."""
+        """The most ``next`` steps a synchronisation's search of one candidate (a roll, straight or wider) takes
+        (its lead: planned by the time it starts)."""
         after = math.ceil(self.capture_planner.limits.duration_s / SynchronisationLimits.check_interval_s - 1e-9)
         predictions, per_roll = self._blend_steps(after)
         return predictions + per_roll + self.capture_planner.limits.steps + 4

@@ -147,6 +147,37 @@ def test_a_wider_blend_bulges_by_its_bulge_at_its_middle_and_keeps_both_ends(tar
     assert gap == pytest.approx(np.linalg.norm(straight.pose(middle, body)[0] - body.translation) + 0.5, abs=TOLERANCE)
 
 
+def test_the_world_fixed_share_grows_with_the_bulge_and_is_one_minus_s_closing_in(target: TargetModel) -> None:
+    """The part of a prediction error the blend's pose keeps: 1 − s for a blend closing in on the target (its
+    distance D(s) ≤ ρ₀), (1 − s) D(s)/ρ₀ for one that goes wider than it started."""
+    start = pin.SE3.Identity()
+    straight = flight_for(target, start)  # starts 2.4 m out, ends nearer: D(s) ≤ ρ₀
+    assert np.linalg.norm(straight.centre_in_target) < np.linalg.norm(straight.start_centre)
+    wider = dataclasses.replace(straight, bulge_m=0.5)
+    start_distance = float(np.linalg.norm(straight.start_centre))
+    for t in np.linspace(straight.start_s, straight.end_s, 41):
+        s = straight.progress(float(t))
+        assert straight.world_fixed_share(float(t), start) == pytest.approx(1.0 - s, abs=TOLERANCE)
+        distance = float(np.linalg.norm(wider.pose(float(t), start)[0]))
+        expected = (1.0 - s) * max(1.0, distance / start_distance)
+        assert wider.world_fixed_share(float(t), start) == pytest.approx(expected, abs=1e-9)
+    middle = straight.start_s + 0.5 * straight.duration_s
+    assert wider.world_fixed_share(middle, start) > straight.world_fixed_share(middle, start)
+
+
+def test_a_roll_is_tried_wider_only_after_its_check_refused_it() -> None:
+    """Each roll straight, then 0.5 m wider — unless the straight one was refused for the thrust."""
+    from racoon_obdh.onboard import OnboardComputer
+
+    thrust_refused: list[bool] = []
+    tried = []
+    outcomes = iter([False, False, True, False, True])  # roll 0: check, check; 90: thrust; 180: check, thrust
+    for candidate in OnboardComputer._synchronisation_candidates([0.0, 90.0, 180.0], thrust_refused):
+        tried.append(candidate)
+        thrust_refused.append(next(outcomes))
+    assert tried == [(0.0, 0.0), (0.0, 0.5), (90.0, 0.0), (180.0, 0.0), (180.0, 0.5)]
+
+
 def test_a_turn_through_half_a_revolution_stays_continuous() -> None:
     axis = np.array([0.0, 0.6, 0.8])
     previous = None

@@ -82,7 +82,9 @@ class Prediction:
     @cached_property
     def sum_pattern(self) -> np.ndarray:
         """Nc × Nc lower-triangular ones: which increments Δu(k+j) make up u(k+i) (``input_sum``)."""
-        return np.tril(np.ones((self.control_horizon, self.control_horizon)))
+        pattern = np.tril(np.ones((self.control_horizon, self.control_horizon)))
+        pattern.flags.writeable = False  # shared by every period's torque rows
+        return pattern
 
     @cached_property
     def _input_sum(self) -> np.ndarray:

@@ -95,7 +95,8 @@ class Synchronisation:
 
     The centre goes round the target, not through it: its distance from the target's centre and its direction
     from it each blend from where it started (fixed in the world) to the goal's (turning with the target),
-    the direction along the great circle between them; the attitude turns along exp(s log(R* R₀ᵀ)) R₀."""
+    the direction along the great circle between them, the distance ``bulge_m`` more at the middle (the
+    module's b; an exit is planned straight, b = 0); the attitude turns along exp(s log(R* R₀ᵀ)) R₀."""
 
     start_s: float
     duration_s: float
@@ -118,6 +119,17 @@ class Synchronisation:
         """s at ``time``: 0 at rest (``start_centre``, ``start_rotation``), 1 moving with the target."""
         s, _, _ = blend(time - self.start_s, self.duration_s)
         return 1.0 - s if self.leaving else s
+
+    def world_fixed_share(self, time: float, target: pin.SE3) -> float:
+        """How much of an error in the target's position the servicer's pose at ``time`` keeps (the target at
+        ``target``): the part of the blend still fixed in the world, 1 − s — its distance's, and its direction's,
+        which the error turns by about δ/ρ₀ at the distance D(s) the blend has there; a wider blend (D > ρ₀)
+        keeps more, a blend closing in less, counted as 1 − s (conservative)."""
+        s = self.progress(time)
+        start_distance = norm(self.start_centre - target.translation)
+        goal_distance = norm(self.centre_in_target)
+        distance = (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
+        return (1.0 - s) * max(1.0, distance / max(start_distance, 1e-9))
 
     def pose(self, time: float, target: pin.SE3, previous: Turns | None = None
              ) -> tuple[np.ndarray, np.ndarray, Turns]:  # fmt: skip
@@ -203,7 +215,7 @@ def plan_synchronisation(centre: np.ndarray, rotation: np.ndarray, tool_in_base:
     base's attitude ``rotation``) whose reference keeps within ``acceleration_limit`` [m/s²] and
     ``angular_acceleration_limit`` [rad/s²] at every instant of its blend, or why there is none. ``predict_at``:
     the target's predicted motion at ``start_s + k · check_interval_s`` for k = 0 … the longest blend; ``roll_deg``:
-    the tool's roll about the approach axis there (``synchronised_pose``); ``bulge_m``: the blend's bulge (b). A
+    the tool's roll about the approach axis there (``synchronised_pose``); ``bulge_m``: the blend's bulge b. A
     duration tried per ``next``."""
     centre_in_target, rotation_in_target = synchronised_pose(capture_point, tool_in_base, centre_in_base, standoff,
                                                              approach_axis, roll_deg)  # fmt: skip
