@@ -120,6 +120,10 @@ class Synchronisation:
         s, _, _ = blend(time - self.start_s, self.duration_s)
         return 1.0 - s if self.leaving else s
 
+    def distance(self, s: float, start_distance: float, goal_distance: float) -> float:
+        """D(s) = (1 − s) ρ₀ + s ρ* + 4 s (1 − s) b: the centre's distance from the target's centre at progress s."""
+        return (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
+
     def world_fixed_share(self, time: float, target: pin.SE3) -> float:
         """How much of an error in the target's position the servicer's pose at ``time`` keeps (the target at
         ``target``): the part of the blend still fixed in the world, 1 − s — its distance's, and its direction's,
@@ -128,7 +132,7 @@ class Synchronisation:
         s = self.progress(time)
         start_distance = norm(self.start_centre - target.translation)
         goal_distance = norm(self.centre_in_target)
-        distance = (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
+        distance = self.distance(s, start_distance, goal_distance)
         return (1.0 - s) * max(1.0, distance / max(start_distance, 1e-9))
 
     def pose(self, time: float, target: pin.SE3, previous: Turns | None = None
@@ -147,7 +151,7 @@ class Synchronisation:
             axis = cross(start_direction, across)
         turn = unwrapped(axis / max(norm(axis), 1e-12) * angle, None if previous is None else previous[0])
         direction = pin.exp3(s * turn) @ start_direction
-        distance = (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
+        distance = self.distance(s, start_distance, goal_distance)
         centre = target.translation + distance * direction
         attitude_turn = unwrapped(pin.log3(target.rotation @ self.rotation_in_target @ self.start_rotation.T),
                                   None if previous is None else previous[1])  # world axes  # fmt: skip
