@@ -2,14 +2,15 @@
 
 1. The closed-loop ring scenario (figure eight past three obstacles, anti-collision dampers on):
    the full NMPC step's wall time, median and p99, split into model, condensation, constraints and
-   QP, against the thesis's 10 ms control period (goal: median ≤ 0.5 ms, p99 ≤ 2 ms).
-2. The QPs of that run (every constraint set as hard, the feasible ones whose unconstrained optimum
-   violates a constraint — the others need no solver) solved again by
-   ProxQP as the NMPC runs it (inside ``WorkingSet``, the constraint screening), ProxQP on every
-   row, Hildreth's procedure as the thesis runs it (every row) and inside ``WorkingSet``, and OSQP;
-   each at a tolerance giving a KKT residual ≤ 1e-6 (their times hardly depend on it: ProxQP takes
-   the same from 1e-5 to 1e-9). Time per QP as ratios against the NMPC's ProxQP (goal: ≥ 100x
-   faster than Hildreth).
+   QP, against the thesis's 10 ms control period (goal, issue 19: median ≤ 0.3 ms, p99 ≤ 1 ms); once
+   with each solver the NMPC can use (``NMPC_SOLVERS``), the default first.
+2. The QPs of the default's run (every constraint set as hard, the feasible ones whose unconstrained
+   optimum violates a constraint — the others need no solver) solved again by DAQP and ProxQP as the
+   NMPC runs them (inside ``WorkingSet``, the constraint screening) and on every row, Hildreth's
+   procedure as the thesis runs it (every row) and inside ``WorkingSet``, and OSQP; each at a
+   tolerance giving a KKT residual ≤ 1e-6 (their times hardly depend on it: ProxQP takes the same
+   from 1e-5 to 1e-9). Time per QP as ratios against the NMPC's solver (goal: ≥ 100x faster than
+   Hildreth). The NMPC's default is the one with the lower median at a KKT residual ≤ 1e-6.
 
 Writes ``bench/results/nmpc.json``.
 """
@@ -30,7 +31,8 @@ from scipy import sparse
 
 from racoon_obdh.control import qp as qp_module
 from racoon_obdh.control import repro_tracking as ring
-from racoon_obdh.control.qp import HildrethSolver, ProxQPSolver, WorkingSet, kkt_residual
+from racoon_obdh.control.controllers import NMPC_SOLVERS, NMPCConfig
+from racoon_obdh.control.qp import DAQPSolver, HildrethSolver, ProxQPSolver, WorkingSet, kkt_residual
 from racoon_obdh.planning import manoeuvres
 from racoon_obdh.planning.servicer_kinematics import ServicerKinematics
 
@@ -38,14 +40,13 @@ RESULTS = Path(__file__).resolve().parent / "results" / "nmpc.json"
 MAX_QPS = 150
 
 
-def record_qps() -> tuple[list[tuple[np.ndarray, ...]], list[dict[str, float]]]:
-    """Run the ring scenario, keeping each step's timings and its all-hard QP."""
-    recorded: list[tuple[np.ndarray, ...]] = []
+def record_qps(solver: str) -> tuple[list[tuple[np.ndarray, ...]], list[dict[str, float]]]:
+    """Run the ring scenario with the NMPC on ``solver``, keeping each step's timings and its all-hard QP."""
+    kept: list[tuple[np.ndarray, np.ndarray, list]] = []
     original = qp_module.solve_prioritized
 
     def recording(p, q, sets, solver):  # noqa: ANN001, ANN202 - a transparent wrapper
-        g, upper = qp_module._stack(list(sets), p.shape[0])
-        recorded.append((p.copy(), q.copy(), g, upper))
+        kept.append((p, q.copy(), list(sets)))  # stacked after the run: not inside the step's timing
         return original(p, q, sets, solver)
 
     timings: list[dict[str, float]] = []
@@ -64,10 +65,12 @@ def record_qps() -> tuple[list[tuple[np.ndarray, ...]], list[dict[str, float]]]:
     try:
         kinematics = ServicerKinematics()
         planned = manoeuvres.plan("ring", kinematics, ring.start_configuration(kinematics), ring.THETA_1, 4.0, ring.TS)
-        ring.closed_loop(planned.reference, planned.keep_out, collision=True, singularity=False)
+        ring.closed_loop(planned.reference, planned.keep_out, collision=True, singularity=False,
+                         nmpc_config=NMPCConfig(solver=solver))  # fmt: skip
     finally:
         controllers.solve_prioritized = original
         controllers.NMPC.step = original_step
+    recorded = [(p.copy(), q, *qp_module._stack(sets, p.shape[0])) for p, q, sets in kept]
     return recorded, timings
 
 
@@ -80,7 +83,9 @@ def osqp_solve(p, q, g, upper, eps: float) -> tuple[np.ndarray, np.ndarray]:  # 
 
 
 SOLVERS = {
-    "proxqp": lambda: WorkingSet(ProxQPSolver(eps_abs=1e-9)),  # as the NMPC runs it
+    "daqp": lambda: WorkingSet(DAQPSolver(primal_tol=1e-9)),  # as the NMPC runs it (NMPCConfig's default)
+    "daqp_every_row": lambda: DAQPSolver(primal_tol=1e-9),
+    "proxqp": lambda: WorkingSet(ProxQPSolver(eps_abs=1e-9)),  # as the NMPC runs it with solver="proxqp"
     "proxqp_every_row": lambda: ProxQPSolver(eps_abs=1e-9),
     "hildreth": lambda: HildrethSolver(tolerance=1e-12, max_iter=200_000),  # the thesis's procedure
     "hildreth_working_set": lambda: WorkingSet(HildrethSolver(tolerance=1e-12, max_iter=200_000)),
@@ -107,10 +112,29 @@ def time_solver(name: str, problems: list[tuple[np.ndarray, ...]]) -> dict[str, 
             "max_kkt_residual": float(max(residuals)), "solutions": solutions}  # fmt: skip
 
 
-def main() -> int:
-    print("ring scenario with the NMPC (anti-collision on) ...", flush=True)
-    problems, timings = record_qps()
+def step_figures(timings: list[dict[str, float]]) -> dict:
     steps = {key: [t[key] for t in timings] for key in timings[0]}
+    return {
+        "median_ms": statistics.median(steps["solve_time_ms"]),
+        "p99_ms": float(np.percentile(steps["solve_time_ms"], 99)),
+        "max_ms": max(steps["solve_time_ms"]),
+        "breakdown_median_ms": {
+            key.removesuffix("_time_ms"): statistics.median(values)
+            for key, values in steps.items()
+            if key != "solve_time_ms"
+        },
+    }
+
+
+def main() -> int:
+    default = NMPCConfig().solver
+    runs: dict[str, tuple[list, list]] = {}
+    for solver in sorted(NMPC_SOLVERS, key=lambda name: name != default):  # the default first
+        print(f"ring scenario with the NMPC on {solver} (anti-collision on) ...", flush=True)
+        runs[solver] = record_qps(solver)
+    problems = runs[default][0]
+    step_by_solver = {solver: step_figures(recorded[1]) for solver, recorded in runs.items()}
+    step = step_by_solver[default]
     feasible = []
     for p, q, g, upper in problems:
         if ProxQPSolver().solve(p, q, g, upper).feasible:
@@ -120,56 +144,53 @@ def main() -> int:
     chosen = active[:: max(1, len(active) // MAX_QPS)][:MAX_QPS]
     rows = max(c[2].shape[0] for c in chosen)
     print(f"re-solving {len(chosen)} recorded QPs ({chosen[0][0].shape[0]} variables, up to {rows} constraints) "
-          "with ProxQP, Hildreth and OSQP ...", flush=True)  # fmt: skip
+          "with DAQP, ProxQP, Hildreth and OSQP ...", flush=True)  # fmt: skip
     solvers = {name: time_solver(name, chosen) for name in (*SOLVERS, "osqp")}
-    reference = solvers["proxqp"]["solutions"]
+    reference = solvers[default]["solutions"]
     agreement = {
         name: float(max(np.abs(a - b).max() for a, b in zip(reference, solvers[name]["solutions"], strict=True)))
         for name in solvers
-        if name != "proxqp"
+        if name != default
     }
     for value in solvers.values():
         value.pop("solutions")
-    step = {
-        "median_ms": statistics.median(steps["solve_time_ms"]),
-        "p99_ms": float(np.percentile(steps["solve_time_ms"], 99)),
-    }
+    # The default is the faster of the NMPC's solvers at a KKT residual ≤ 1e-6 (issue 19): said, not assumed.
+    eligible = [name for name in NMPC_SOLVERS if solvers[name]["max_kkt_residual"] <= 1e-6]
+    fastest = min(eligible, key=lambda name: solvers[name]["median_ms"]) if eligible else None
+    over = {name: solvers[name]["median_ms"] / solvers[default]["median_ms"] for name in solvers if name != default}
     results = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": {"platform": platform.platform(), "python": sys.version.split()[0], "cpus": 2},
-        "nmpc_step": step,
-        "nmpc_step_goal": {"median_ms": 0.5, "p99_ms": 2.0},
+        "nmpc_solver": default,
+        "fastest_nmpc_solver": fastest,
+        "nmpc_step": {key: step[key] for key in ("median_ms", "p99_ms", "max_ms")},
+        "nmpc_step_goal": {"median_ms": 0.3, "p99_ms": 1.0},
         "nmpc_step_over_control_period": step["median_ms"] / 10.0,
-        "breakdown_median_ms": {
-            key.removesuffix("_time_ms"): statistics.median(values)
-            for key, values in steps.items()
-            if key != "solve_time_ms"
-        },
+        "breakdown_median_ms": step["breakdown_median_ms"],
+        "nmpc_step_by_solver": step_by_solver,
         "qp_solvers": solvers,
-        "hildreth_over_proxqp": solvers["hildreth"]["median_ms"] / solvers["proxqp"]["median_ms"],
-        "osqp_over_proxqp": solvers["osqp"]["median_ms"] / solvers["proxqp"]["median_ms"],
-        "proxqp_every_row_over_proxqp": solvers["proxqp_every_row"]["median_ms"] / solvers["proxqp"]["median_ms"],
-        "hildreth_working_set_over_proxqp": solvers["hildreth_working_set"]["median_ms"]
-        / solvers["proxqp"]["median_ms"],
-        "max_solution_difference_from_proxqp": agreement,
+        "median_over_nmpc_solver": over,
+        "hildreth_over_nmpc_solver": over["hildreth"],
+        "max_solution_difference_from_nmpc_solver": agreement,
         "qps_compared": len(chosen),
         "qps_recorded": len(problems),
         "qps_with_active_constraints": len(active),
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"NMPC step: median {step['median_ms']:.2f} ms, p99 {step['p99_ms']:.2f} ms (goal 0.5 / 2 ms); "
-          f"{100 * results['nmpc_step_over_control_period']:.0f} % of the 10 ms period")  # fmt: skip
-    for key, value in results["breakdown_median_ms"].items():
-        print(f"  {key:12s} {value:6.3f} ms")
+    for solver, figures in step_by_solver.items():
+        print(f"NMPC step on {solver}: median {figures['median_ms']:.2f} ms, p99 {figures['p99_ms']:.2f} ms, "
+              f"max {figures['max_ms']:.2f} ms (goal 0.3 / 1 ms; the period is 10 ms)")  # fmt: skip
+        for key, value in figures["breakdown_median_ms"].items():
+            print(f"  {key:12s} {value:6.3f} ms")
     for name, value in solvers.items():
         print(f"  {name:20s} median {value['median_ms']:.3f} ms, p99 {value['p99_ms']:.3f} ms, max KKT residual "
               f"{value['max_kkt_residual']:.1e}")  # fmt: skip
-    spread = max(agreement.values())
-    print(f"  Hildreth / ProxQP = {results['hildreth_over_proxqp']:.1f}x (goal ≥ 100x; both in WorkingSet: "
-          f"{results['hildreth_working_set_over_proxqp']:.1f}x), ProxQP on every row / in WorkingSet = "
-          f"{results['proxqp_every_row_over_proxqp']:.1f}x, OSQP / ProxQP = {results['osqp_over_proxqp']:.1f}x; "
-          f"solutions within {spread:.1e} of ProxQP's")  # fmt: skip
+    ratios = ", ".join(f"{name} {ratio:.1f}x" for name, ratio in over.items())
+    print(f"  median over the NMPC's {default}: {ratios} (goal: Hildreth ≥ 100x); solutions within "
+          f"{max(agreement.values()):.1e} of {default}'s")  # fmt: skip
+    verdict = "the default" if fastest == default else f"NOT the default ({default})"
+    print(f"  fastest of the NMPC's solvers at KKT ≤ 1e-6: {fastest}, {verdict}")
     print(f"wrote {RESULTS}")
     return 0
 

@@ -47,17 +47,66 @@ def planning(r: dict) -> list[Row]:
 
 
 def nmpc(r: dict) -> list[Row]:
-    step, goal, qp = r["nmpc_step"], r["nmpc_step_goal"], r["qp_solvers"]
-    return [
-        ("NMPC step median / p99", f"{step['median_ms']:.2f} / {step['p99_ms']:.2f} ms "
-         f"({r['nmpc_step_over_control_period']:.3f} of the period)", "thesis's 10-ms period",
-         f"≤ {goal['median_ms']:g} / {goal['p99_ms']:g} ms",
-         step["median_ms"] <= goal["median_ms"] and step["p99_ms"] <= goal["p99_ms"]),
-        ("QP: Hildreth over ProxQP (median)", f"{r['hildreth_over_proxqp']:.1f}×", "ProxQP, same QPs", "≥ 100×",
-         r["hildreth_over_proxqp"] >= 100),
-        ("QP: OSQP over ProxQP (median)", f"{r['osqp_over_proxqp']:.1f}×", "ProxQP, same QPs", "—", None),
-        ("QP: ProxQP median", f"{qp['proxqp']['median_ms']:.2f} ms", "—", "—", None),
-    ]  # fmt: skip
+    step, goal, qp, solver = r["nmpc_step"], r["nmpc_step_goal"], r["qp_solvers"], r["nmpc_solver"]
+    rows: list[Row] = [
+        (
+            f"NMPC step median / p99 / max ({solver})",
+            f"{step['median_ms']:.2f} / {step['p99_ms']:.2f} / "
+            f"{step['max_ms']:.2f} ms ({r['nmpc_step_over_control_period']:.3f} of the period)",
+            "thesis's 10-ms period",
+            f"≤ {goal['median_ms']:g} / {goal['p99_ms']:g} ms",
+            step["median_ms"] <= goal["median_ms"] and step["p99_ms"] <= goal["p99_ms"],
+        ),
+    ]
+    for other, figures in r["nmpc_step_by_solver"].items():
+        if other != solver:
+            rows.append(
+                (
+                    f"NMPC step median / p99 on {other}",
+                    f"{figures['median_ms']:.2f} / {figures['p99_ms']:.2f} ms",
+                    "same ring, same run",
+                    "—",
+                    None,
+                )
+            )
+    rows += [
+        (
+            f"QP: the NMPC's solver ({solver}) is the fastest at KKT ≤ 1e-6",
+            str(r["fastest_nmpc_solver"]),
+            "the NMPC's solvers, same QPs",
+            solver,
+            r["fastest_nmpc_solver"] == solver,
+        ),
+        (
+            f"QP: Hildreth over {solver} (median)",
+            f"{r['hildreth_over_nmpc_solver']:.1f}×",
+            f"{solver}, same QPs",
+            "≥ 100×",
+            r["hildreth_over_nmpc_solver"] >= 100,
+        ),
+        (
+            f"QP: {solver} median, in the working set / on every row",
+            f"{qp[solver]['median_ms']:.3f} / {qp[solver + '_every_row']['median_ms']:.3f} ms",
+            "—",
+            "—",
+            None,
+        ),
+        (
+            f"QP: ProxQP over {solver} (median, in the working set)",
+            f"{r['median_over_nmpc_solver']['proxqp']:.1f}×",
+            f"{solver}, same QPs",
+            "—",
+            None,
+        ),
+        (
+            f"QP: OSQP over {solver} (median)",
+            f"{r['median_over_nmpc_solver']['osqp']:.1f}×",
+            f"{solver}, same QPs",
+            "—",
+            None,
+        ),
+    ]
+    return rows  # fmt: skip
 
 
 def relay(r: dict) -> list[Row]:

@@ -32,16 +32,19 @@ def test_the_default_capture_is_flown_and_judged_by_the_scenarios_own_checks(def
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
 
 
-def test_two_runs_of_one_scenario_agree_to_proxqps_roundoff(default_capture: RunResult) -> None:
-    """Same events in the same periods; the capture errors to 1e-6 m, m/s and 1e-4 deg. Not bit for bit: ProxQP's
-    dense solver returns solutions differing by up to 4e-15 for identical inputs (2 of the first 121 QPs of this
-    mission, solved three times each), and the closed loop carries that to ~1e-7 m and ~7e-6 deg by the capture
-    (four runs)."""
+# What a run's summary says of the wall clock, not of the mission.
+WALL_CLOCK_FIGURES = ("nmpc_solve_ms", "real_time_factor")
+
+
+def test_two_runs_of_one_scenario_agree_bit_for_bit(default_capture: RunResult) -> None:
+    """The same summary to the last bit, the wall clock's figures aside: nothing in the runner reads the
+    clock, and the NMPC's QP solver (DAQP) is deterministic. (ProxQP, the default before session 20,
+    returned solutions differing by up to 4e-15 for identical inputs.)"""
     again = MissionRunner(load("capture"), 0.0).run().summary
     first = default_capture.summary
-    assert [(p["name"], p["start"]) for p in again["phases"]] == [(p["name"], p["start"]) for p in first["phases"]]
-    for key, roundoff in (("position_error_m", 1e-6), ("orientation_error_deg", 1e-4), ("relative_speed_mps", 1e-6)):
-        assert again["capture"][key] == pytest.approx(first["capture"][key], abs=roundoff)
+    assert set(again) == set(first)
+    for key in set(first) - set(WALL_CLOCK_FIGURES):
+        assert again[key] == first[key], key
 
 
 def test_the_obdh_reads_the_fix_latch_and_sun_of_the_period_before_as_its_node_does() -> None:

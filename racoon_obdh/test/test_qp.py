@@ -1,4 +1,4 @@
-"""The prioritised QP: ProxQP against Hildreth, KKT, and a control on every randomised problem."""
+"""The prioritised QP: DAQP and ProxQP against Hildreth, KKT, and a control on every randomised problem."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 from racoon_obdh.control import qp
 from racoon_obdh.control.qp import (
     ConstraintSet,
+    DAQPSolver,
     HildrethSolver,
     ProxQPSolver,
     SolveOutcome,
@@ -29,15 +30,43 @@ def random_problem(rng: np.random.Generator, n: int = 10, m: int = 15, feasible:
     return p, q, g, upper
 
 
-def test_proxqp_and_hildreth_agree_and_proxqp_meets_kkt() -> None:
+@pytest.mark.parametrize("exact", [DAQPSolver, ProxQPSolver], ids=["daqp", "proxqp"])
+def test_the_solvers_agree_with_hildreth_and_meet_kkt(exact: type[DAQPSolver] | type[ProxQPSolver]) -> None:
     rng = np.random.default_rng(1)
     for _ in range(100):
         p, q, g, upper = random_problem(rng)
-        a = ProxQPSolver().solve(p, q, g, upper)
+        a = exact().solve(p, q, g, upper)
         b = HildrethSolver().solve(p, q, g, upper)
         assert a.feasible and b.feasible
         assert np.abs(a.solution - b.solution).max() <= 1e-4
         assert kkt_residual(p, q, g, upper, a.solution, a.multipliers) <= 1e-6
+
+
+def test_daqp_warm_starts_from_the_previous_active_set_and_recovers_from_a_bad_one() -> None:
+    """The next period's QP has the same rows, a little moved: started from the previous active set,
+    DAQP needs fewer iterations, and the same solution. A start of more rows than variables (which DAQP
+    refuses as overdetermined) is solved again cold."""
+    rng = np.random.default_rng(5)
+    warm_iterations = cold_iterations = 0
+    for _ in range(30):
+        p, q, g, upper = random_problem(rng, 6, 40)
+        q = 10.0 * q  # many rows bind
+        solver = DAQPSolver()
+        assert solver.solve(p, q, g, upper).feasible
+        moved = q + 1e-3 * rng.normal(size=q.size)
+        warm = solver.solve(p, moved, g, upper)
+        cold = DAQPSolver().solve(p, moved, g, upper)
+        assert warm.feasible and cold.feasible
+        assert np.abs(warm.solution - cold.solution).max() <= 1e-9
+        warm_iterations += warm.iterations
+        cold_iterations += cold.iterations
+    assert warm_iterations < cold_iterations
+    p, q, g, upper = random_problem(rng, 3, 12)
+    solver = DAQPSolver()
+    solver._previous_active[(3, 12)] = np.arange(12)  # every row: 12 > 3 variables
+    outcome = solver.solve(p, 10.0 * q, g, upper)
+    assert outcome.feasible
+    assert np.abs(outcome.solution - ProxQPSolver().solve(p, 10.0 * q, g, upper).solution).max() <= 1e-6
 
 
 class RowCounting(ProxQPSolver):
@@ -90,8 +119,15 @@ def box(n: int, bound: float) -> ConstraintSet:
 
 @pytest.mark.parametrize(
     "solver",
-    [ProxQPSolver(), HildrethSolver(), WorkingSet(ProxQPSolver()), WorkingSet(HildrethSolver())],
-    ids=["proxqp", "hildreth", "proxqp_working_set", "hildreth_working_set"],
+    [
+        DAQPSolver(),
+        ProxQPSolver(),
+        HildrethSolver(),
+        WorkingSet(DAQPSolver()),
+        WorkingSet(ProxQPSolver()),
+        WorkingSet(HildrethSolver()),
+    ],
+    ids=["daqp", "proxqp", "hildreth", "daqp_working_set", "proxqp_working_set", "hildreth_working_set"],
 )
 def test_conflicting_soft_sets_relax_the_lower_priority(solver) -> None:
     p, q = np.eye(3), np.zeros(3)
@@ -105,7 +141,7 @@ def test_conflicting_soft_sets_relax_the_lower_priority(solver) -> None:
 
 def test_ten_thousand_randomised_problems_always_give_a_control_within_the_hard_limits() -> None:
     rng = np.random.default_rng(7)
-    solver = ProxQPSolver()
+    solver = WorkingSet(DAQPSolver())  # as the NMPC runs it (NMPCConfig's defaults)
     statuses: dict[str, int] = {}
     relaxed_sets = 0
     for _ in range(10_000):
@@ -140,7 +176,12 @@ def test_infeasible_hard_constraints_fall_back_to_the_current_step_or_the_clippe
 
 
 # The solvers the NMPC can use (controllers.NMPC refuses Hildreth's procedure, the thesis's baseline).
-SOLVERS = {"proxqp": ProxQPSolver, "proxqp_working_set": lambda: WorkingSet(ProxQPSolver())}
+SOLVERS = {
+    "daqp": DAQPSolver,
+    "daqp_working_set": lambda: WorkingSet(DAQPSolver()),
+    "proxqp": ProxQPSolver,
+    "proxqp_working_set": lambda: WorkingSet(ProxQPSolver()),
+}
 
 
 @pytest.mark.parametrize("solver_name", [*SOLVERS, "hildreth"])
@@ -201,7 +242,7 @@ def test_two_thousand_random_problems_keep_every_hard_row(solver_name: str, shar
 def test_the_nmpc_refuses_a_solver_that_cannot_keep_its_hard_rows() -> None:
     from racoon_obdh.control.controllers import NMPC, NMPCConfig
 
-    with pytest.raises(ValueError, match="'proxqp', got 'hildreth'"):
+    with pytest.raises(ValueError, match=r"\['daqp', 'proxqp'\], got 'hildreth'"):
         NMPC(None, np.ones(7), -np.ones(7), np.ones(7), np.ones(7), NMPCConfig(solver="hildreth"))  # type: ignore[arg-type]
 
 

@@ -18,7 +18,7 @@ import pinocchio as pin
 from racoon_obdh.control import constraints
 from racoon_obdh.control.model import DoubleIntegrator, reduced_dynamics
 from racoon_obdh.control.prediction import Prediction
-from racoon_obdh.control.qp import ConstraintSet, ProxQPSolver, WorkingSet, solve_prioritized
+from racoon_obdh.control.qp import ConstraintSet, DAQPSolver, ProxQPSolver, WorkingSet, solve_prioritized
 
 
 @dataclass
@@ -48,9 +48,13 @@ class NMPCConfig:
     rate_weight: float = 1.0
     input_weight: float = 0.05
     torque_form: str = "exact"  # "exact" (τ limits as rows in ΔU) or "box" (eq. 5.30–5.36)
-    solver: str = "proxqp"  # the only one: see NMPC.__init__
+    solver: str = "daqp"  # "daqp" or "proxqp" (see NMPC.__init__; bench/nmpc compares them)
     working_set: bool = True  # screen the QP's rows (qp.WorkingSet): the same solution, faster
     joint_limits: bool = True
+
+
+# The QP solvers the NMPC may use: both keep every hard row of a feasible hard set (test_qp).
+NMPC_SOLVERS: dict[str, type[DAQPSolver] | type[ProxQPSolver]] = {"daqp": DAQPSolver, "proxqp": ProxQPSolver}
 
 
 class NMPC:
@@ -66,12 +70,12 @@ class NMPC:
         config: NMPCConfig | None = None,
     ) -> None:
         self.config = config or NMPCConfig()
-        if self.config.solver != "proxqp":
+        if self.config.solver not in NMPC_SOLVERS:
             # Hildreth's procedure (qp.HildrethSolver) stays the thesis's baseline in bench/nmpc, not a
             # controller's solver: it needs up to 50 000 sweeps in Python on a tight problem (seconds,
             # against a 10-ms period), and a sweep limit reached on a feasible hard set reads as
-            # infeasible, which would drop the hard rows (test_qp's property test holds for ProxQP).
-            raise ValueError(f"the NMPC solves its QP with 'proxqp', got {self.config.solver!r}")
+            # infeasible, which would drop the hard rows (test_qp's property tests hold for DAQP and ProxQP).
+            raise ValueError(f"the NMPC solves its QP with one of {sorted(NMPC_SOLVERS)}, got {self.config.solver!r}")
         self.model = model
         self.data = model.createData()
         if self.config.torque_form not in ("exact", "box"):
@@ -84,7 +88,7 @@ class NMPC:
         self.input_weight = c.input_weight * np.eye(self.n)
         self.torque_limit = torque_limit
         self.position_lower, self.position_upper, self.rate_limit = position_lower, position_upper, rate_limit
-        solver = ProxQPSolver()
+        solver = NMPC_SOLVERS[c.solver]()
         self.solver = WorkingSet(solver) if c.working_set else solver
         # Θ, Q and T do not change: the Hessian and the gradient map are computed once.
         self.hessian, self.gradient_map = self.prediction.cost_matrices(self.output_weight, self.input_weight)

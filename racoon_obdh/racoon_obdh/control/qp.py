@@ -15,10 +15,12 @@ six steps of §5.4.2:
    and S_1 … S_{k−1};
 6. solve the original cost with those sets relaxed by s.
 
-It always returns a control. Solvers: ProxQP (dense, PrimalDualLDLT, warm-started from the
-previous solution when the size allows) and Hildreth's procedure (§5.4.1, the thesis's solver),
-behind the same function. Either can be wrapped in ``WorkingSet`` (constraint screening), which
-gives the same solution while handing the solver only the rows that bind.
+It always returns a control. Solvers, behind the same function: DAQP (a dual active-set method
+with recursive LDLᵀ updates, made for small dense MPC QPs; warm-started from the previous period's
+active set), ProxQP (dense, PrimalDualLDLT, warm-started from the previous solution when the size
+allows) and Hildreth's procedure (§5.4.1, the thesis's solver). Each can be wrapped in
+``WorkingSet`` (constraint screening), which gives the same solution while handing the solver only
+the rows that bind.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
+import daqp
 import numpy as np
 from proxsuite import proxqp
 from scipy.optimize import linprog
@@ -59,6 +62,7 @@ class SolveOutcome:
     iterations: int
     status: str
     multipliers: np.ndarray | None = None  # λ of eq. 5.52 for G z ≤ g
+    proven_infeasible: bool = False  # the exact LP (HiGHS) proved G z ≤ g infeasible
 
 
 @dataclass
@@ -106,6 +110,23 @@ def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
     return bool(_feasibility_lp(g, upper).status != 2)
 
 
+class _UnconstrainedOptimum:
+    """z* = −P⁻¹q, with P⁻¹ kept for the last P: the NMPC's Hessian is the same every period (Θ, Q and T
+    are constant), and each solve of a step asks for it again (the screening, then its solver)."""
+
+    def __init__(self) -> None:
+        self._hessian = np.zeros((0, 0))
+        self._inverse = np.zeros((0, 0))
+
+    def __call__(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        if p.shape != self._hessian.shape or not np.array_equal(p, self._hessian):
+            self._hessian, self._inverse = p.copy(), np.linalg.inv(p)
+        return -(self._inverse @ q)
+
+
+unconstrained_optimum = _UnconstrainedOptimum()
+
+
 class ProxQPSolver:
     """Dense ProxQP, warm-started from its previous solution when the problem keeps its size."""
 
@@ -119,21 +140,24 @@ class ProxQPSolver:
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         n, m = p.shape[0], g.shape[0]
         # Most NMPC steps touch no constraint: the unconstrained optimum answers them exactly.
-        free = -np.linalg.solve(p, q)
+        free = unconstrained_optimum(p, q)
         if m == 0 or np.all(g @ free <= upper):
             return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
         key = (n, m)
         problem = self._run(p, q, g, upper, self._previous.get(key))
         status = problem.results.info.status
         iterations = int(problem.results.info.iter)
-        if status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE and rows_feasible(g, upper):
-            # ProxQP's infeasibility test misfires: in test_qp's property test it called ~2 % of strictly
-            # feasible problems infeasible, and the prioritised QP then dropped every hard row. When an
-            # exact LP (HiGHS) finds a point meeting every row, the problem is solved for its closest
-            # feasible problem, which for a feasible one is the problem itself.
-            problem = self._run(p, q, g, upper, None, closest_feasible=True)
-            status = problem.results.info.status
-            iterations += int(problem.results.info.iter)
+        proven_infeasible = False
+        if status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE:
+            proven_infeasible = not rows_feasible(g, upper)
+            if not proven_infeasible:
+                # ProxQP's infeasibility test misfires: in test_qp's property test it called ~2 % of strictly
+                # feasible problems infeasible, and the prioritised QP then dropped every hard row. When an
+                # exact LP (HiGHS) does not prove the rows infeasible, the problem is solved for its closest
+                # feasible problem, which for a feasible one is the problem itself.
+                problem = self._run(p, q, g, upper, None, closest_feasible=True)
+                status = problem.results.info.status
+                iterations += int(problem.results.info.iter)
         x = np.array(problem.results.x)
         solved = status in (
             proxqp.QPSolverOutput.PROXQP_SOLVED,
@@ -143,7 +167,7 @@ class ProxQPSolver:
         if feasible:
             self._previous[key] = x.copy()
         multipliers = np.maximum(np.array(problem.results.z), 0.0)
-        return SolveOutcome(x, feasible, iterations, str(status).rsplit(".", 1)[-1], multipliers)
+        return SolveOutcome(x, feasible, iterations, str(status).rsplit(".", 1)[-1], multipliers, proven_infeasible)
 
     def _run(
         self,
@@ -178,6 +202,67 @@ class ProxQPSolver:
         return problem
 
 
+# DAQP's exit flags (daqp/include/constants.h): 1 optimal, 2 optimal with a soft constraint violated,
+# -1 infeasible, -2 cycling, -3 unbounded, -4 iteration limit, -6 an overdetermined initial active set.
+DAQP_OPTIMAL = 1
+DAQP_INFEASIBLE = -1
+DAQP_OVERDETERMINED_START = -6
+DAQP_STATUS = {1: "solved", 2: "soft_optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
+               -4: "iteration_limit", -5: "nonconvex", -6: "overdetermined_start"}  # fmt: skip
+DAQP_ACTIVE = 1  # a row's ``sense`` bit: in the initial working set
+
+
+class DAQPSolver:
+    """DAQP (Arnström, Bemporad, Axehill 2022): a dual active-set method on the QP's LDP form.
+
+    Every row goes to the solver (it needs no screening: rows it never adds cost it one product each).
+    Warm start: the rows active at the previous solution of a problem of the same size form the initial
+    working set; a start DAQP refuses (overdetermined) is solved again cold. An infeasible verdict is
+    checked by the exact LP, as ProxQP's is: the prioritised QP's steps must not act on a misfire.
+    """
+
+    name = "daqp"
+
+    def __init__(self, primal_tol: float = 1e-9, iter_limit: int = 1000) -> None:
+        self.primal_tol = primal_tol
+        self.iter_limit = iter_limit
+        self._previous_active: dict[tuple[int, int], np.ndarray] = {}
+
+    def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
+        n, m = p.shape[0], g.shape[0]
+        free = unconstrained_optimum(p, q)
+        if m == 0 or np.all(g @ free <= upper):
+            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
+        key = (n, m)
+        sense = np.zeros(m, dtype=np.int32)
+        start = self._previous_active.get(key)
+        if start is not None:
+            sense[start] = DAQP_ACTIVE
+        x, exitflag, iterations, multipliers = self._run(p, q, g, upper, sense)
+        if exitflag == DAQP_OVERDETERMINED_START or (exitflag != DAQP_OPTIMAL and start is not None):
+            x, exitflag, more, multipliers = self._run(p, q, g, upper, np.zeros(m, dtype=np.int32))
+            iterations += more
+        proven_infeasible = exitflag == DAQP_INFEASIBLE and not rows_feasible(g, upper)
+        if exitflag == DAQP_INFEASIBLE and not proven_infeasible:
+            # Not seen on the NMPC's QPs nor in 4 000 infeasible verdicts of test_qp's property test; kept
+            # so that a misfire can only cost time, never the hard rows (the prioritised QP acts on it).
+            return ProxQPSolver(eps_abs=self.primal_tol).solve(p, q, g, upper)
+        feasible = exitflag == DAQP_OPTIMAL and bool(np.all(g @ x <= upper + 1e-6))
+        if feasible:
+            self._previous_active[key] = np.flatnonzero(multipliers > 0.0)
+        status = DAQP_STATUS.get(exitflag, str(exitflag))
+        return SolveOutcome(x, feasible, iterations, status, multipliers, proven_infeasible)
+
+    def _run(
+        self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray, sense: np.ndarray
+    ) -> tuple[np.ndarray, int, int, np.ndarray]:
+        lower = np.full(g.shape[0], -INFINITY)
+        x, _, exitflag, info = daqp.solve(p, q, g, upper, lower, sense, primal_tol=self.primal_tol,
+                                          iter_limit=self.iter_limit)  # fmt: skip
+        # Only upper bounds can bind (the lower ones are -1e20): λ ≥ 0 is the multiplier of G z ≤ g.
+        return np.asarray(x), int(exitflag), int(info["iterations"]), np.maximum(np.asarray(info["lam"]), 0.0)
+
+
 class HildrethSolver:
     """Hildreth's quadratic programming procedure (dual coordinate ascent, thesis §5.4.1)."""
 
@@ -188,7 +273,7 @@ class HildrethSolver:
         self.max_iter = max_iter
 
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
-        x = -np.linalg.solve(p, q)
+        x = unconstrained_optimum(p, q)
         if g.shape[0] == 0 or np.all(g @ x <= upper + FEASIBILITY_TOLERANCE):
             return SolveOutcome(x, True, 0, "unconstrained_optimum")
         if not rows_feasible(g, upper):
@@ -197,7 +282,7 @@ class HildrethSolver:
             return SolveOutcome(x, False, 0, "infeasible", np.zeros(g.shape[0]))
         p_inv_gt = np.linalg.solve(p, g.T)
         h = g @ p_inv_gt
-        k = upper + g @ np.linalg.solve(p, q)
+        k = upper - g @ x
         multipliers = np.zeros(g.shape[0])
         diagonal = np.diag(h).copy()
         iterations = 0
@@ -223,14 +308,14 @@ class WorkingSet:
     limits over the 20-step horizon), of which a few bind; on them ProxQP takes ~0.2 ms instead of ~1.9.
     """
 
-    def __init__(self, inner: ProxQPSolver | HildrethSolver, tolerance: float = 1e-9) -> None:
+    def __init__(self, inner: ProxQPSolver | DAQPSolver | HildrethSolver, tolerance: float = 1e-9) -> None:
         self.inner = inner
         self.tolerance = tolerance
         self.name = f"{inner.name}+working_set"
 
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         m = g.shape[0]
-        free = -np.linalg.solve(p, q)
+        free = unconstrained_optimum(p, q)
         working = np.flatnonzero(g @ free > upper)
         if working.size == 0:
             return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
@@ -241,9 +326,12 @@ class WorkingSet:
             multipliers = np.zeros(m)
             if outcome.multipliers is not None:
                 multipliers[working] = outcome.multipliers
+            if outcome.proven_infeasible:
+                # Rows proven infeasible (by the exact LP) make the whole infeasible.
+                return SolveOutcome(outcome.solution, False, iterations, outcome.status, multipliers, True)
             if not outcome.feasible:
-                # A subset can only be infeasible if the whole is, but ProxQP's infeasibility test can
-                # misfire on a subset it was not warm-started for: the whole problem decides.
+                # A subset can only be infeasible if the whole is, but a solver can fail on a subset
+                # (ProxQP's infeasibility test misfires on one it was not warm-started for): the whole decides.
                 whole = self.inner.solve(p, q, g, upper)
                 return SolveOutcome(whole.solution, whole.feasible, iterations + whole.iterations, whole.status,
                                     whole.multipliers)  # fmt: skip
@@ -253,7 +341,7 @@ class WorkingSet:
             working = np.union1d(working, violated)
 
 
-Solver = ProxQPSolver | HildrethSolver | WorkingSet
+Solver = DAQPSolver | ProxQPSolver | HildrethSolver | WorkingSet
 
 
 def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet], solver: Solver) -> QPResult:
@@ -273,14 +361,23 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
         return outcome
 
     def result(
-        solution: np.ndarray, status: str, relaxed: list[str] | None = None, slack: dict[str, float] | None = None
+        solution: np.ndarray,
+        status: str,
+        relaxed: list[str] | None = None,
+        slack: dict[str, float] | None = None,
+        products: list[np.ndarray] | None = None,  # G z of each set, when known
     ) -> QPResult:
-        active = {}
-        for s in sets:
-            active[s.name] = active.get(s.name, 0) + int(np.count_nonzero(np.abs(s.matrix @ solution - s.upper) < 1e-6))
+        active: dict[str, int] = {}
+        for s, product in zip(sets, products or [s.matrix @ solution for s in sets], strict=True):
+            active[s.name] = active.get(s.name, 0) + int(np.count_nonzero(np.abs(product - s.upper) < 1e-6))
         return QPResult(solution, status, relaxed or [], slack or {}, iterations, solves,
                         (time.perf_counter() - started) * 1000.0, active)  # fmt: skip
 
+    # Most NMPC steps: every set holds at the unconstrained optimum, which steps 1 and 3 would return.
+    free = unconstrained_optimum(p, q)
+    products = [s.matrix @ free for s in sets]
+    if all(np.all(product <= s.upper) for s, product in zip(sets, products, strict=True)):
+        return result(free, "solved", products=products)
     # Step 1: the hard sets alone.
     hard_only = attempt(hard)
     if not hard_only.feasible:
@@ -297,9 +394,11 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
         now = attempt(current)
         if now.feasible:
             return result(now.solution, "current_step_only")
-        return result(-np.linalg.solve(p, q), "fallback")
+        return result(unconstrained_optimum(p, q), "fallback")
     # Step 3: everything as hard.
-    if not soft:
+    if not soft or all(np.all(s.matrix @ hard_only.solution <= s.upper + FEASIBILITY_TOLERANCE) for s in soft):
+        # The hard sets' optimum meets the soft sets too: it is the optimum with them (a tighter problem
+        # whose feasible set holds the looser one's optimum has that optimum).
         return result(hard_only.solution, "solved")
     everything = attempt(hard + soft)
     if everything.feasible:

@@ -52,12 +52,18 @@ def start_configuration(kinematics: ServicerKinematics) -> np.ndarray:
     return q
 
 
-def closed_loop(reference: manoeuvres.Reference, obstacles: list[Obstacle], collision: bool, singularity: bool) -> dict:
+def closed_loop(
+    reference: manoeuvres.Reference,
+    obstacles: list[Obstacle],
+    collision: bool,
+    singularity: bool,
+    nmpc_config: NMPCConfig | None = None,
+) -> dict:
     core = DynamicsCore(DynamicsConfig(initial_joint_position=tuple(THETA_1)))
     servicer = core.servicer
     sim = core.simulator
     nmpc = NMPC(servicer.model, servicer.torque_limit, servicer.position_lower, servicer.position_upper,
-                servicer.velocity_limit, NMPCConfig())  # fmt: skip
+                servicer.velocity_limit, nmpc_config or NMPCConfig())  # fmt: skip
     observer = JointKalmanFilter(DoubleIntegrator(7, TS), 1e-5, 1e-4, 0.5)
     kinematics = ServicerKinematics(servicer)
     ik = ServicerIK(kinematics, obstacles)
