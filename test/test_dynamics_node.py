@@ -78,18 +78,22 @@ def test_a_bad_parameter_stops_the_node_with_a_clear_error(processes: ProcessGro
 
 
 def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -> None:
-    """Function, not speed: at a factor of 2 simulated time runs about twice as fast as the wall."""
+    """Function, not speed: at a factor of 0.5 simulated time runs at half the wall's pace. (Slower than real
+    time, so that the node has 20 ms of wall for each 10-ms period and a loaded machine cannot hold it back:
+    at a factor of 2, CI runs saw the ratio fall to ~1.0 when the machine was busy — a node short of CPU,
+    not a pacing fault. A node that ignored the factor would run at 1.0; one free-running, far faster.)"""
+    factor = 0.5
     processes.start(
         "dynamics",
         [str(DYNAMICS), "--ros-args", "--params-file", str(PARAMS), "-p", "pacing:=realtime",
-         "-p", "real_time_factor:=2.0"],
+         "-p", f"real_time_factor:={factor}"],
     )  # fmt: skip
     sampler = processes.program("sample_clock", "--domain-id", str(processes.lease.space), "--ticks", "300")
     sampler.wait_for_event("done", 60)
     ticks = [e for e in sampler.events() if e["event"] == "tick"]
     assert len(ticks) == 300, sampler.output  # it stopped at its count, not at a timeout
     ratio = (ticks[-1]["sim"] - ticks[0]["sim"]) / (ticks[-1]["wall"] - ticks[0]["wall"])
-    assert 1.3 < ratio < 2.5, ratio  # loose: pacing, not a timing claim
+    assert 0.8 * factor < ratio < 1.2 * factor, ratio  # pacing, not a timing claim: 1.0 and above are far off
     # /clock moves by whole control periods. (Which ones the sampler sees is up to the load: a CI run, the
     # machine busy, saw a 0.06-s step when 0.01–0.03 was asserted; the claim is the whole periods.)
     steps = [(b["sim"] - a["sim"]) / PERIOD for a, b in itertools.pairwise(ticks)]
