@@ -48,65 +48,27 @@ def planning(r: dict) -> list[Row]:
 
 def nmpc(r: dict) -> list[Row]:
     step, goal, qp, solver = r["nmpc_step"], r["nmpc_step_goal"], r["qp_solvers"], r["nmpc_solver"]
-    rows: list[Row] = [
-        (
-            f"NMPC step median / p99 / max ({solver})",
-            f"{step['median_ms']:.2f} / {step['p99_ms']:.2f} / "
-            f"{step['max_ms']:.2f} ms ({r['nmpc_step_over_control_period']:.3f} of the period)",
-            "thesis's 10-ms period",
-            f"≤ {goal['median_ms']:g} / {goal['p99_ms']:g} ms",
-            step["median_ms"] <= goal["median_ms"] and step["p99_ms"] <= goal["p99_ms"],
-        ),
-    ]
+    same = f"{solver}, same QPs"
+    met = step["median_ms"] <= goal["median_ms"] and step["p99_ms"] <= goal["p99_ms"]
+    measured = (f"{step['median_ms']:.2f} / {step['p99_ms']:.2f} / {step['max_ms']:.2f} ms "
+                f"({r['nmpc_step_over_control_period']:.3f} of the period)")  # fmt: skip
+    rows: list[Row] = [(f"NMPC step median / p99 / max ({solver})", measured, "thesis's 10-ms period",
+                        f"≤ {goal['median_ms']:g} / {goal['p99_ms']:g} ms", met)]  # fmt: skip
     for other, figures in r["nmpc_step_by_solver"].items():
         if other != solver:
-            rows.append(
-                (
-                    f"NMPC step median / p99 on {other}",
-                    f"{figures['median_ms']:.2f} / {figures['p99_ms']:.2f} ms",
-                    "same ring, same run",
-                    "—",
-                    None,
-                )
-            )
-    rows += [
-        (
-            f"QP: the NMPC's solver ({solver}) is the fastest at KKT ≤ 1e-6",
-            str(r["fastest_nmpc_solver"]),
-            "the NMPC's solvers, same QPs",
-            solver,
-            r["fastest_nmpc_solver"] == solver,
-        ),
-        (
-            f"QP: Hildreth over {solver} (median)",
-            f"{r['hildreth_over_nmpc_solver']:.1f}×",
-            f"{solver}, same QPs",
-            "≥ 100×",
-            r["hildreth_over_nmpc_solver"] >= 100,
-        ),
-        (
-            f"QP: {solver} median, in the working set / on every row",
-            f"{qp[solver]['median_ms']:.3f} / {qp[solver + '_every_row']['median_ms']:.3f} ms",
-            "—",
-            "—",
-            None,
-        ),
-        (
-            f"QP: ProxQP over {solver} (median, in the working set)",
-            f"{r['median_over_nmpc_solver']['proxqp']:.1f}×",
-            f"{solver}, same QPs",
-            "—",
-            None,
-        ),
-        (
-            f"QP: OSQP over {solver} (median)",
-            f"{r['median_over_nmpc_solver']['osqp']:.1f}×",
-            f"{solver}, same QPs",
-            "—",
-            None,
-        ),
-    ]
-    return rows  # fmt: skip
+            measured = f"{figures['median_ms']:.2f} / {figures['p99_ms']:.2f} ms"
+            rows.append((f"NMPC step median / p99 on {other}", measured, "same ring, same run", "—", None))
+    fastest = r["fastest_nmpc_solver"]
+    rows.append((f"QP: the NMPC's solver ({solver}) is the fastest at KKT ≤ 1e-6", str(fastest),
+                 "the NMPC's solvers, same QPs", solver, fastest == solver))  # fmt: skip
+    hildreth = r["hildreth_over_nmpc_solver"]
+    rows.append((f"QP: Hildreth over {solver} (median)", f"{hildreth:.1f}×", same, "≥ 100×", hildreth >= 100))
+    measured = f"{qp[solver]['median_ms']:.3f} / {qp[solver + '_every_row']['median_ms']:.3f} ms"
+    rows.append((f"QP: {solver} median, in the working set / on every row", measured, "—", "—", None))
+    for other, ratio in r["median_over_nmpc_solver"].items():
+        if other in ("daqp", "proxqp", "osqp"):  # the NMPC's other solver (in the working set), and OSQP
+            rows.append((f"QP: {other} over {solver} (median)", f"{ratio:.1f}×", same, "—", None))
+    return rows
 
 
 def relay(r: dict) -> list[Row]:

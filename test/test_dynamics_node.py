@@ -77,12 +77,15 @@ def test_a_bad_parameter_stops_the_node_with_a_clear_error(processes: ProcessGro
     assert "bad configuration: physics_rate_hz / control_rate_hz must be a whole number" in dynamics.output
 
 
-def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -> None:
-    """Function, not speed: at a factor of 0.5 simulated time runs at half the wall's pace. (Slower than real
-    time, so that the node has 20 ms of wall for each 10-ms period and a loaded machine cannot hold it back:
-    at a factor of 2, CI runs saw the ratio fall to ~1.0 when the machine was busy — a node short of CPU,
-    not a pacing fault. A node that ignored the factor would run at 1.0; one free-running, far faster.)"""
-    factor = 0.5
+@pytest.mark.parametrize(("factor", "low", "high"), [(0.5, 0.4, 0.6), (1.5, 1.1, 1.8)], ids=["slower", "faster"])
+def test_realtime_pacing_follows_the_real_time_factor(
+    processes: ProcessGroup, factor: float, low: float, high: float
+) -> None:
+    """Function, not speed: simulated time runs at the factor times the wall's pace. Slower than real time,
+    the node has 20 ms of wall for each 10-ms period, so a busy machine does not hold it back (at a factor
+    of 2, CI runs on a loaded machine saw ~1.0: a node short of CPU, not a pacing fault); the band is ±20 %.
+    Faster, the claim is only that it is faster than the wall, and not free-running. A node that ignored the
+    factor would run at 1.0 in both."""
     processes.start(
         "dynamics",
         [str(DYNAMICS), "--ros-args", "--params-file", str(PARAMS), "-p", "pacing:=realtime",
@@ -93,7 +96,7 @@ def test_realtime_pacing_follows_the_real_time_factor(processes: ProcessGroup) -
     ticks = [e for e in sampler.events() if e["event"] == "tick"]
     assert len(ticks) == 300, sampler.output  # it stopped at its count, not at a timeout
     ratio = (ticks[-1]["sim"] - ticks[0]["sim"]) / (ticks[-1]["wall"] - ticks[0]["wall"])
-    assert 0.8 * factor < ratio < 1.2 * factor, ratio  # pacing, not a timing claim: 1.0 and above are far off
+    assert low < ratio < high, ratio  # pacing, not a timing claim
     # /clock moves by whole control periods. (Which ones the sampler sees is up to the load: a CI run, the
     # machine busy, saw a 0.06-s step when 0.01–0.03 was asserted; the claim is the whole periods.)
     steps = [(b["sim"] - a["sim"]) / PERIOD for a, b in itertools.pairwise(ticks)]

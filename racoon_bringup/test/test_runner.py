@@ -38,8 +38,10 @@ WALL_CLOCK_FIGURES = ("nmpc_solve_ms", "real_time_factor")
 
 def test_two_runs_of_one_scenario_agree_bit_for_bit(default_capture: RunResult) -> None:
     """The same summary to the last bit, the wall clock's figures aside: nothing in the runner reads the
-    clock, and the NMPC's QP solver (DAQP) is deterministic. (ProxQP, the default before session 20,
-    returned solutions differing by up to 4e-15 for identical inputs.)"""
+    clock, and the NMPC's QP solver (DAQP) is deterministic. (ProxQP, the NMPC's default before session 20,
+    returned solutions differing by up to 4e-15 for identical inputs. It still solves the planner's SNS
+    escape rates and any QP whose DAQP verdict the LP contradicts: a mission reaching those may differ in the
+    last bits; this one does not.)"""
     again = MissionRunner(load("capture"), 0.0).run().summary
     first = default_capture.summary
     assert set(again) == set(first)

@@ -44,8 +44,7 @@ def test_the_solvers_agree_with_hildreth_and_meet_kkt(exact: type[DAQPSolver] | 
 
 def test_daqp_warm_starts_from_the_previous_active_set_and_recovers_from_a_bad_one() -> None:
     """The next period's QP has the same rows, a little moved: started from the previous active set,
-    DAQP needs fewer iterations, and the same solution. A start of more rows than variables (which DAQP
-    refuses as overdetermined) is solved again cold."""
+    DAQP needs fewer iterations, and the same solution."""
     rng = np.random.default_rng(5)
     warm_iterations = cold_iterations = 0
     for _ in range(30):
@@ -61,12 +60,94 @@ def test_daqp_warm_starts_from_the_previous_active_set_and_recovers_from_a_bad_o
         warm_iterations += warm.iterations
         cold_iterations += cold.iterations
     assert warm_iterations < cold_iterations
-    p, q, g, upper = random_problem(rng, 3, 12)
+
+
+def test_a_warm_daqp_solve_that_fails_is_solved_again_cold(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A warm start that runs out of iterations (or cycles, or is refused) is the start's fault: a cold solve
+    follows. An infeasible verdict is the problem's: no second solve."""
+    starts: list[int] = []
+    run = DAQPSolver._run
+
+    def failing_when_warm(
+        self: DAQPSolver, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray, sense: np.ndarray
+    ) -> tuple[np.ndarray, int, int, np.ndarray]:
+        starts.append(int(np.count_nonzero(sense)))
+        x, exitflag, iterations, multipliers = run(self, p, q, g, upper, sense)
+        return (x, -4, iterations, multipliers) if np.any(sense) else (x, exitflag, iterations, multipliers)
+
+    monkeypatch.setattr(DAQPSolver, "_run", failing_when_warm)
+    rng = np.random.default_rng(9)
+    p, q, g, upper = random_problem(rng, 6, 40)
     solver = DAQPSolver()
-    solver._previous_active[(3, 12)] = np.arange(12)  # every row: 12 > 3 variables
-    outcome = solver.solve(p, 10.0 * q, g, upper)
-    assert outcome.feasible
-    assert np.abs(outcome.solution - ProxQPSolver().solve(p, 10.0 * q, g, upper).solution).max() <= 1e-6
+    first = solver.solve(p, 10.0 * q, g, upper)
+    assert first.feasible and starts == [0]
+    again = solver.solve(p, 10.0 * q, g, upper)
+    assert starts[1] > 0 and starts[2] == 0  # warm, then cold
+    assert again.feasible and np.abs(again.solution - first.solution).max() <= 1e-12
+    starts.clear()
+
+    def counting(
+        self: DAQPSolver, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray, sense: np.ndarray
+    ) -> tuple[np.ndarray, int, int, np.ndarray]:
+        starts.append(int(np.count_nonzero(sense)))
+        return run(self, p, q, g, upper, sense)
+
+    monkeypatch.setattr(DAQPSolver, "_run", counting)
+    infeasible = [[1.0, 0.0], [-1.0, 0.0]], [1.0, -2.0]
+    solver._previous_active[(2, 2)] = np.array([0])
+    outcome = solver.solve(np.eye(2), np.array([-3.0, 0.0]), np.array(infeasible[0]), np.array(infeasible[1]))
+    assert not outcome.feasible and outcome.proven_infeasible and starts == [1]
+    assert np.all(outcome.multipliers == 0.0)  # not DAQP's workspace on a failed solve
+
+
+def test_a_daqp_infeasible_verdict_the_lp_does_not_confirm_goes_to_proxqp(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The prioritised QP acts on an infeasible verdict (it relaxes soft sets, step 2 drops prediction rows):
+    a misfire on feasible rows must cost time only."""
+
+    def always_infeasible(*args: object, **kwargs: object) -> tuple:
+        return np.zeros(2), 0.0, qp.DAQP_INFEASIBLE, {"iterations": 1, "lam": np.zeros(1)}
+
+    monkeypatch.setattr(qp.daqp, "solve", always_infeasible)
+    p, q, g, upper = np.eye(2), np.array([-3.0, 0.0]), np.array([[1.0, 0.0]]), np.array([1.0])
+    outcome = DAQPSolver().solve(p, q, g, upper)
+    assert outcome.feasible and not outcome.proven_infeasible and outcome.solution[0] == pytest.approx(1.0, abs=1e-6)
+    clash = DAQPSolver().solve(p, q, np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([1.0, -2.0]))
+    assert not clash.feasible and clash.proven_infeasible  # the LP proves these rows infeasible: the verdict stands
+
+
+def test_daqp_reads_strided_arrays_as_their_values() -> None:
+    rng = np.random.default_rng(11)
+    p, q, g, upper = random_problem(rng, 5, 20)
+    wide = np.zeros((5, 2))
+    wide[:, 1] = 10.0 * q  # a column view: strided
+    contiguous = DAQPSolver().solve(p, 10.0 * q, g, upper)
+    strided = DAQPSolver().solve(p, wide[:, 1], np.asfortranarray(g), upper)
+    assert np.abs(strided.solution - contiguous.solution).max() <= 1e-12
+
+
+def test_the_unconstrained_optimum_follows_a_hessian_changed_in_place() -> None:
+    p, q = np.diag([2.0, 4.0]), np.array([2.0, 4.0])
+    assert np.allclose(qp.unconstrained_optimum(p, q), [-1.0, -1.0])
+    p[1, 1] = 8.0
+    assert np.allclose(qp.unconstrained_optimum(p, q), [-1.0, -0.5])
+
+
+@pytest.mark.parametrize("solver_name", ["daqp_working_set", "proxqp_working_set"])
+def test_the_shortcuts_give_the_optimum_of_every_set(solver_name: str) -> None:
+    """When every set holds at the unconstrained optimum, or the hard sets' optimum meets the soft sets, the
+    six steps stop early: the answer is still the optimum of the problem with every set (its KKT residual)."""
+    rng = np.random.default_rng(13)
+    early = 0
+    for _ in range(300):
+        p, q, g, upper = random_problem(rng, 6, 12)
+        hard = ConstraintSet("torque", g[:8], upper[:8], True)
+        soft = ConstraintSet("collision", g[8:], upper[8:] + rng.uniform(0.0, 2.0), False, priority=1)
+        result = solve_prioritized(p, 5.0 * q, [hard, soft], SOLVERS[solver_name]())
+        assert result.status == "solved"
+        whole = DAQPSolver().solve(p, 5.0 * q, g, np.concatenate([hard.upper, soft.upper]))
+        assert whole.feasible and np.abs(result.solution - whole.solution).max() <= 1e-6
+        early += result.solves <= 1
+    assert early > 100  # the shortcuts were taken
 
 
 class RowCounting(ProxQPSolver):
@@ -161,17 +242,18 @@ def test_ten_thousand_randomised_problems_always_give_a_control_within_the_hard_
     assert "fallback" not in statuses  # the hard box alone is always feasible here
 
 
-def test_infeasible_hard_constraints_fall_back_to_the_current_step_or_the_clipped_optimum() -> None:
+@pytest.mark.parametrize("solver_name", ["daqp", "daqp_working_set", "proxqp"])
+def test_infeasible_hard_constraints_fall_back_to_the_current_step_or_the_clipped_optimum(solver_name: str) -> None:
     p, q = np.eye(2), np.array([-3.0, 0.0])
     now = ConstraintSet("torque", np.array([[1.0, 0.0]]), np.array([1.0]), True, current_step=np.array([True]))
     predicted = ConstraintSet(
         "collision", np.array([[-1.0, 0.0]]), np.array([-2.0]), True, current_step=np.array([False])
     )
-    result = solve_prioritized(p, q, [now, predicted], ProxQPSolver())
+    result = solve_prioritized(p, q, [now, predicted], SOLVERS[solver_name]())
     assert result.status == "current_step_only" and result.solution[0] == pytest.approx(1.0, abs=1e-6)
     clash = ConstraintSet("torque", np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([1.0, -2.0]), True,
                           current_step=np.array([True, True]))  # fmt: skip
-    fallback = solve_prioritized(p, q, [clash], ProxQPSolver())
+    fallback = solve_prioritized(p, q, [clash], SOLVERS[solver_name]())
     assert fallback.status == "fallback" and np.allclose(fallback.solution, [3.0, 0.0])
 
 

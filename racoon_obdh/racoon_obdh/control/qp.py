@@ -112,7 +112,9 @@ def rows_feasible(g: np.ndarray, upper: np.ndarray) -> bool:
 
 class _UnconstrainedOptimum:
     """z* = −P⁻¹q, with P⁻¹ kept for the last P: the NMPC's Hessian is the same every period (Θ, Q and T
-    are constant), and each solve of a step asks for it again (the screening, then its solver)."""
+    are constant), and each solve of a step asks for it again (the screening, then its solver). P is
+    copied, so a caller changing it in place is seen. One per process, not thread-safe: the OBDH solves
+    its QPs on one thread (campaign workers are processes)."""
 
     def __init__(self) -> None:
         self._hessian = np.zeros((0, 0))
@@ -207,6 +209,7 @@ class ProxQPSolver:
 DAQP_OPTIMAL = 1
 DAQP_INFEASIBLE = -1
 DAQP_OVERDETERMINED_START = -6
+DAQP_START_FAULTS = (-2, -4, DAQP_OVERDETERMINED_START)  # cycling, iteration limit, a refused start
 DAQP_STATUS = {1: "solved", 2: "soft_optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
                -4: "iteration_limit", -5: "nonconvex", -6: "overdetermined_start"}  # fmt: skip
 DAQP_ACTIVE = 1  # a row's ``sense`` bit: in the initial working set
@@ -217,7 +220,8 @@ class DAQPSolver:
 
     Every row goes to the solver (it needs no screening: rows it never adds cost it one product each).
     Warm start: the rows active at the previous solution of a problem of the same size form the initial
-    working set; a start DAQP refuses (overdetermined) is solved again cold. An infeasible verdict is
+    working set; a warm solve that cycles, runs out of iterations or has its start refused is solved again
+    cold. An infeasible verdict is
     checked by the exact LP, as ProxQP's is: the prioritised QP's steps must not act on a misfire.
     """
 
@@ -239,7 +243,9 @@ class DAQPSolver:
         if start is not None:
             sense[start] = DAQP_ACTIVE
         x, exitflag, iterations, multipliers = self._run(p, q, g, upper, sense)
-        if exitflag == DAQP_OVERDETERMINED_START or (exitflag != DAQP_OPTIMAL and start is not None):
+        if start is not None and exitflag in DAQP_START_FAULTS:
+            # The start may be at fault (DAQP drops a dependent row of an inequality start, so this is rare):
+            # solve again cold. An infeasible verdict is the problem's, not the start's.
             x, exitflag, more, multipliers = self._run(p, q, g, upper, np.zeros(m, dtype=np.int32))
             iterations += more
         proven_infeasible = exitflag == DAQP_INFEASIBLE and not rows_feasible(g, upper)
@@ -250,16 +256,20 @@ class DAQPSolver:
         feasible = exitflag == DAQP_OPTIMAL and bool(np.all(g @ x <= upper + 1e-6))
         if feasible:
             self._previous_active[key] = np.flatnonzero(multipliers > 0.0)
+        else:
+            multipliers = np.zeros(m)  # a failed solve leaves whatever its workspace held (seen: 4.6e-310)
         status = DAQP_STATUS.get(exitflag, str(exitflag))
         return SolveOutcome(x, feasible, iterations, status, multipliers, proven_infeasible)
 
     def _run(
         self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray, sense: np.ndarray
     ) -> tuple[np.ndarray, int, int, np.ndarray]:
-        lower = np.full(g.shape[0], -INFINITY)
-        x, _, exitflag, info = daqp.solve(p, q, g, upper, lower, sense, primal_tol=self.primal_tol,
+        # daqp.solve copies A to a contiguous array but reads H, f and the bounds as given: a strided view
+        # would be misread, silently.
+        p, q, g, upper = (np.ascontiguousarray(a, dtype=np.float64) for a in (p, q, g, upper))
+        x, _, exitflag, info = daqp.solve(p, q, g, upper, None, sense, primal_tol=self.primal_tol,
                                           iter_limit=self.iter_limit)  # fmt: skip
-        # Only upper bounds can bind (the lower ones are -1e20): λ ≥ 0 is the multiplier of G z ≤ g.
+        # No lower bounds (DAQP's default, -inf): λ ≥ 0 is the multiplier of G z ≤ g.
         return np.asarray(x), int(exitflag), int(info["iterations"]), np.maximum(np.asarray(info["lam"]), 0.0)
 
 
@@ -303,8 +313,9 @@ class WorkingSet:
 
     The inner solver first sees only the rows that the unconstrained optimum violates. The rows its
     answer violates are then added, and it solves again, until every row holds. The rows left out
-    hold with zero multipliers, so the answer meets the whole problem's KKT conditions. When a subset
-    is found infeasible the whole problem is solved to confirm it. The NMPC's QPs have up to 632 rows (joint
+    hold with zero multipliers, so the answer meets the whole problem's KKT conditions. A subset that
+    the exact LP proves infeasible ends it (then so is the whole); a subset the solver fails on otherwise is
+    decided by the whole problem. The NMPC's QPs have up to 632 rows (joint
     limits over the 20-step horizon), of which a few bind; on them ProxQP takes ~0.2 ms instead of ~1.9.
     """
 
@@ -333,8 +344,7 @@ class WorkingSet:
                 # A subset can only be infeasible if the whole is, but a solver can fail on a subset
                 # (ProxQP's infeasibility test misfires on one it was not warm-started for): the whole decides.
                 whole = self.inner.solve(p, q, g, upper)
-                return SolveOutcome(whole.solution, whole.feasible, iterations + whole.iterations, whole.status,
-                                    whole.multipliers)  # fmt: skip
+                return replace(whole, iterations=iterations + whole.iterations)
             violated = np.setdiff1d(np.flatnonzero(g @ outcome.solution > upper + self.tolerance), working)
             if violated.size == 0:
                 return SolveOutcome(outcome.solution, True, iterations, outcome.status, multipliers)
@@ -396,7 +406,7 @@ def solve_prioritized(p: np.ndarray, q: np.ndarray, sets: Sequence[ConstraintSet
             return result(now.solution, "current_step_only")
         return result(unconstrained_optimum(p, q), "fallback")
     # Step 3: everything as hard.
-    if not soft or all(np.all(s.matrix @ hard_only.solution <= s.upper + FEASIBILITY_TOLERANCE) for s in soft):
+    if not soft or all(np.all(s.matrix @ hard_only.solution <= s.upper) for s in soft):
         # The hard sets' optimum meets the soft sets too: it is the optimum with them (a tighter problem
         # whose feasible set holds the looser one's optimum has that optimum).
         return result(hard_only.solution, "solved")
