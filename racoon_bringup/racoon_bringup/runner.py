@@ -38,6 +38,7 @@ from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
 from racoon_obdh.closed_loop import ClosedLoop
+from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS
 from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 from racoon_obdh.telecommands import TelecommandVerifier
 from racoon_relay.link import Link, LinkConfig
@@ -188,8 +189,11 @@ class MissionRunner:
             self._downlink(t)
             return safe_command(readings)
         self.report = report
+        diagnostics = report.diagnostics
         self.record.add_controller(report.min_distance_m, report.min_singular_value,
-                                   report.diagnostics.solve_time_ms if report.diagnostics else 0.0)  # fmt: skip
+                                   diagnostics.solve_time_ms if diagnostics else 0.0,
+                                   QP_OUTCOME_OF_STATUS.get(diagnostics.qp_status, "max_iterations")
+                                   if diagnostics else "not_used")  # fmt: skip
         self._downlink(t)
         return command
 

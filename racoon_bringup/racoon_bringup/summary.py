@@ -21,12 +21,15 @@ import numpy as np
 
 from racoon_bringup.bag import read_messages
 from racoon_dynamics.collision import involves_target
+from racoon_obdh.control.controllers import NMPCConfig
+from racoon_obdh.control.qp import QP_OUTCOMES
 
 TOPICS = ("/space/obdh/mission_status", "/space/servicer/state", "/space/target/state", "/space/servicer/collisions",
           "/space/obdh/controller_status", "/ground/link/status")  # fmt: skip
 
 
 DECLINES = ("not_capturable", "collision_course")  # the AMM events that decline a capture
+CONTROL_PERIOD_MS = 1000.0 * NMPCConfig().sample_time  # the OBDH's period (thesis Ts)
 
 
 def seconds(stamp: Any) -> float:
@@ -95,6 +98,7 @@ class RunRecord:
     planner_min_distance: float = math.inf  # what the OBDH's planner saw: the target estimate, keep-out volumes
     sigmas: list[float] = field(default_factory=list)
     solve_ms: list[float] = field(default_factory=list)
+    qp_outcomes: dict[str, int] = field(default_factory=dict)
     link_delays: list[float] = field(default_factory=list)
     link_losses: list[float] = field(default_factory=list)
 
@@ -104,13 +108,17 @@ class RunRecord:
             self.phases[-1].end = start
         self.phases.append(Phase(name, start, None, reason, event, arguments))
 
-    def add_controller(self, min_distance_m: float, min_singular_value: float, solve_time_ms: float) -> None:
-        """One ControllerStatus: the planner's distance, the tool task's σ_min (NaN: no tool task), the solve."""
+    def add_controller(
+        self, min_distance_m: float, min_singular_value: float, solve_time_ms: float, qp_outcome: str
+    ) -> None:
+        """One ControllerStatus: the planner's distance, the tool task's σ_min (NaN: no tool task), the solve
+        and what its QP gave (one of ``QP_OUTCOMES``)."""
         if min_singular_value > 0:  # NaN when the phase has no tool task
             self.sigmas.append(float(min_singular_value))
         if math.isfinite(min_distance_m):
             self.planner_min_distance = min(self.planner_min_distance, float(min_distance_m))
         self.solve_ms.append(float(solve_time_ms))
+        self.qp_outcomes[qp_outcome] = self.qp_outcomes.get(qp_outcome, 0) + 1
 
 
 def read_run(bag: Path) -> RunRecord:
@@ -145,7 +153,8 @@ def read_run(bag: Path) -> RunRecord:
                 run.contacts = max(run.contacts, int(msg.contact_events))
                 run.deepest_contact = max(run.deepest_contact, float(msg.deepest_contact))
         elif topic == "/space/obdh/controller_status":
-            run.add_controller(msg.min_distance, msg.min_singular_value, msg.solve_time_ms)
+            outcome = QP_OUTCOMES[msg.qp_status] if msg.qp_status < len(QP_OUTCOMES) else "max_iterations"
+            run.add_controller(msg.min_distance, msg.min_singular_value, msg.solve_time_ms, outcome)
         elif topic == "/ground/link/status":
             run.link_delays.append(float(msg.downlink_delay_s))
             run.link_losses.append(max(float(msg.uplink_loss), float(msg.downlink_loss)))
@@ -209,6 +218,10 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips
         "torque_saturated_periods": sum(1 for sample in run.servicer.values() if sample.saturated),
         "nmpc_solve_ms": {"median": percentile(run.solve_ms, 50), "p99": percentile(run.solve_ms, 99)},
+        # Control steps longer than the period (wall time: the machine's, not the mission's), and what each
+        # step's QP gave: a relaxation, a solver that gave up (a point meeting the hard rows), a fallback.
+        "nmpc_overruns": sum(1 for ms in run.solve_ms if ms > CONTROL_PERIOD_MS),
+        "qp_outcomes": {name: run.qp_outcomes.get(name, 0) for name in QP_OUTCOMES},
         "link": {
             "mean_delay_s": float(np.mean(run.link_delays)) if run.link_delays else None,
             "loss": max(run.link_losses) if run.link_losses else None,

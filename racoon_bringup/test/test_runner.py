@@ -33,7 +33,7 @@ def test_the_default_capture_is_flown_and_judged_by_the_scenarios_own_checks(def
 
 
 # What a run's summary says of the wall clock, not of the mission.
-WALL_CLOCK_FIGURES = ("nmpc_solve_ms", "real_time_factor")
+WALL_CLOCK_FIGURES = ("nmpc_solve_ms", "nmpc_overruns", "real_time_factor")
 
 
 def test_two_runs_of_one_scenario_agree_bit_for_bit(default_capture: RunResult) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from racoon_bringup.summary import NUMERICAL_TOLERANCE, Phase, RunRecord, evaluate, manoeuvres, summarise
+from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS, QP_OUTCOMES
 
 PHASES = [
     Phase("station_keeping", 0.0, 0.3, "OBDH started"),
@@ -71,3 +72,26 @@ def test_a_declined_capture_gives_its_reason_and_no_other_run_does() -> None:
     course = Phase("safe_hold", 20.0, None, "not capturable from here: the target's panel left …", "collision_course")
     later = [*aborted, course]
     assert summarise(RunRecord(phases=later), "capture", np.ones(7), 1.0)["decline_reason"] is None
+
+
+def test_each_steps_qp_outcome_and_overrun_is_counted() -> None:
+    run = RunRecord(phases=PHASES[:1])
+    for ms, outcome in ((0.3, "solved"), (0.4, "solved"), (12.0, "relaxed"), (0.5, "max_iterations"),
+                        (10.5, "failed")):  # fmt: skip
+        run.add_controller(0.1, 0.2, ms, outcome)
+    summary = summarise(run, "capture", np.ones(7), 1.0)
+    assert summary["qp_outcomes"] == {"solved": 2, "relaxed": 1, "max_iterations": 1, "failed": 1, "not_used": 0}
+    assert summary["nmpc_overruns"] == 2  # longer than the 10-ms period
+
+
+def test_the_qp_outcomes_are_controller_statuss_constants_in_order() -> None:
+    """A bag's ControllerStatus.qp_status is read as QP_OUTCOMES[qp_status]: the message's constants and the
+    node's mapping must be that order."""
+    from racoon_msgs.msg import ControllerStatus  # the built interfaces (rclpy's side), only here
+    from racoon_obdh.node import QP_OUTCOME_STATUS
+
+    constants = [ControllerStatus.QP_SOLVED, ControllerStatus.QP_SOLVED_RELAXED, ControllerStatus.QP_MAX_ITERATIONS,
+                 ControllerStatus.QP_FAILED, ControllerStatus.QP_NOT_USED]  # fmt: skip
+    assert constants == list(range(len(QP_OUTCOMES)))
+    assert [QP_OUTCOME_STATUS[name] for name in QP_OUTCOMES] == constants
+    assert set(QP_OUTCOME_OF_STATUS.values()) == set(QP_OUTCOMES)

@@ -72,14 +72,15 @@ from racoon_msgs.msg import (
     Telemetry,
 )
 from racoon_obdh import amm, telecommands
+from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS
 from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 
-QP_STATUS = {
+QP_OUTCOME_STATUS = {  # racoon_obdh.control.qp.QP_OUTCOMES as ControllerStatus's constants
     "solved": ControllerStatus.QP_SOLVED,
     "relaxed": ControllerStatus.QP_SOLVED_RELAXED,
-    "current_step_only": ControllerStatus.QP_SOLVED_RELAXED,
-    "hard_feasible_point": ControllerStatus.QP_MAX_ITERATIONS,  # the solver gave up; a point meeting the hard rows
-    "fallback": ControllerStatus.QP_FAILED,
+    "max_iterations": ControllerStatus.QP_MAX_ITERATIONS,  # the solver gave up; a point meeting the hard rows
+    "failed": ControllerStatus.QP_FAILED,
+    "not_used": ControllerStatus.QP_NOT_USED,
 }
 REFUSAL_STATUS = {
     "unknown": TelecommandAck.NACK_UNKNOWN,
@@ -141,7 +142,7 @@ def controller_status_msg(report: PeriodReport, stamp: float, tool_path: list[np
     msg.constraints_time_ms = diagnostics.constraints_time_ms
     msg.qp_time_ms = diagnostics.qp_time_ms
     msg.qp_iterations = int(diagnostics.qp_iterations)
-    msg.qp_status = QP_STATUS.get(diagnostics.qp_status, ControllerStatus.QP_MAX_ITERATIONS)
+    msg.qp_status = QP_OUTCOME_STATUS[QP_OUTCOME_OF_STATUS.get(diagnostics.qp_status, "max_iterations")]
     classes = sorted(set(diagnostics.active) | set(diagnostics.softened))
     msg.constraint_classes = classes
     msg.constraint_active = [int(diagnostics.active.get(name, 0)) for name in classes]

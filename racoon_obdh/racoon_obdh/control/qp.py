@@ -65,6 +65,21 @@ class SolveOutcome:
     proven_infeasible: bool = False  # the exact LP (HiGHS) proved G z ≤ g infeasible
 
 
+# What a QPResult's status means for the control it gives (ControllerStatus's QP_* classes): the
+# solution met every set; soft sets were relaxed (or only the current step's hard rows kept); the solver
+# gave up and a point meeting the hard rows was taken; nothing usable (the clipped optimum); a controller
+# without a QP (Diagnostics.qp_status "not_used": the RMAC).
+QP_OUTCOMES = ("solved", "relaxed", "max_iterations", "failed", "not_used")
+QP_OUTCOME_OF_STATUS = {
+    "solved": "solved",
+    "relaxed": "relaxed",
+    "current_step_only": "relaxed",
+    "hard_feasible_point": "max_iterations",
+    "fallback": "failed",
+    "not_used": "not_used",
+}
+
+
 @dataclass
 class QPResult:
     solution: np.ndarray
