@@ -265,6 +265,9 @@ def row(sample: Sample, summary: dict[str, Any], checks: list[dict[str, Any]], f
         "max_torque_ratio": summary.get("max_torque_ratio"),
         "torque_saturated_periods": summary.get("torque_saturated_periods"), "simulated_s": summary.get("simulated_s"),
         "wall_s": wall_s, "unsafe": unsafe_reasons(summary),
+        # The control steps' QP outcomes and their wall time (the machine's, with the campaign's other workers).
+        "qp_outcomes": summary.get("qp_outcomes"), "nmpc_overruns": summary.get("nmpc_overruns"),
+        "nmpc_step_p99_ms": (summary.get("nmpc_solve_ms") or {}).get("p99"),
     }  # fmt: skip
 
 
@@ -394,6 +397,9 @@ def summarise_runs(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "min_target_clearance_m": min(to_target) if to_target else None,
         "simulated_s": float(sum(r["simulated_s"] or 0.0 for r in rows)),
         "run_wall_s": float(sum(r["wall_s"] for r in rows)),
+        "qp_outcomes": dict(sum((Counter(r.get("qp_outcomes") or {}) for r in rows), Counter())),
+        "nmpc_overruns": sum(r.get("nmpc_overruns") or 0 for r in rows),
+        "runs_with_nmpc_overruns": sum(1 for r in rows if r.get("nmpc_overruns")),
     }  # fmt: skip
 
 
@@ -477,6 +483,16 @@ def write_outputs(out: Path, header: dict[str, Any], rows: list[dict[str, Any]])
     return summary
 
 
+def qp_line(summary: dict[str, Any]) -> str:
+    """What the runs' control steps' QPs gave, and how many steps took longer than the period (wall time)."""
+    outcomes = summary.get("qp_outcomes") or {}
+    steps = (f"{outcomes.get('solved', 0)} solved, {outcomes.get('relaxed', 0)} with soft sets relaxed, "
+             f"{outcomes.get('max_iterations', 0)} given up (a point meeting the hard rows), "
+             f"{outcomes.get('failed', 0)} failed")  # fmt: skip
+    overruns = summary.get("nmpc_overruns", 0), summary.get("runs_with_nmpc_overruns", 0)
+    return f"{steps}; {overruns[0]} steps longer than the 10-ms period, in {overruns[1]} runs (wall time)"
+
+
 def millimetres(metres: float | None) -> str:
     return "—" if metres is None else f"{1000 * metres:.1f} mm"
 
@@ -501,6 +517,8 @@ def markdown(document: dict[str, Any]) -> str:
         "other than the grasp, any monitored pair closer than d_uf = 20 mm, or a torque above its limit. Closest "
         "to the target: the servicer's bus, links and gripper against the target's bus and panels; closest pair: "
         "every monitored pair, the arm's own included (stowed, link 5 is 71 mm from the gripper).",
+        "",
+        f"The control steps' QPs: {qp_line(s)}.",
         "",
         "## Why runs were not captured",
         "",
@@ -673,6 +691,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"95 % interval [{100 * low:.1f}, {100 * high:.1f}] %)")  # fmt: skip
     print(f"  declined   {summary['declined']}")
     print(f"  unsafe     {summary['unsafe']}" + (f" (runs {summary['unsafe_runs'][:10]})" if summary["unsafe"] else ""))
+    print(f"  QP         {qp_line(summary)}")
     for reason, count in list(summary["not_captured_reasons"].items())[:6]:
         print(f"  {count:4d} × {reason}")
     print(f"  → {args.out / 'campaign.md'}")

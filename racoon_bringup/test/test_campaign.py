@@ -148,7 +148,12 @@ def test_a_four_run_campaign_on_the_local_pool_writes_its_record(local_campaign:
     assert summary["min_target_clearance_m"] == min(r["target_clearance_m"] for r in runs)
     assert summary["captured"] == 0 and summary["captured_ci95"] == pytest.approx([0.0, 0.4899], abs=1e-4)
     assert summary["unsafe"] == sum(bool(r["unsafe"]) for r in runs) and summary["declined"] == 0
+    for name in ("solved", "relaxed", "max_iterations", "failed", "not_used"):  # every control step, counted
+        assert summary["qp_outcomes"].get(name, 0) == sum(r["qp_outcomes"][name] for r in runs)
+    assert all(sum(r["qp_outcomes"].values()) >= 90 for r in runs)  # ~100 periods in the simulated second
+    assert summary["nmpc_overruns"] == sum(r["nmpc_overruns"] for r in runs)
     markdown = (out / "campaign.md").read_text()
+    assert "The control steps' QPs: " in markdown
     assert "| 4 | 0 (0.0 %) | [0.0 %, 49.0 %] |" in markdown and markdown.count("| not captured") == 4
     for figure in document["figures"]:
         assert (out / figure).stat().st_size > 10_000
