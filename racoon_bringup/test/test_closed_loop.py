@@ -281,38 +281,47 @@ def test_an_abort_during_a_base_approach_brakes_the_base_to_rest_before_the_arm_
     assert run.record.min_distance > 0.02 and not run.record.contacts
 
 
-def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_keeps_the_waits_bound() -> None:
+def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_stops_the_waits_clock() -> None:
     """The standby's own mechanics, entered on purpose 0.5 s into the wait of the near-static turned target (no
     panel sweeps there): the arm stows along the checked retreat, the unfolding flown ahead and the unfolded arm
-    are found clear, it unfolds again (``swept_by``) and waits on the same bound, and captures. With a bound that
-    has run out by the time the arm is stowed, it declines there."""
+    are found clear, it unfolds again (``swept_by``) and waits on the same bound, moved on by the standby and the
+    unfolding after it (no window can be looked for meanwhile), and captures. A standby has a bound of its own
+    (``standby_max_s``), and a capture at most ``max_standbys`` of them: past either, it declines there."""
     run = capture_run(*TURNED_TARGET, start_s=1.48)
     computer = run.computer
     run.run_until(run.in_state(amm.WAIT), 20.0)
     run.run_until(lambda: run.time >= computer.waiting_since + 0.5, 2.0)
     began = computer.waiting_since
     assert computer.mission.event("target_sweeps", run.time, "a sweep, told by the test").target == amm.STANDBY
+    stood_by = run.time
     run.run_until(lambda: computer.stowed, 10.0)
     assert computer.retreat_goal == "stowed"
     run.run_until(run.in_state(amm.APPROACH), 5.0)
     assert computer.mission.history[-1].event == "swept_by"
     run.run_until(run.in_state(amm.WAIT), 10.0)
+    waiting_again = computer.mission.history[-1].time
     run.step()
-    assert computer.waiting_since == began  # the same wait: its bound counts the standby
+    # (to a period: a transition's entry acts at the next control step)
+    assert computer.waiting_since == pytest.approx(began + (waiting_again - stood_by), abs=0.011)
+    assert computer.waiting_since > began + 8.0  # the stowing, the hold, the unfolding: not the wait's
+    assert computer.standbys == 1 and math.isnan(computer.wait_stopped_at)
     result = run.run()
     assert result.success, result.checks
     assert result.summary["unplanned_contacts"] == 0 and result.summary["min_distance_m"] >= 0.02
-    bounded = capture_run(*TURNED_TARGET, "obdh.capture_wait_s=3.0", start_s=1.48)  # (less than the stowing)
-    computer = bounded.computer
-    bounded.run_until(bounded.in_state(amm.WAIT), 20.0)
-    bounded.step()
-    computer.mission.event("target_sweeps", bounded.time, "a sweep, told by the test")
-    bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
-    decline = computer.mission.history[-1]
-    assert decline.source == amm.STANDBY and decline.event == "not_capturable"
-    assert decline.reason.startswith("not capturable from here: no capture window in 3 s of waiting (the target")
-    stowed = computer.mission.history[-2]
-    assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
+    bounds = {"obdh.standby_max_s=1.0": "the target still sweeping the waiting arm after 1 s of",
+              "obdh.max_standbys=0": "the target swept the waiting arm 1 times (at most 0"}  # fmt: skip
+    for override, reason in bounds.items():
+        bounded = capture_run(*TURNED_TARGET, override, start_s=1.48)  # (1 s: less than the stowing)
+        computer = bounded.computer
+        bounded.run_until(bounded.in_state(amm.WAIT), 20.0)
+        bounded.step()
+        computer.mission.event("target_sweeps", bounded.time, "a sweep, told by the test")
+        bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
+        decline = computer.mission.history[-1]
+        assert decline.source == amm.STANDBY and decline.event == "not_capturable"
+        assert decline.reason.startswith(f"not capturable from here: {reason}"), decline.reason
+        stowed = computer.mission.history[-2]
+        assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
 
 
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:

@@ -49,7 +49,10 @@ What each AMM state does (racoon_obdh.amm):
   decline), then
   held until the arm, flown ahead through the unfolding and then unfolded, would keep
   ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
-  again, within the same wait's ``capture_wait_s`` (then a decline);
+  again, to the same wait. A panel's standby stops the wait's clock until the arm waits again (no window
+  can be looked for meanwhile: ``capture_wait_s`` is time spent waiting unfolded); it has its own bound,
+  ``standby_max_s``, and a capture at most ``max_standbys`` of them (past either, a decline). An
+  evasion's standby leaves the wait's clock running (a synchronisation is flown next);
 - capture — the gripper closes; the latch sensor says whether the fixture is held (else open,
   retry through close-in, up to the AMM's limit);
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
@@ -276,6 +279,8 @@ class OnboardConfig:
     retreat_tries: int = 5  # blocked this often (a back-away leg each time): safe hold where the arm is
     retreat_checks_per_period: int = 4  # instants of the retreat checked a period (~0.3 ms each), the arm held
     capture_wait_s: float = 60.0  # no capture window rehearsed within this of the wait: decline (not capturable)
+    standby_max_s: float = 60.0  # a panel still sweeping the arm's unfolding after this of standby: decline
+    max_standbys: int = 3  # standbys for a sweeping panel a capture may take (their time is not the wait's)
     rehearsal_steps_per_period: int = 5  # steps of a capture's rehearsal a period (~0.7 ms each), the arm held
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
@@ -311,6 +316,7 @@ class OnboardConfig:
                     "max_repositions",
                     "max_base_approaches",
                     "max_synchronisations",
+                    "max_standbys",
                 )
                 and not (math.isfinite(value) and value > 0)
             ):
@@ -321,7 +327,7 @@ class OnboardConfig:
             )
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
-        for name in ("max_repositions", "max_base_approaches", "max_synchronisations"):
+        for name in ("max_repositions", "max_base_approaches", "max_synchronisations", "max_standbys"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
                 raise ValueError(f"parameter {name} must be an integer ≥ 0, got {getattr(self, name)!r}")
         for name in (
@@ -455,7 +461,9 @@ class OnboardComputer:
         self.notices: list[tuple[float, str]] = []  # what the OBDH did that no AMM transition says (the node logs it)
         self.sun_world: np.ndarray | None = None  # the sun's direction (world) last seen by the sun sensor
         self.stowed = False  # the standby's retreat has ended at the stowed pose
-        self.swept_since = math.nan  # when the standby began (its decline says so)
+        self.swept_since = math.nan  # when the standby began, its holds not counted (its bound: standby_max_s)
+        self.standbys = 0  # standbys for a sweeping panel taken for this start
+        self.wait_stopped_at = math.nan  # a sweep's standby stopped the wait's clock then (nan: it runs)
         self.evading_standby = False  # … for an evasion (the base flies out of reach: it may stay unfolded)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
         self.next_sweep_check = -math.inf
@@ -737,6 +745,7 @@ class OnboardComputer:
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
                 self.base_approaches, self.synchronisations = 0, 0
+                self.standbys, self.wait_stopped_at = 0, math.nan
                 if self.evaded is not None and c.max_synchronisations == 0:  # none to fly from out there: decline
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
@@ -747,10 +756,20 @@ class OnboardComputer:
             self.stowed = False
             self.sweep_check, self.next_sweep_check = None, time
             if state == amm.STANDBY and cause is not None and cause.source in INTERRUPTIONS:
-                self.waiting_since += time - self.interrupted_at  # the wait's bound: not the time held or paused
+                if math.isnan(self.wait_stopped_at):
+                    self.waiting_since += time - self.interrupted_at  # the wait's bound: not the time held or paused
+                self.swept_since += time - self.interrupted_at  # nor the standby's
             elif state == amm.STANDBY:
                 self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
                 self.evading_standby = cause is not None and cause.event == "evade"
+                if not self.evading_standby:
+                    # A panel sweeping the waiting arm: no window can be looked for until it has gone by, so the
+                    # wait's clock stops until the arm waits again (the standby has its own bound, and a capture
+                    # at most max_standbys of them). (An evasion's standby flies a synchronisation next: the
+                    # wait's clock runs on through it.)
+                    self.standbys += 1
+                    if math.isnan(self.wait_stopped_at):
+                        self.wait_stopped_at = time
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             flown = self.repositions + self.base_approaches + self.synchronisations
@@ -769,7 +788,10 @@ class OnboardComputer:
             self.rehearsing, self.window, self.last_rehearsal = None, None, None
             if math.isnan(self.waiting_since):  # the bound is the whole wait's, repositions included …
                 self.waiting_since = time
-            elif cause is not None and cause.source in INTERRUPTIONS:  # … but not the time held or paused
+            elif not math.isnan(self.wait_stopped_at):  # … but not a sweep's standby and the unfolding after it …
+                self.waiting_since += time - self.wait_stopped_at
+                self.wait_stopped_at = math.nan
+            elif cause is not None and cause.source in INTERRUPTIONS:  # … nor the time held or paused
                 self.waiting_since += time - self.interrupted_at
         elif state in INTERRUPTIONS and cause is not None and cause.source not in INTERRUPTIONS:
             self.interrupted_at = time
@@ -1479,8 +1501,9 @@ class OnboardComputer:
         stowed pose, a decline instead), then held while the target sweeps by; every ``rehearsal_interval_s``,
         the arm as the unfolding from here would fly it (the quintic, the base turning with it at zero
         momentum, eq. 5.5), then unfolded, checked against the target predicted over ``standby_clear_s`` with 3σ
-        of margin, a few instants a period: clear, unfold again (``swept_by``); the wait's ``capture_wait_s``
-        over, decline (``not_capturable``)."""
+        of margin, a few instants a period: clear, unfold again (``swept_by``). Decline (``not_capturable``)
+        after ``standby_max_s`` of it, or at once for a standby past ``max_standbys``; an evasion's, when the
+        wait's ``capture_wait_s`` is over."""
         c = self.config
         if not self.stowed:
             command = self._abort(time, q, v, readings, report)
@@ -1493,10 +1516,19 @@ class OnboardComputer:
                 self.stowed, self.hold_position = True, q[7:].copy()
             return command
         command = self._hold(q, v, readings, report)
-        if time - self.waiting_since >= c.capture_wait_s - 1e-9:
+        if self.evading_standby and time - self.waiting_since >= c.capture_wait_s - 1e-9:
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
-                               f"{c.capture_wait_s:g} s of waiting (the target sweeping the unfolded arm since "
+                               f"{c.capture_wait_s:g} s of waiting (flown out of the target's reach since "
                                f"t={self.swept_since:.1f} s)")  # fmt: skip
+            return command
+        if not self.evading_standby and self.standbys > c.max_standbys:
+            self.mission.event("not_capturable", time, f"not capturable from here: the target swept the waiting "
+                               f"arm {self.standbys} times (at most {c.max_standbys} standbys)")  # fmt: skip
+            return command
+        if not self.evading_standby and time - self.swept_since >= c.standby_max_s - 1e-9:
+            self.mission.event("not_capturable", time, f"not capturable from here: the target still sweeping the "
+                               f"waiting arm after {c.standby_max_s:g} s of standby (since t={self.swept_since:.1f} "
+                               f"s)")  # fmt: skip
             return command
         evading = self.evasion_goal is not None  # (flying out of the target's reach: judged once at rest out there)
         if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised and not evading:
