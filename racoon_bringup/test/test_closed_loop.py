@@ -308,20 +308,35 @@ def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_stops_the_
     result = run.run()
     assert result.success, result.checks
     assert result.summary["unplanned_contacts"] == 0 and result.summary["min_distance_m"] >= 0.02
-    bounds = {"obdh.standby_max_s=1.0": "the target still sweeping the waiting arm after 1 s of",
-              "obdh.max_standbys=0": "the target swept the waiting arm 1 times (at most 0"}  # fmt: skip
-    for override, reason in bounds.items():
-        bounded = capture_run(*TURNED_TARGET, override, start_s=1.48)  # (1 s: less than the stowing)
-        computer = bounded.computer
-        bounded.run_until(bounded.in_state(amm.WAIT), 20.0)
-        bounded.step()
-        computer.mission.event("target_sweeps", bounded.time, "a sweep, told by the test")
-        bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
-        decline = computer.mission.history[-1]
-        assert decline.source == amm.STANDBY and decline.event == "not_capturable"
-        assert decline.reason.startswith(f"not capturable from here: {reason}"), decline.reason
-        stowed = computer.mission.history[-2]
-        assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
+    # Its own bound: 1 s of standby, over once the arm is stowed.
+    bounded = capture_run(*TURNED_TARGET, "obdh.standby_max_s=1.0", start_s=1.48)
+    computer = bounded.computer
+    bounded.run_until(bounded.in_state(amm.WAIT), 20.0)
+    bounded.step()
+    computer.mission.event("target_sweeps", bounded.time, "a sweep, told by the test")
+    bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
+    decline = computer.mission.history[-1]
+    assert decline.source == amm.STANDBY and decline.event == "not_capturable"
+    assert decline.reason.startswith("not capturable from here: the target's panels still sweeping the arm after ")
+    stowed = computer.mission.history[-2]
+    assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
+    # At most max_standbys: here one, during the first unfolding (the wait then begins when the arm waits: no
+    # clock left stopped), and a second from the wait declines once stowed.
+    counted = capture_run(*TURNED_TARGET, "obdh.max_standbys=1", start_s=1.48)
+    computer = counted.computer
+    counted.run_until(counted.in_state(amm.APPROACH), 10.0)
+    counted.step()
+    assert computer.mission.event("target_sweeps", counted.time, "a sweep of the unfolding").target == amm.STANDBY
+    counted.run_until(counted.in_state(amm.WAIT), 30.0)
+    counted.step()
+    assert computer.mission.history[-2].event == "swept_by" and computer.standbys == 1
+    assert math.isnan(computer.wait_stopped_at)
+    assert computer.waiting_since == pytest.approx(computer.mission.history[-1].time, abs=0.011)  # from now
+    computer.mission.event("target_sweeps", counted.time, "a second sweep")
+    counted.run_until(counted.in_state(amm.ABORTING), 10.0)
+    decline = computer.mission.history[-1]
+    assert decline.source == amm.STANDBY and decline.event == "not_capturable" and computer.standbys == 2
+    assert decline.reason.startswith("not capturable from here: the target's panels would sweep the arm again after 1")
 
 
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:

@@ -97,14 +97,15 @@ RULES: tuple[Rule, ...] = (
     Rule(APPROACH, "not_capturable", ABORTING),  # started where the arm cannot reach (after an evasion): decline
     Rule(WAIT, "reposition", APPROACH, mode=Mode.AUTONOMOUS),  # a window from another pose: a joint path there
     Rule(WAIT, "base_approach", "same", mode=Mode.AUTONOMOUS),  # a window from the fixture's standoff: the base flies
-    # The target would sweep the waiting arm: stow it along a checked path and wait, within the wait's bound, until
-    # the unfolded arm would stay clear; then unfold again (issue 18: wait at a safe distance).
+    # The target would sweep the waiting arm: stow it along a checked path and wait, on the standby's own bound (the
+    # wait's clock stopped meanwhile), until the unfolded arm would stay clear; then unfold again (issue 18: wait at
+    # a safe distance).
     Rule(WAIT, "target_sweeps", STANDBY, mode=Mode.AUTONOMOUS),
     Rule(APPROACH, "target_sweeps", STANDBY, mode=Mode.AUTONOMOUS),  # the unfolding arm, flown ahead, would be swept
     Rule(STANDBY, "retreated", "same"),  # stowed: the standby waits
     Rule(STANDBY, "retreat_blocked", "same"),
     Rule(STANDBY, "swept_by", APPROACH, mode=Mode.AUTONOMOUS),
-    Rule(STANDBY, "not_capturable", ABORTING),  # the wait's bound: decline
+    Rule(STANDBY, "not_capturable", ABORTING),  # the standby's bounds (an evasion's: the wait's): decline
     # The target would come through the servicer where it waits (a collision course) and the servicer may still
     # synchronise with the tumble: the base flies out of its reach, the arm stows, and the standby unfolds it again
     # out there once clear (issue 18: synchronise from a safe distance). Otherwise: ``collision_course``, a decline.

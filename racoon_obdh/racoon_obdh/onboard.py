@@ -675,6 +675,7 @@ class OnboardComputer:
         elif state in TRACKING and self.estimator.initialised:
             if state == amm.WAIT:  # the operator flies (manual): the wait starts over, from there, once autonomous
                 self.waiting_since, self.rehearsing, self.window, self.last_rehearsal = math.nan, None, None, None
+                self.wait_stopped_at = math.nan
                 self.entered = None  # autonomous again: the wait's entry action, from where the operator left it
             command = self._track(time, q, v, readings, report)
         elif state in (amm.STABILISATION, amm.COMPLETE):
@@ -739,7 +740,7 @@ class OnboardComputer:
                 )
                 self._plan(time, q, self.reposition_goal, max(1.0, left))
             elif cause is not None and (cause.source in INTERRUPTIONS or cause.event == "swept_by"):
-                # Resumed unfolding, or unfolding again after a standby (the same wait's bound): from here.
+                # Resumed unfolding, or unfolding again after a standby (to the same wait): from here.
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
@@ -763,13 +764,22 @@ class OnboardComputer:
                 self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
                 self.evading_standby = cause is not None and cause.event == "evade"
                 if not self.evading_standby:
-                    # A panel sweeping the waiting arm: no window can be looked for until it has gone by, so the
-                    # wait's clock stops until the arm waits again (the standby has its own bound, and a capture
-                    # at most max_standbys of them). (An evasion's standby flies a synchronisation next: the
-                    # wait's clock runs on through it.)
+                    # A panel sweeping the arm: no window can be looked for until it has gone by, so the wait's
+                    # clock stops until the arm waits again (the standby has its own bound, and a capture at
+                    # most max_standbys of them).
                     self.standbys += 1
                     if math.isnan(self.wait_stopped_at):
                         self.wait_stopped_at = time
+                else:
+                    # An evasion's standby flies a synchronisation next: the wait's clock runs through it, from
+                    # now if the wait has not begun (an evasion during the first unfolding), and again now if a
+                    # sweep's standby stopped it. (An evasion called during a sweep's standby keeps that one's
+                    # rules: the AMM stays in it.)
+                    if math.isnan(self.waiting_since):
+                        self.waiting_since = time
+                    elif not math.isnan(self.wait_stopped_at):
+                        self.waiting_since += time - self.wait_stopped_at
+                    self.wait_stopped_at = math.nan
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             flown = self.repositions + self.base_approaches + self.synchronisations
@@ -790,9 +800,9 @@ class OnboardComputer:
                 self.waiting_since = time
             elif not math.isnan(self.wait_stopped_at):  # … but not a sweep's standby and the unfolding after it …
                 self.waiting_since += time - self.wait_stopped_at
-                self.wait_stopped_at = math.nan
             elif cause is not None and cause.source in INTERRUPTIONS:  # … nor the time held or paused
                 self.waiting_since += time - self.interrupted_at
+            self.wait_stopped_at = math.nan  # (a standby during the first unfolding: the wait begins now)
         elif state in INTERRUPTIONS and cause is not None and cause.source not in INTERRUPTIONS:
             self.interrupted_at = time
         elif state == amm.MANOEUVRE:
@@ -1522,13 +1532,13 @@ class OnboardComputer:
                                f"t={self.swept_since:.1f} s)")  # fmt: skip
             return command
         if not self.evading_standby and self.standbys > c.max_standbys:
-            self.mission.event("not_capturable", time, f"not capturable from here: the target swept the waiting "
-                               f"arm {self.standbys} times (at most {c.max_standbys} standbys)")  # fmt: skip
+            self.mission.event("not_capturable", time, f"not capturable from here: the target's panels would sweep "
+                               f"the arm again after {c.max_standbys} standbys (the most a capture takes)")  # fmt: skip
             return command
         if not self.evading_standby and time - self.swept_since >= c.standby_max_s - 1e-9:
-            self.mission.event("not_capturable", time, f"not capturable from here: the target still sweeping the "
-                               f"waiting arm after {c.standby_max_s:g} s of standby (since t={self.swept_since:.1f} "
-                               f"s)")  # fmt: skip
+            self.mission.event("not_capturable", time, f"not capturable from here: the target's panels still "
+                               f"sweeping the arm after {time - self.swept_since:.1f} s of standby (at most "
+                               f"{c.standby_max_s:g} s)")  # fmt: skip
             return command
         evading = self.evasion_goal is not None  # (flying out of the target's reach: judged once at rest out there)
         if self.sweep_check is None and time >= self.next_sweep_check and self.estimator.initialised and not evading:
