@@ -317,7 +317,7 @@ def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_stops_the_
     bounded.run_until(bounded.in_state(amm.ABORTING), 10.0)
     decline = computer.mission.history[-1]
     assert decline.source == amm.STANDBY and decline.event == "not_capturable"
-    assert decline.reason.startswith("not capturable from here: the target's panels still sweeping the arm after ")
+    assert decline.reason.startswith("not capturable from here: the unfolded arm still not clear of the target after")
     stowed = computer.mission.history[-2]
     assert stowed.event == "retreated" and decline.time == pytest.approx(stowed.time, abs=0.011)
     # At most max_standbys: here one, during the first unfolding (the wait then begins when the arm waits: no
@@ -336,7 +336,7 @@ def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_stops_the_
     counted.run_until(counted.in_state(amm.ABORTING), 10.0)
     decline = computer.mission.history[-1]
     assert decline.source == amm.STANDBY and decline.event == "not_capturable" and computer.standbys == 2
-    assert decline.reason.startswith("not capturable from here: the target's panels would sweep the arm again after 1")
+    assert decline.reason.startswith("not capturable from here: a standby again after 1 (the most")
 
 
 def test_a_panel_sweeping_the_waiting_arm_stows_it_and_one_coming_through_the_servicer_is_evaded() -> None:

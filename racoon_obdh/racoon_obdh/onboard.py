@@ -49,10 +49,9 @@ What each AMM state does (racoon_obdh.amm):
   decline), then
   held until the arm, flown ahead through the unfolding and then unfolded, would keep
   ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
-  again, to the same wait. A panel's standby stops the wait's clock until the arm waits again (no window
-  can be looked for meanwhile: ``capture_wait_s`` is time spent waiting unfolded); it has its own bound,
-  ``standby_max_s``, and a capture at most ``max_standbys`` of them (past either, a decline). An
-  evasion's standby leaves the wait's clock running (a synchronisation is flown next);
+  again, to the same wait. A standby stops the wait's clock until the arm waits again (no window can be
+  looked for meanwhile: ``capture_wait_s`` is time spent waiting unfolded); it has its own bound,
+  ``standby_max_s``, and a capture at most ``max_standbys`` of them (past either, a decline);
 - capture — the gripper closes; the latch sensor says whether the fixture is held (else open,
   retry through close-in, up to the AMM's limit);
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
@@ -279,8 +278,8 @@ class OnboardConfig:
     retreat_tries: int = 5  # blocked this often (a back-away leg each time): safe hold where the arm is
     retreat_checks_per_period: int = 4  # instants of the retreat checked a period (~0.3 ms each), the arm held
     capture_wait_s: float = 60.0  # no capture window rehearsed within this of the wait: decline (not capturable)
-    standby_max_s: float = 60.0  # a panel still sweeping the arm's unfolding after this of standby: decline
-    max_standbys: int = 3  # standbys for a sweeping panel a capture may take (their time is not the wait's)
+    standby_max_s: float = 60.0  # the unfolded arm still not clear of the target after this of standby: decline
+    max_standbys: int = 3  # standbys a capture may take (a panel's sweep, an evasion; their time is not the wait's)
     rehearsal_steps_per_period: int = 5  # steps of a capture's rehearsal a period (~0.7 ms each), the arm held
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
@@ -462,8 +461,8 @@ class OnboardComputer:
         self.sun_world: np.ndarray | None = None  # the sun's direction (world) last seen by the sun sensor
         self.stowed = False  # the standby's retreat has ended at the stowed pose
         self.swept_since = math.nan  # when the standby began, its holds not counted (its bound: standby_max_s)
-        self.standbys = 0  # standbys for a sweeping panel taken for this start
-        self.wait_stopped_at = math.nan  # a sweep's standby stopped the wait's clock then (nan: it runs)
+        self.standbys = 0  # standbys taken for this start
+        self.wait_stopped_at = math.nan  # a standby stopped the wait's clock then (nan: it runs)
         self.evading_standby = False  # … for an evasion (the base flies out of reach: it may stay unfolded)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
         self.next_sweep_check = -math.inf
@@ -763,23 +762,12 @@ class OnboardComputer:
             elif state == amm.STANDBY:
                 self.swept_since, self.reposition_goal = time, None  # (a resumed unfolding goes to the unfolded pose)
                 self.evading_standby = cause is not None and cause.event == "evade"
-                if not self.evading_standby:
-                    # A panel sweeping the arm: no window can be looked for until it has gone by, so the wait's
-                    # clock stops until the arm waits again (the standby has its own bound, and a capture at
-                    # most max_standbys of them).
-                    self.standbys += 1
-                    if math.isnan(self.wait_stopped_at):
-                        self.wait_stopped_at = time
-                else:
-                    # An evasion's standby flies a synchronisation next: the wait's clock runs through it, from
-                    # now if the wait has not begun (an evasion during the first unfolding), and again now if a
-                    # sweep's standby stopped it. (An evasion called during a sweep's standby keeps that one's
-                    # rules: the AMM stays in it.)
-                    if math.isnan(self.waiting_since):
-                        self.waiting_since = time
-                    elif not math.isnan(self.wait_stopped_at):
-                        self.waiting_since += time - self.wait_stopped_at
-                    self.wait_stopped_at = math.nan
+                # No window can be looked for stowed (a panel sweeping by) or flown out of the target's reach (an
+                # evasion): the wait's clock stops until the arm waits again. A standby has its own bound, and a
+                # capture at most max_standbys of them. (An evasion called during a sweep's standby goes on in it.)
+                self.standbys += 1
+                if math.isnan(self.wait_stopped_at):
+                    self.wait_stopped_at = time
             contact = cause is not None and cause.event == "unplanned_contact"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             flown = self.repositions + self.base_approaches + self.synchronisations
@@ -798,7 +786,7 @@ class OnboardComputer:
             self.rehearsing, self.window, self.last_rehearsal = None, None, None
             if math.isnan(self.waiting_since):  # the bound is the whole wait's, repositions included …
                 self.waiting_since = time
-            elif not math.isnan(self.wait_stopped_at):  # … but not a sweep's standby and the unfolding after it …
+            elif not math.isnan(self.wait_stopped_at):  # … but not a standby and the unfolding after it …
                 self.waiting_since += time - self.wait_stopped_at
             elif cause is not None and cause.source in INTERRUPTIONS:  # … nor the time held or paused
                 self.waiting_since += time - self.interrupted_at
@@ -1512,8 +1500,7 @@ class OnboardComputer:
         the arm as the unfolding from here would fly it (the quintic, the base turning with it at zero
         momentum, eq. 5.5), then unfolded, checked against the target predicted over ``standby_clear_s`` with 3σ
         of margin, a few instants a period: clear, unfold again (``swept_by``). Decline (``not_capturable``)
-        after ``standby_max_s`` of it, or at once for a standby past ``max_standbys``; an evasion's, when the
-        wait's ``capture_wait_s`` is over."""
+        after ``standby_max_s`` of it, or at once for a standby past ``max_standbys``."""
         c = self.config
         if not self.stowed:
             command = self._abort(time, q, v, readings, report)
@@ -1526,18 +1513,13 @@ class OnboardComputer:
                 self.stowed, self.hold_position = True, q[7:].copy()
             return command
         command = self._hold(q, v, readings, report)
-        if self.evading_standby and time - self.waiting_since >= c.capture_wait_s - 1e-9:
-            self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
-                               f"{c.capture_wait_s:g} s of waiting (flown out of the target's reach since "
-                               f"t={self.swept_since:.1f} s)")  # fmt: skip
+        if self.standbys > c.max_standbys:
+            self.mission.event("not_capturable", time, f"not capturable from here: a standby again after "
+                               f"{c.max_standbys} (the most a capture takes)")  # fmt: skip
             return command
-        if not self.evading_standby and self.standbys > c.max_standbys:
-            self.mission.event("not_capturable", time, f"not capturable from here: the target's panels would sweep "
-                               f"the arm again after {c.max_standbys} standbys (the most a capture takes)")  # fmt: skip
-            return command
-        if not self.evading_standby and time - self.swept_since >= c.standby_max_s - 1e-9:
-            self.mission.event("not_capturable", time, f"not capturable from here: the target's panels still "
-                               f"sweeping the arm after {time - self.swept_since:.1f} s of standby (at most "
+        if time - self.swept_since >= c.standby_max_s - 1e-9:
+            self.mission.event("not_capturable", time, f"not capturable from here: the unfolded arm still not clear "
+                               f"of the target after {time - self.swept_since:.1f} s of standby (at most "
                                f"{c.standby_max_s:g} s)")  # fmt: skip
             return command
         evading = self.evasion_goal is not None  # (flying out of the target's reach: judged once at rest out there)
