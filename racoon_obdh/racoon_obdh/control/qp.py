@@ -144,6 +144,15 @@ class _UnconstrainedOptimum:
 unconstrained_optimum = _UnconstrainedOptimum()
 
 
+def free_answer(p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome | None:
+    """The unconstrained optimum when it meets every row (most NMPC steps touch no constraint: it answers
+    them exactly), else None: a solver is needed."""
+    free = unconstrained_optimum(p, q)
+    if g.shape[0] == 0 or np.all(g @ free <= upper):
+        return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(g.shape[0]))
+    return None
+
+
 class ProxQPSolver:
     """Dense ProxQP, warm-started from its previous solution when the problem keeps its size."""
 
@@ -156,10 +165,8 @@ class ProxQPSolver:
 
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         n, m = p.shape[0], g.shape[0]
-        # Most NMPC steps touch no constraint: the unconstrained optimum answers them exactly.
-        free = unconstrained_optimum(p, q)
-        if m == 0 or np.all(g @ free <= upper):
-            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
+        if (free := free_answer(p, q, g, upper)) is not None:
+            return free
         key = (n, m)
         problem = self._run(p, q, g, upper, self._previous.get(key))
         status = problem.results.info.status
@@ -236,8 +243,8 @@ class DAQPSolver:
     Every row goes to the solver (it needs no screening: rows it never adds cost it one product each).
     Warm start: the rows active at the previous solution of a problem of the same size form the initial
     working set; a warm solve that cycles, runs out of iterations or has its start refused is solved again
-    cold. An infeasible verdict is
-    checked by the exact LP, as ProxQP's is: the prioritised QP's steps must not act on a misfire.
+    cold. An infeasible verdict is checked by the exact LP, as ProxQP's is: the prioritised QP's steps must
+    not act on a misfire.
     """
 
     name = "daqp"
@@ -249,9 +256,8 @@ class DAQPSolver:
 
     def solve(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, upper: np.ndarray) -> SolveOutcome:
         n, m = p.shape[0], g.shape[0]
-        free = unconstrained_optimum(p, q)
-        if m == 0 or np.all(g @ free <= upper):
-            return SolveOutcome(free, True, 0, "unconstrained_optimum", np.zeros(m))
+        if (free := free_answer(p, q, g, upper)) is not None:
+            return free
         key = (n, m)
         sense = np.zeros(m, dtype=np.int32)
         start = self._previous_active.get(key)
