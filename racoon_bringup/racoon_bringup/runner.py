@@ -38,7 +38,7 @@ from racoon_dynamics.core import DynamicsConfig, DynamicsCore, PeriodResult
 from racoon_dynamics.simulator import Simulator
 from racoon_obdh import amm
 from racoon_obdh.closed_loop import ClosedLoop
-from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS
+from racoon_obdh.control.qp import qp_outcome
 from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 from racoon_obdh.telecommands import TelecommandVerifier
 from racoon_relay.link import Link, LinkConfig
@@ -192,8 +192,7 @@ class MissionRunner:
         diagnostics = report.diagnostics
         self.record.add_controller(report.min_distance_m, report.min_singular_value,
                                    diagnostics.solve_time_ms if diagnostics else 0.0,
-                                   QP_OUTCOME_OF_STATUS.get(diagnostics.qp_status, "max_iterations")
-                                   if diagnostics else "not_used")  # fmt: skip
+                                   qp_outcome(diagnostics.qp_status) if diagnostics else "not_used")  # fmt: skip
         self._downlink(t)
         return command
 

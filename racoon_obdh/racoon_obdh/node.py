@@ -72,7 +72,7 @@ from racoon_msgs.msg import (
     Telemetry,
 )
 from racoon_obdh import amm, telecommands
-from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS
+from racoon_obdh.control.qp import qp_outcome
 from racoon_obdh.onboard import Command, OnboardComputer, OnboardConfig, PeriodReport, Readings, safe_command
 
 QP_OUTCOME_STATUS = {  # racoon_obdh.control.qp.QP_OUTCOMES as ControllerStatus's constants
@@ -142,7 +142,7 @@ def controller_status_msg(report: PeriodReport, stamp: float, tool_path: list[np
     msg.constraints_time_ms = diagnostics.constraints_time_ms
     msg.qp_time_ms = diagnostics.qp_time_ms
     msg.qp_iterations = int(diagnostics.qp_iterations)
-    msg.qp_status = QP_OUTCOME_STATUS[QP_OUTCOME_OF_STATUS.get(diagnostics.qp_status, "max_iterations")]
+    msg.qp_status = QP_OUTCOME_STATUS[qp_outcome(diagnostics.qp_status)]
     classes = sorted(set(diagnostics.active) | set(diagnostics.softened))
     msg.constraint_classes = classes
     msg.constraint_active = [int(diagnostics.active.get(name, 0)) for name in classes]

@@ -80,6 +80,12 @@ QP_OUTCOME_OF_STATUS = {
 }
 
 
+def qp_outcome(status: str) -> str:
+    """The outcome class of a QPResult's (or Diagnostics') status; an unknown one reads as the solver having
+    given up, the cautious reading."""
+    return QP_OUTCOME_OF_STATUS.get(status, "max_iterations")
+
+
 @dataclass
 class QPResult:
     solution: np.ndarray
