@@ -27,30 +27,25 @@ def console(processes: ProcessGroup, key: Path, *arguments: str, timeout: float 
 def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: ProcessGroup, tmp_path: Path) -> None:
     key = tmp_path / "telecommand.key"
     write_key(key)
-    # The console starts the mission after discovery, seconds into the run: the fixture then tumbles out of
-    # joint 1's reach in close-in and the OBDH's out_of_reach guard would abort (test_closed_loop.py covers it).
-    # This test is about the console's commands, so the arm is left to trail the fixture, and a window that keeps
-    # less than the rehearsal's reach allowance from a joint limit is taken (started seconds late, the default
-    # tumble has no other within the wait: test_closed_loop.py covers the allowance); and no synchronisation with
-    # the tumble, which the first look would otherwise find before that window (a 46-s blend; test_closed_loop.py).
-    start_space_segment(processes, key, obdh_parameters=("reach_periods:=1000000",
-                                                         "rehearsal_reach_allowance_deg:=0.001",
-                                                         "max_synchronisations:=0"))  # fmt: skip
+    # The console starts the mission seconds into the run, when discovery allows: against the default tumble that
+    # start decides the mission (a window at once, a 60-s synchronisation, or a decline at 30 s when the target comes
+    # through the waiting servicer), and CI saw each. This test is about the console's commands, so the target is
+    # held still: the mission's course is then the same from any start (a base approach, a reposition, the capture
+    # 36 s after it), and it is paced in real time, as an operator's console is flown: the commands come seconds
+    # apart, long before that capture.
+    start_space_segment(processes, key, pacing="realtime", dynamics_parameters=("target_omega_deg_s:=[0.0, 0.0, 0.0]",))
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output
     assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations.approach" in output
     assert "link:  up, one-way delay 270 ms" in output
-    # An angle tolerance the estimate never meets (it settles near 0.77°) keeps the arm in close-in:
-    # in lockstep the mission would otherwise race to "complete" between two console calls.
-    code, output = console(processes, key, "set", "capture_angle_deg=0.1", "max_grasp_retries=3")
+    # Sent as soon as the arm is unfolded and tracking: a mission in progress, stopped where it is.
+    code, output = console(processes, key, "soft-stop", "--wait", "tracking", timeout=60)
+    assert code == 0 and "'soft_stop': ACCEPTED" in output and "phase: paused" in output, output
+    code, output = console(processes, key, "set", "capture_angle_deg=0.1", "max_grasp_retries=3")  # paused: allowed
     assert code == 0 and "parameters set: capture_angle_deg=0.1, max_grasp_retries=3" in output, output
     code, output = console(processes, key, "set", "unfold_duration=1")  # not an in-flight parameter
     assert code == 1 and "NACK_MALFORMED" in output and "cannot be set in flight" in output, output
-    code, output = console(processes, key, "status", "--wait", "close_in", timeout=120)
-    assert code == 0 and "phase: robotic_operations.tracking.close_in" in output, output
-    code, output = console(processes, key, "soft-stop")
-    assert code == 0 and "'soft_stop': ACCEPTED" in output and "phase: paused" in output, output
     code, output = console(processes, key, "resume")
     assert code == 0 and "'resume': ACCEPTED" in output and "phase: robotic_operations" in output, output
     code, output = console(processes, key, "abort")

@@ -1,7 +1,9 @@
 # A manual tele-operation session (thesis §1.2.3, §2.2.1): the operator starts the mission, takes
-# the arm over in manual mode while it aligns, and moves the tool with Joy input through the
-# delayed relay; the dead man stops it when the stream stops. Joy strokes: seconds of simulated
-# time after the lab's manual-mode ack, axes as the space-mouse mapping reads them.
+# the arm over in manual mode once it is unfolded and tracking (waiting for a window or aligning:
+# which, depends on when the start lands in the tumble; a later start waits out a synchronisation),
+# and moves the tool with Joy input through the delayed relay; the dead man stops it when the
+# stream stops. Joy strokes: seconds of simulated time after the lab's manual-mode ack, axes as
+# the space-mouse mapping reads them.
 name: teleop
 description: manual tele-operation through the relay, driven by a script of Joy input
 pacing: lockstep
@@ -11,7 +13,7 @@ record: true
 dashboard: true
 script:
   - {when: start, command: start}
-  - {when: "state:align", command: set_mode, arguments: [mode=manual]}
+  - {when: "state:tracking", command: set_mode, arguments: [mode=manual]}
 joy:
   - {at: 1.0, axes: [0, 0, -1, 0, 0, 0], for: 1.0, then: zero}      # back along the tool's z
   - {at: 3.0, axes: [0.8, 0, 0, 0, 0, 0], for: 1.0, then: silence}  # sideways, then the cable is pulled
