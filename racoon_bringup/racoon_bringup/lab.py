@@ -55,7 +55,7 @@ from racoon_common import qos
 from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
-from racoon_common.readiness import writer_matched
+from racoon_common.readiness import reader_ready, writer_matched
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console
 from racoon_mcc.dashboard import recording_files
@@ -495,14 +495,24 @@ class Lab:
                 raise RuntimeError(self.failure or self.stop_requested)
             waiting = [name for name, line in ups.items() if line not in self._process(name).text()]
             pending = [e for e in pending if not operator.matched(e)]
-            if not waiting and not pending and operator.writers_matched():
+            readers = self._unready_readers(operator)
+            if not waiting and not pending and not readers and operator.writers_matched():
                 self.say(f"ready: {len(ups)} nodes up, {len(self.expectations())} publisher/subscriber pairs matched")
                 return
             time.sleep(0.1)
-        missing = [f"{e.segment} {e.topic} {e.publisher}→{e.subscriber}" for e in pending]
+        missing = [f"{e.segment} {e.topic} {e.publisher}→{e.subscriber}" for e in pending] + readers
         if not operator.writers_matched():
             missing.append("the lab's own telecommand/Joy writers not matched with every subscriber")
         raise RuntimeError(f"not ready after 90 s: nodes not up {waiting}, unmatched {missing}")
+
+    def _unready_readers(self, operator: Operator) -> list[str]:
+        """The telecommand readers of the uplink's two hops not yet matched, at the DDS level, with every writer
+        (the lab's own among them): a reliable, volatile reader drops what was written before it matched
+        (racoon_common.readiness), and a start sent again a second later starts the mission a second later."""
+        ground_writers = len(operator.node.get_publishers_info_by_topic("/mcc/telecommand"))
+        hops = (("relay", "/mcc/telecommand", ground_writers), ("obdh", "/obdh/telecommand", 1))
+        return [f"{name}'s reader of {topic}" for name, topic, writers in hops
+                if not reader_ready(self._process(name).text(), topic, writers)]  # fmt: skip
 
     def _process(self, name: str) -> LabProcess:
         return next(p for p in self.processes if p.name == name)

@@ -1,5 +1,5 @@
-"""writer_matched / ready_for on a real participant and on a stubbed graph: the graph and the DDS-level match
-both count."""
+"""writer_matched / ready_for / ReaderReport on a real participant and on a stubbed graph: the graph and the
+DDS-level match both count, on either end."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from std_msgs.msg import String
 
 from racoon_common import qos
 from racoon_common.domains import lease_domain_pair
-from racoon_common.readiness import ready_for, spin_until, subscribed_by, writer_matched
+from racoon_common.readiness import ReaderReport, reader_ready, ready_for, spin_until, subscribed_by, writer_matched
 
 
 def test_a_writer_is_ready_once_it_matched_every_reader_the_graph_shows() -> None:
@@ -70,3 +70,58 @@ def test_a_reader_the_graph_shows_but_dds_has_not_matched_keeps_the_writer_waiti
     # Matched before the graph shows the reader (endpoints can come first): matched, and ready by the count.
     early = GraphStub(graph_readers=0, matched=1)
     assert writer_matched(early, early) and not writer_matched(early, early, minimum=2)
+
+
+class LoggerStub:
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def info(self, text: str) -> None:
+        self.lines.append(f"[INFO] [1.0] [obdh]: {text}")
+
+
+def test_a_reader_reports_its_matched_writers_on_each_change_and_the_last_report_decides() -> None:
+    with lease_domain_pair() as lease:
+        context = Context()
+        rclpy.init(context=context, domain_id=lease.space)
+        try:
+            reader_node = Node("racoon_test_reader", context=context)
+            writer_node = Node("racoon_test_writer", context=context)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(reader_node)
+            executor.add_node(writer_node)
+            subscription = reader_node.create_subscription(String, "/racoon_test/ready", lambda m: None,
+                                                           qos.telecommand())  # fmt: skip
+            report = ReaderReport(reader_node, subscription)
+            logger = LoggerStub()
+            reader_node.get_logger = lambda: logger  # type: ignore[method-assign] — the lines, to read back
+            report.check()
+            report.check()  # unchanged: said once
+            assert logger.lines == ["[INFO] [1.0] [obdh]: reader /racoon_test/ready: 0 of 0 writers matched"]
+            assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready")  # nobody writes yet
+            writer_node.create_publisher(String, "/racoon_test/ready", qos.telecommand())
+
+            def matched() -> bool:
+                report.check()
+                return reader_ready("\n".join(logger.lines), "/racoon_test/ready")
+
+            assert spin_until(executor, matched, 30.0)
+            assert logger.lines[-1].endswith("reader /racoon_test/ready: 1 of 1 writers matched")
+            assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready", writers=2)  # one the asker knows
+            assert not reader_ready("\n".join(logger.lines), "/racoon_test/other")  # no line for that topic
+        finally:
+            executor.shutdown()
+            rclpy.shutdown(context=context)
+
+
+def test_the_last_reader_line_for_the_topic_decides_and_the_graph_count_binds() -> None:
+    log = "\n".join([
+        "[INFO] [1.0] [relay_ground]: reader /mcc/telecommand: 1 of 1 writers matched",
+        "[INFO] [1.1] [relay_ground]: reader /other: 0 of 3 writers matched",
+        "[INFO] [1.2] [relay_ground]: reader /mcc/telecommand: 1 of 2 writers matched",  # a writer not matched yet
+    ])  # fmt: skip
+    assert reader_ready(log.split("\n")[0], "/mcc/telecommand")
+    assert not reader_ready(log, "/mcc/telecommand")  # the graph shows two now
+    assert reader_ready(log + "\n[INFO] [1.3] [relay_ground]: reader /mcc/telecommand: 2 of 2 writers matched",
+                        "/mcc/telecommand", writers=2)  # fmt: skip
+    assert not reader_ready(log, "/other")

@@ -56,6 +56,7 @@ from racoon_common.conversions import (
 )
 from racoon_common.nodes import run_node
 from racoon_common.parameters import check_known, from_parameters, scalar_fields
+from racoon_common.readiness import ReaderReport
 from racoon_common.telecommand_auth import load_key
 from racoon_dynamics.models import load_servicer, load_target
 from racoon_msgs.msg import (
@@ -205,7 +206,8 @@ class ObdhNode(Node):
         sensor(ContactSensing, "/sensors/contact", self.on_contact, period)
         sensor(PoseWithCovarianceStamped, "/sensors/target_relative_pose", self.on_navigation, 0.05)
         sensor(Vector3Stamped, "/sensors/sun", self.on_sun, period)
-        self.create_subscription(Telecommand, "/obdh/telecommand", self.inbox.put, qos.telecommand())
+        uplink = self.create_subscription(Telecommand, "/obdh/telecommand", self.inbox.put, qos.telecommand())
+        self.uplink_reader = ReaderReport(self, uplink)  # says when it matched the relay (the lab's readiness)
         self.create_subscription(LinkStatus, "/link/status", self.on_link_status, qos.status())
         self.command_pub = self.create_publisher(JointCommand, "/servicer/joint_command", qos.joint_command(period))
         self.mission_pub = self.create_publisher(MissionStatus, "/obdh/mission_status", qos.status())
@@ -247,7 +249,9 @@ class ObdhNode(Node):
     # --- sensors (executor thread: store, then hand a complete period to the control thread) -------
 
     def watch_sensors(self) -> None:
-        """The OBDH steps only on sensor frames: without them it sends no command. Say so, once."""
+        """The OBDH steps only on sensor frames: without them it sends no command. Say so, once. (And the
+        telecommand reader's matches, on this wall-clock timer: simulated time is held until the lab is ready.)"""
+        self.uplink_reader.check()
         silent = time.monotonic() - self.last_sensor_wall
         if silent > self.sensor_timeout and not self.sensors_lost:
             self.sensors_lost = True

@@ -34,6 +34,7 @@ from racoon_common import qos
 from racoon_common.conversions import seconds_of, stamp_of
 from racoon_common.nodes import run_bridge
 from racoon_common.parameters import check_known, from_parameters, parse_windows, scalar_fields
+from racoon_common.readiness import ReaderReport
 from racoon_msgs.msg import LinkStatus, TelecommandAck
 from racoon_relay.link import Link, LinkConfig
 from racoon_relay.topic_map import Route, TopicMap, load_topic_map
@@ -87,11 +88,15 @@ class Relay:
             return qos.telemetry(telemetry_deadline) if kind == "telemetry" else qos.profile(kind)
 
         self.publishers: dict[tuple[bool, str], object] = {}
+        self.readers: list[ReaderReport] = []  # the telecommands' readers say when they matched (lab readiness)
         for route in self.topic_map.routes:
             source, destination = (ground, space) if route.uplink else (space, ground)
             msg_type = message_type(route.type_name)
-            source.create_subscription(msg_type, route.source, lambda msg, r=route: self.on_message(r, msg),
-                                       profile(route.qos))  # fmt: skip
+            subscription = source.create_subscription(msg_type, route.source,
+                                                      lambda msg, r=route: self.on_message(r, msg),
+                                                      profile(route.qos))  # fmt: skip
+            if route.kind == "telecommand" and route.uplink:
+                self.readers.append(ReaderReport(source, subscription))
             self.publishers[(route.uplink, route.destination)] = destination.create_publisher(
                 msg_type, route.destination, profile(route.qos)
             )
@@ -206,7 +211,10 @@ class Relay:
             self.publish_status(stamp, up)
 
     def watch_routes(self) -> None:
-        """Log when a route's far side gains or loses its subscribers (a lab's readiness check reads it)."""
+        """Log when a route's far side gains or loses its subscribers, and when a telecommand reader's matched
+        writers change (a lab's readiness check reads both)."""
+        for reader in self.readers:
+            reader.check()
         for (uplink, topic), publisher in self.publishers.items():
             matched = publisher.get_subscription_count() > 0
             if matched != self.matched.get((uplink, topic), False):
