@@ -281,6 +281,34 @@ def test_an_abort_during_a_base_approach_brakes_the_base_to_rest_before_the_arm_
     assert run.record.min_distance > 0.02 and not run.record.contacts
 
 
+# `near` seed 1, run 82: a panel sweeps the waiting gripper 15 s into the wait, and the stowed pose is blocked.
+SWEPT_AND_BLOCKED = (
+    "target.omega_deg_s=[-0.7220736262239474, -0.6625613708853517, -2.605974289191318]",
+    "target.orientation_rpy_deg=[167.047102143165, 14.418385648525469, 80.70230980633]",
+    "dynamics.sensor_seed=129099466", "max_sim_s=200",
+)  # fmt: skip
+
+
+def test_a_sweeps_standby_with_its_stowed_pose_blocked_is_flown_out_of_reach_and_unfolds_again_there() -> None:
+    """The sweep's standby holds the arm unfolded where the target blocks the stowed pose; the look-out then finds
+    the panel on a collision course with that arm and the base flies out of the target's reach (``evade``, in the
+    standby). Out there the arm stays unfolded, as an evasion's standby holds it: no decline for the blocked stowed
+    pose; once the unfolded arm would keep clear it waits again, and nothing comes within d_uf meanwhile."""
+    run = capture_run(*SWEPT_AND_BLOCKED, start_s=13.87)
+    computer = run.computer
+    run.run_until(run.in_state(amm.STANDBY), 40.0)
+    run.run_until(lambda: computer.mission.state != amm.STANDBY, 40.0)
+    events = [(t.source, t.event, t.target) for t in computer.mission.history]
+    standby = events.index((amm.WAIT, "target_sweeps", amm.STANDBY))
+    during = events[standby + 1 :]
+    assert (amm.STANDBY, "retreat_blocked", amm.STANDBY) in during  # to the unfolded pose instead of the stowed one
+    assert (amm.STANDBY, "evade", amm.STANDBY) in during
+    assert during[-1] == (amm.STANDBY, "swept_by", amm.APPROACH), computer.mission.history[-1].reason
+    assert computer.retreat_goal == "unfolded" and computer.evading_standby
+    run.run_until(run.in_state(amm.WAIT), 10.0)
+    assert run.record.min_distance > 0.02 and not run.record.contacts
+
+
 def test_a_standby_unfolds_again_once_the_target_would_keep_clear_and_stops_the_waits_clock() -> None:
     """The standby's own mechanics, entered on purpose 0.5 s into the wait of the near-static turned target (no
     panel sweeps there): the arm stows along the checked retreat, the unfolding flown ahead and the unfolded arm

@@ -45,8 +45,8 @@ What each AMM state does (racoon_obdh.amm):
   planner keeps the joint limits so that a joint at its limit does not bend the stroke;
 - standby — (a panel would sweep the waiting arm; or, ``evade``, one would come through the servicer and a
   synchronisation is still to be tried: the base flies out of the target's reach meanwhile, and the arm
-  may stay unfolded out there) the arm stowed along the abort's checked retreat (the stowed pose blocked: a
-  decline), then
+  may stay unfolded out there) the arm stowed along the abort's checked retreat (the stowed pose blocked:
+  held unfolded, and a decline, unless the look-out then flies the base out of reach, as ``evade``), then
   held until the arm, flown ahead through the unfolding and then unfolded, would keep
   ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
   again, to the same wait. A standby stops the wait's clock until the arm waits again (no window can be
@@ -1496,7 +1496,7 @@ class OnboardComputer:
     def _stand_by(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                   ) -> Command:  # fmt: skip
         """The standby: the arm stowed along a checked path (the abort's retreat; where the target blocks the
-        stowed pose, a decline instead), then held while the target sweeps by; every ``rehearsal_interval_s``,
+        stowed pose, a decline instead, unless an evasion flies the unfolded arm out of reach), then held while the target sweeps by; every ``rehearsal_interval_s``,
         the arm as the unfolding from here would fly it (the quintic, the base turning with it at zero
         momentum, eq. 5.5), then unfolded, checked against the target predicted over ``standby_clear_s`` with 3σ
         of margin, a few instants a period: clear, unfold again (``swept_by``). Decline (``not_capturable``)
@@ -1839,7 +1839,10 @@ class OnboardComputer:
         autonomous = self.mission.mode == amm.Mode.AUTONOMOUS
         waiting = self.mission.state in (amm.WAIT, amm.APPROACH, amm.STANDBY, amm.STATION_KEEPING) and autonomous
         if waiting and self.synchronisation is None and self.synchronisations < c.max_synchronisations:
-            self.mission.event("evade", time, f"{course}, to synchronise with the tumble from there")
+            if self.mission.event("evade", time, f"{course}, to synchronise with the tumble from there") is not None:
+                # A sweep's standby whose stowed pose was blocked holds the arm unfolded: flown out of the target's
+                # reach, it stays so out there (as an evasion's standby does), and is no longer a decline.
+                self.evading_standby = self.evading_standby or self.mission.state == amm.STANDBY
         else:
             self.mission.event("collision_course", time, f"not capturable from here: {course}")
 
