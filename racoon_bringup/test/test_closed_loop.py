@@ -301,10 +301,10 @@ def test_a_sweeps_standby_with_its_stowed_pose_blocked_is_flown_out_of_reach_and
     events = [(t.source, t.event, t.target) for t in computer.mission.history]
     standby = events.index((amm.WAIT, "target_sweeps", amm.STANDBY))
     during = events[standby + 1 :]
-    assert (amm.STANDBY, "retreat_blocked", amm.STANDBY) in during  # to the unfolded pose instead of the stowed one
-    assert (amm.STANDBY, "evade", amm.STANDBY) in during
+    blocked = events.index((amm.STANDBY, "retreat_blocked", amm.STANDBY))
+    assert computer.mission.history[blocked].reason.startswith("retreat to the unfolded pose instead")
+    assert (amm.STANDBY, "evade", amm.STANDBY) in during and (amm.STANDBY, "retreated", amm.STANDBY) in during
     assert during[-1] == (amm.STANDBY, "swept_by", amm.APPROACH), computer.mission.history[-1].reason
-    assert computer.retreat_goal == "unfolded" and computer.evading_standby
     run.run_until(run.in_state(amm.WAIT), 10.0)
     assert run.record.min_distance > 0.02 and not run.record.contacts
 

@@ -46,7 +46,8 @@ What each AMM state does (racoon_obdh.amm):
 - standby — (a panel would sweep the waiting arm; or, ``evade``, one would come through the servicer and a
   synchronisation is still to be tried: the base flies out of the target's reach meanwhile, and the arm
   may stay unfolded out there) the arm stowed along the abort's checked retreat (the stowed pose blocked:
-  held unfolded, and a decline, unless the look-out then flies the base out of reach, as ``evade``), then
+  held unfolded, and a decline, unless the look-out flies the base out of reach, ``evade``, before that
+  retreat ends), then
   held until the arm, flown ahead through the unfolding and then unfolded, would keep
   ``retreat_clearance_m`` and 3σ from the predicted target for ``standby_clear_s``: then the approach
   again, to the same wait. A standby stops the wait's clock until the arm waits again (no window can be
@@ -999,7 +1000,8 @@ class OnboardComputer:
             if choice.trajectory is None:  # no joint path clears the predicted target
                 self.retreat_tries += 1
                 if self.retreat_tries > c.retreat_tries:  # safe hold where it is, rather than a path into the target
-                    self.retreat_pending, self.retreat_goal = False, "given up"  # (not stowed: the standby declines)
+                    self.retreat_pending, self.retreat_goal = False, "given up"  # (not stowed: the standby declines,
+                    # unless it is an evasion's: flown out of reach, the arm is held where it is)
                     self.hold_position = q[7:].copy()
                     self.mission.event("retreated", time, f"retreat given up after {c.retreat_tries} tries, the arm "
                                        f"held where it is: {'; '.join(choice.blocked)}")  # fmt: skip
@@ -1496,7 +1498,8 @@ class OnboardComputer:
     def _stand_by(self, time: float, q: np.ndarray, v: np.ndarray, readings: Readings, report: PeriodReport
                   ) -> Command:  # fmt: skip
         """The standby: the arm stowed along a checked path (the abort's retreat; where the target blocks the
-        stowed pose, a decline instead, unless an evasion flies the unfolded arm out of reach), then held while the target sweeps by; every ``rehearsal_interval_s``,
+        stowed pose, a decline instead, unless an evasion called before that retreat ends flies the arm out of
+        reach: held where it is out there), then held while the target sweeps by; every ``rehearsal_interval_s``,
         the arm as the unfolding from here would fly it (the quintic, the base turning with it at zero
         momentum, eq. 5.5), then unfolded, checked against the target predicted over ``standby_clear_s`` with 3σ
         of margin, a few instants a period: clear, unfold again (``swept_by``). Decline (``not_capturable``)
@@ -1805,6 +1808,10 @@ class OnboardComputer:
             self.course_arm = "where it is held" if held else "stowed"
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
             reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)
+            if retreating and self.retreat_goal == "unfolded":  # on its way there: an evasion clears both arms
+                unfolded = self.servicer_shapes(q, np.array(c.unfolded_pose))
+                reach = max(reach, self.target_reach_m + bounding_radius(((s, p) for s, p, _ in unfolded),
+                                                                         self.centre.position))  # fmt: skip
             distance = float(np.linalg.norm(target.translation - self.centre.position))
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
@@ -1839,10 +1846,11 @@ class OnboardComputer:
         autonomous = self.mission.mode == amm.Mode.AUTONOMOUS
         waiting = self.mission.state in (amm.WAIT, amm.APPROACH, amm.STANDBY, amm.STATION_KEEPING) and autonomous
         if waiting and self.synchronisation is None and self.synchronisations < c.max_synchronisations:
-            if self.mission.event("evade", time, f"{course}, to synchronise with the tumble from there") is not None:
+            transition = self.mission.event("evade", time, f"{course}, to synchronise with the tumble from there")
+            if transition is not None and transition.source == amm.STANDBY:
                 # A sweep's standby whose stowed pose was blocked holds the arm unfolded: flown out of the target's
                 # reach, it stays so out there (as an evasion's standby does), and is no longer a decline.
-                self.evading_standby = self.evading_standby or self.mission.state == amm.STANDBY
+                self.evading_standby = True
         else:
             self.mission.event("collision_course", time, f"not capturable from here: {course}")
 
