@@ -31,22 +31,24 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     # start decides the mission (a window at once, a 60-s synchronisation, or a decline at 30 s when the target comes
     # through the waiting servicer), and CI saw each. This test is about the console's commands, so the target is
     # held still: the mission's course is then the same from any start (a base approach, a reposition, the capture
-    # 36 s after it), and it is paced in real time, as an operator's console is flown: the commands come seconds
-    # apart, long before that capture.
-    start_space_segment(processes, key, pacing="realtime", dynamics_parameters=("target_omega_deg_s:=[0.0, 0.0, 0.0]",))
+    # 36 simulated seconds after the start), and the pause comes on an event (the arm unfolded, tracking), not after
+    # a console's start-up, whose wall seconds lockstep turns into any simulated time.
+    start_space_segment(processes, key, dynamics_parameters=("target_omega_deg_s:=[0.0, 0.0, 0.0]",))
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output
     assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations.approach" in output
     assert "link:  up, one-way delay 270 ms" in output
-    # Sent as soon as the arm is unfolded and tracking: a mission in progress, stopped where it is.
-    code, output = console(processes, key, "soft-stop", "--wait", "tracking", timeout=60)
+    code, output = console(processes, key, "soft-stop", "--wait", "tracking", timeout=120)
     assert code == 0 and "'soft_stop': ACCEPTED" in output and "phase: paused" in output, output
-    code, output = console(processes, key, "set", "capture_angle_deg=0.1", "max_grasp_retries=3")  # paused: allowed
+    code, output = console(processes, key, "status", "--wait", "paused")
+    assert code == 0 and "phase: paused" in output and "link:  up" in output, output
+    # In-flight parameters, the mission paused in it (the still target's capture meets 0.1° anyway: ~0.08°).
+    code, output = console(processes, key, "set", "capture_angle_deg=0.1", "max_grasp_retries=3")
     assert code == 0 and "parameters set: capture_angle_deg=0.1, max_grasp_retries=3" in output, output
     code, output = console(processes, key, "set", "unfold_duration=1")  # not an in-flight parameter
     assert code == 1 and "NACK_MALFORMED" in output and "cannot be set in flight" in output, output
-    code, output = console(processes, key, "resume")
+    code, output = console(processes, key, "resume")  # the capture still 30 simulated seconds away
     assert code == 0 and "'resume': ACCEPTED" in output and "phase: robotic_operations" in output, output
     code, output = console(processes, key, "abort")
     assert code == 0 and "'abort': ACCEPTED" in output, output
@@ -112,7 +114,7 @@ def a_free_tool_axis(configuration: list[float], speed: float, duration: float) 
     """The first tool axis (of TOOL_AXES) along which the arm, at rest in ``configuration``, has room for a
     ``duration``-long stroke at ``speed`` within its joint limits (the OBDH's IK, flown free-floating).
 
-    Manual mode is entered on align's entry, wherever the approach left the arm: in CI runs its elbow was
+    Manual mode is entered once tracking, wherever the approach left the arm: in CI runs its elbow was
     1.5° from its limit, where backing the tool runs the elbow into it and the stroke stops short (as it
     must: racoon_obdh/test/test_servicer_ik.py). An operator strokes where the arm can go; this test is
     about the chain from the stick to the tool, so it does too."""
@@ -158,10 +160,11 @@ def test_joy_input_through_the_relay_moves_the_tool_as_commanded_and_stops(
     mcc.wait_for(lambda line: "'teleop': NACK_STATE (obdh)" in line and "station_keeping" in line, 10)
     code, output = console(processes, key, "start")
     assert code == 0, output
-    # Manual mode on align's entry, well off the target: sent on the event (the ground sees align), not after
-    # a console's start-up, whose wall seconds lockstep turns into any simulated time (a CI run sent it at
-    # t = 16.7 s, when the late-started mission had aborted: the fixture out of reach).
-    code, output = console(processes, key, "mode", "manual", "--wait", "align", timeout=120)
+    # Manual mode once the arm is unfolded and tracking (the wait's entry, or align's when a window comes at once),
+    # well off the target: sent on the event (the ground sees it), not after a console's start-up, whose wall
+    # seconds lockstep turns into any simulated time (a CI run sent it at t = 16.7 s, when the late-started mission
+    # had aborted: the fixture out of reach). In manual mode the autonomous wait stops: no window is waited for.
+    code, output = console(processes, key, "mode", "manual", "--wait", "tracking", timeout=120)
     assert code == 0 and "mode set to manual" in output, output
 
     def samples() -> list[dict]:

@@ -188,6 +188,19 @@ class SpaceAgent:
             stop_group(self.popen, 5.0)
 
 
+UPLINK_HOPS = (("relay", "/mcc/telecommand"), ("obdh", "/obdh/telecommand"))  # a telecommand's readers, in order
+
+
+def unready_readers(logs: dict[str, str], ground_writers: int) -> list[str]:
+    """The telecommand readers of the uplink's two hops (``UPLINK_HOPS``: each process's log) not yet matched, at
+    the DDS level, with every writer: on the ground at least ``ground_writers`` (the lab's own among them), in space
+    the relay. A reliable, volatile reader drops what was written before it matched (racoon_common.readiness), and
+    a start sent again a second later starts the mission a second later in the tumble."""
+    needed = (ground_writers, 1)
+    return [f"{name}'s reader of {topic}" for (name, topic), writers in zip(UPLINK_HOPS, needed, strict=True)
+            if not reader_ready(logs.get(name, ""), topic, writers)]  # fmt: skip
+
+
 @dataclass
 class Operator:
     """The lab's own view and voice on the ground domain (an rclpy context spun in a thread), and its
@@ -506,13 +519,8 @@ class Lab:
         raise RuntimeError(f"not ready after 90 s: nodes not up {waiting}, unmatched {missing}")
 
     def _unready_readers(self, operator: Operator) -> list[str]:
-        """The telecommand readers of the uplink's two hops not yet matched, at the DDS level, with every writer
-        (the lab's own among them): a reliable, volatile reader drops what was written before it matched
-        (racoon_common.readiness), and a start sent again a second later starts the mission a second later."""
-        ground_writers = len(operator.node.get_publishers_info_by_topic("/mcc/telecommand"))
-        hops = (("relay", "/mcc/telecommand", ground_writers), ("obdh", "/obdh/telecommand", 1))
-        return [f"{name}'s reader of {topic}" for name, topic, writers in hops
-                if not reader_ready(self._process(name).text(), topic, writers)]  # fmt: skip
+        ground_writers = len(operator.node.get_publishers_info_by_topic(UPLINK_HOPS[0][1]))
+        return unready_readers({name: self._process(name).text() for name, _ in UPLINK_HOPS}, ground_writers)
 
     def _process(self, name: str) -> LabProcess:
         return next(p for p in self.processes if p.name == name)
@@ -711,6 +719,12 @@ def print_summary(summary: dict[str, Any]) -> None:
     solve = summary.get("nmpc_solve_ms") or {}
     if solve.get("median") is not None:
         print(f"  NMPC step              median {solve['median']:.2f} ms, p99 {solve['p99']:.2f} ms")
+    misses, latency = summary.get("deadline_misses"), summary.get("command_latency_ms") or {}
+    if misses is not None:
+        print(f"  deadline misses        {misses['count']} of {misses['periods']} periods "
+              f"({100 * misses['fraction']:.2f} %)")  # fmt: skip
+    if latency.get("median") is not None:
+        print(f"  command latency        median {latency['median']:.2f} ms, p99 {latency['p99']:.2f} ms")
     if summary.get("real_time_factor"):
         print(
             f"  real-time factor       {summary['real_time_factor']:.2f} (simulated {summary['simulated_s']:.1f} s "

@@ -11,6 +11,7 @@ relative speed — the quantities the dynamics' latch checks (racoon_dynamics.si
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -24,8 +25,9 @@ from racoon_dynamics.collision import involves_target
 from racoon_obdh.control.controllers import NMPCConfig
 from racoon_obdh.control.qp import QP_OUTCOMES
 
+COMMAND_TOPIC = "/space/servicer/joint_command"  # the OBDH's command for the period whose state it answers
 TOPICS = ("/space/obdh/mission_status", "/space/servicer/state", "/space/target/state", "/space/servicer/collisions",
-          "/space/obdh/controller_status", "/ground/link/status")  # fmt: skip
+          "/space/obdh/controller_status", "/ground/link/status", COMMAND_TOPIC)  # fmt: skip
 
 
 DECLINES = ("not_capturable", "collision_course")  # the AMM events that decline a capture
@@ -101,6 +103,10 @@ class RunRecord:
     qp_outcomes: dict[str, int] = field(default_factory=dict)
     link_delays: list[float] = field(default_factory=list)
     link_losses: list[float] = field(default_factory=list)
+    # The recorder's first receive time [ns, wall] of the servicer state and of the joint command stamped t (a lab's
+    # bag only: the in-process runner has no wall clock between the two).
+    state_received: dict[float, int] = field(default_factory=dict)
+    command_received: dict[float, int] = field(default_factory=dict)
 
     def add_phase(self, name: str, start: float, reason: str, event: str = "", arguments: tuple[str, ...] = ()
                   ) -> None:  # fmt: skip
@@ -124,7 +130,7 @@ class RunRecord:
 def read_run(bag: Path) -> RunRecord:
     run = RunRecord()
     seen_transitions: set[int] = set()
-    for topic, _, msg in read_messages(bag, TOPICS):
+    for topic, received_ns, msg in read_messages(bag, TOPICS):
         if topic == "/space/obdh/mission_status":
             if msg.transition_count in seen_transitions:
                 continue  # transient local: the recorder may get the current status twice
@@ -132,8 +138,11 @@ def read_run(bag: Path) -> RunRecord:
             name = ".".join(filter(None, (msg.phase, msg.sub_state)))
             event, arguments = getattr(msg, "event", ""), tuple(getattr(msg, "arguments", ()))  # older bags: none
             run.add_phase(name, seconds(msg.header.stamp), msg.reason, event, arguments)
+        elif topic == COMMAND_TOPIC:
+            run.command_received.setdefault(round(seconds(msg.header.stamp), 6), received_ns)
         elif topic == "/space/servicer/state":
             tool, twist = msg.end_effector_pose, msg.end_effector_twist
+            run.state_received.setdefault(round(seconds(msg.header.stamp), 6), received_ns)
             run.servicer[round(seconds(msg.header.stamp), 6)] = ServicerSample(
                 position(tool), rotation(tool), vector(twist.linear), np.array(msg.joint_torque),
                 np.array(msg.joint_velocity), bool(any(msg.torque_saturated)),
@@ -190,9 +199,29 @@ def percentile(values: Iterable[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
+def command_timing(run: RunRecord) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """Issue 19's ``deadline_misses`` and ``command_latency_ms`` from the recorder's receive times (None, None
+    without them: the in-process runner). The latency of period t: the command stamped t received after the state
+    stamped t. A period missed its deadline when its command came after the next period's state (the dynamics
+    went on without it: a held or a safe command) or never. Counted from the first command on, t = 0 aside (time
+    held there until the lab releases it, the state sent again meanwhile), the last period too (its deadline is
+    past the bag)."""
+    if not run.command_received:
+        return None, None
+    first = min(run.command_received)
+    stamps = [t for t in sorted(run.state_received) if t > 0.0 and t >= first - 1e-9]
+    latencies = [(run.command_received[t] - run.state_received[t]) / 1e6 for t in stamps if t in run.command_received]
+    periods = list(itertools.pairwise(stamps))
+    missed = sum(1 for t, after in periods
+                 if run.command_received.get(t, math.inf) > run.state_received[after])  # fmt: skip
+    deadline_misses = {"count": missed, "periods": len(periods), "fraction": missed / len(periods) if periods else 0.0}
+    return deadline_misses, {"median": percentile(latencies, 50), "p99": percentile(latencies, 99)}
+
+
 def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: float) -> dict[str, Any]:
     """The run's numbers (``summary.json`` before the success checks)."""
     stamps = sorted(run.servicer)
+    deadline_misses, command_latency_ms = command_timing(run)
     capture = next((p for p in run.phases if p.name.startswith("robotic_operations.capture")), None)
     first_abort = next((p for p in run.phases if p.name == "aborting"), None)
     summary: dict[str, Any] = {
@@ -222,6 +251,10 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         # step's QP gave: a relaxation, a solver that gave up (a point meeting the hard rows), a fallback.
         "nmpc_overruns": sum(1 for ms in run.solve_ms if ms > CONTROL_PERIOD_MS),
         "qp_outcomes": {name: run.qp_outcomes.get(name, 0) for name in QP_OUTCOMES},
+        # The lab's control loop over DDS (wall time, from the bag; None in process): periods the dynamics went on
+        # without their command, and how long a command took after its state.
+        "deadline_misses": deadline_misses,
+        "command_latency_ms": command_latency_ms,
         "link": {
             "mean_delay_s": float(np.mean(run.link_delays)) if run.link_delays else None,
             "loss": max(run.link_losses) if run.link_losses else None,

@@ -1,9 +1,9 @@
 # A manual tele-operation session (thesis §1.2.3, §2.2.1): the operator starts the mission, takes
-# the arm over in manual mode once it is unfolded and tracking (waiting for a window or aligning:
-# which, depends on when the start lands in the tumble; a later start waits out a synchronisation),
-# and moves the tool with Joy input through the delayed relay; the dead man stops it when the
-# stream stops. Joy strokes: seconds of simulated time after the lab's manual-mode ack, axes as
-# the space-mouse mapping reads them.
+# the arm over in manual mode as soon as it is unfolded and tracking (on the wait's entry; in align
+# when a window came at once), which stops the autonomous wait, so the session does not depend on
+# when the start lands in the tumble; and moves the tool with Joy input through the delayed relay;
+# the dead man stops it when the stream stops. Joy strokes: seconds of simulated time after the
+# lab's manual-mode ack, axes as the space-mouse mapping reads them.
 name: teleop
 description: manual tele-operation through the relay, driven by a script of Joy input
 pacing: lockstep

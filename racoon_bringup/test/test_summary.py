@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from racoon_bringup.summary import NUMERICAL_TOLERANCE, Phase, RunRecord, evaluate, manoeuvres, summarise
 from racoon_obdh.control.qp import QP_OUTCOME_OF_STATUS, QP_OUTCOMES
@@ -82,6 +83,23 @@ def test_each_steps_qp_outcome_and_overrun_is_counted() -> None:
     summary = summarise(run, "capture", np.ones(7), 1.0)
     assert summary["qp_outcomes"] == {"solved": 2, "relaxed": 1, "max_iterations": 1, "failed": 1, "not_used": 0}
     assert summary["nmpc_overruns"] == 2  # longer than the 10-ms period
+
+
+def test_deadline_misses_and_command_latency_come_from_the_recorders_receive_times() -> None:
+    """Period t's command is late when it comes after the state of t + 10 ms (the dynamics went on without it), or
+    never; its latency is its receive time less that of the state stamped t. t = 0 (time held, the state sent
+    again) and the periods before the first command are not counted; nor is the last, whose deadline is unseen."""
+    ms = 1_000_000  # [ns]
+    state = {0.0: 0, 0.01: 500 * ms, 0.02: 510 * ms, 0.03: 520 * ms, 0.04: 530 * ms, 0.05: 540 * ms}
+    command = {0.0: 3 * ms, 0.01: 501 * ms, 0.02: 511 * ms, 0.03: 532 * ms, 0.05: 542 * ms}  # 0.03 late, 0.04 never
+    run = RunRecord(phases=PHASES[:1], state_received=state, command_received=command)
+    summary = summarise(run, "capture", np.ones(7), 1.0)
+    assert summary["deadline_misses"] == {"count": 2, "periods": 4, "fraction": 0.5}
+    latency = summary["command_latency_ms"]
+    assert latency["median"] == pytest.approx(1.5, abs=1e-9)  # of 1, 1, 12 and 2 ms
+    assert latency["p99"] == pytest.approx(float(np.percentile([1.0, 1.0, 12.0, 2.0], 99)), abs=1e-9)
+    in_process = summarise(RunRecord(phases=PHASES[:1]), "capture", np.ones(7), 1.0)
+    assert in_process["deadline_misses"] is None and in_process["command_latency_ms"] is None
 
 
 def test_the_qp_outcomes_are_controller_statuss_constants_in_order() -> None:

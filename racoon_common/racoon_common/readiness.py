@@ -8,7 +8,7 @@ Two facts of DDS set the rule:
 - A reliable, volatile reader also drops samples that were written before *it* matched the writer
   (eProsima/Fast-DDS#2641), even when the writer had already matched the reader.
 
-So a writer is ready when both of these hold:
+So a writer is ready when all of these hold:
 
 1. At the DDS level, it has matched every reader that the graph shows for its topic, and at least
    ``minimum`` of them (``writer_matched``).

@@ -26,6 +26,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as WallClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -100,6 +102,8 @@ class Relay:
             self.publishers[(route.uplink, route.destination)] = destination.create_publisher(
                 msg_type, route.destination, profile(route.qos)
             )
+        # Wall clock: simulated time is held until the lab is ready, and the lab waits for these lines.
+        ground.create_timer(0.2, self.check_readers, clock=WallClock(clock_type=ClockType.STEADY_TIME))
         self.nack_pub = self.publishers.get((False, self.topic_map.relay_acks)) or ground.create_publisher(
             TelecommandAck, self.topic_map.relay_acks, qos.telecommand()
         )
@@ -210,11 +214,13 @@ class Relay:
             self.next_status = now + self.status_period
             self.publish_status(stamp, up)
 
-    def watch_routes(self) -> None:
-        """Log when a route's far side gains or loses its subscribers, and when a telecommand reader's matched
-        writers change (a lab's readiness check reads both)."""
+    def check_readers(self) -> None:
+        """Log when a telecommand reader's matched writers change (the lab's readiness reads it)."""
         for reader in self.readers:
             reader.check()
+
+    def watch_routes(self) -> None:
+        """Log when a route's far side gains or loses its subscribers (a lab's readiness check reads it)."""
         for (uplink, topic), publisher in self.publishers.items():
             matched = publisher.get_subscription_count() > 0
             if matched != self.matched.get((uplink, topic), False):
