@@ -107,6 +107,7 @@ class RunRecord:
     # bag only: the in-process runner has no wall clock between the two).
     state_received: dict[float, int] = field(default_factory=dict)
     command_received: dict[float, int] = field(default_factory=dict)
+    applied_commands: dict[float, float] = field(default_factory=dict)  # state stamp → the command's it was flown with
 
     def add_phase(self, name: str, start: float, reason: str, event: str = "", arguments: tuple[str, ...] = ()
                   ) -> None:  # fmt: skip
@@ -143,6 +144,8 @@ def read_run(bag: Path) -> RunRecord:
         elif topic == "/space/servicer/state":
             tool, twist = msg.end_effector_pose, msg.end_effector_twist
             run.state_received.setdefault(round(seconds(msg.header.stamp), 6), received_ns)
+            if hasattr(msg, "applied_command_stamp"):  # (older bags: none)
+                run.applied_commands[round(seconds(msg.header.stamp), 6)] = seconds(msg.applied_command_stamp)
             run.servicer[round(seconds(msg.header.stamp), 6)] = ServicerSample(
                 position(tool), rotation(tool), vector(twist.linear), np.array(msg.joint_torque),
                 np.array(msg.joint_velocity), bool(any(msg.torque_saturated)),
@@ -200,21 +203,24 @@ def percentile(values: Iterable[float], q: float) -> float | None:
 
 
 def command_timing(run: RunRecord) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
-    """Issue 19's ``deadline_misses`` and ``command_latency_ms`` from the recorder's receive times (None, None
-    without them: the in-process runner). The latency of period t: the command stamped t received after the state
-    stamped t. A period missed its deadline when its command came after the next period's state (the dynamics
-    went on without it: a held or a safe command) or never. Counted from the first command on, t = 0 aside (time
-    held there until the lab releases it, the state sent again meanwhile), the last period too (its deadline is
-    past the bag)."""
+    """Issue 19's ``deadline_misses`` and ``command_latency_ms`` of a lab's run (None, None in process: no DDS).
+
+    A period missed its deadline when the dynamics simulated it with a command older than the period's start (its
+    state's ``applied_command_stamp``: the held command, or the safe one after the watchdog's deadline): counted
+    from the OBDH's first command on. The latency of period t: the recorder's receive time of the command stamped t
+    less that of the state stamped t (both wall time, the recorder's)."""
     if not run.command_received:
         return None, None
     first = min(run.command_received)
-    stamps = [t for t in sorted(run.state_received) if t > 0.0 and t >= first - 1e-9]
-    latencies = [(run.command_received[t] - run.state_received[t]) / 1e6 for t in stamps if t in run.command_received]
-    periods = list(itertools.pairwise(stamps))
-    missed = sum(1 for t, after in periods
-                 if run.command_received.get(t, math.inf) > run.state_received[after])  # fmt: skip
+    stamps = sorted(run.applied_commands)
+    periods = [(start, end) for start, end in itertools.pairwise(stamps) if start >= first - 1e-9]
+    missed = sum(1 for start, end in periods if run.applied_commands[end] < start - 1e-9)
     deadline_misses = {"count": missed, "periods": len(periods), "fraction": missed / len(periods) if periods else 0.0}
+    latencies = [
+        (run.command_received[t] - received) / 1e6
+        for t, received in run.state_received.items()
+        if t > 0.0 and t in run.command_received
+    ]  # fmt: skip (t = 0: held until released, sent again)
     return deadline_misses, {"median": percentile(latencies, 50), "p99": percentile(latencies, 99)}
 
 

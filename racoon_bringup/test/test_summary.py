@@ -85,16 +85,18 @@ def test_each_steps_qp_outcome_and_overrun_is_counted() -> None:
     assert summary["nmpc_overruns"] == 2  # longer than the 10-ms period
 
 
-def test_deadline_misses_and_command_latency_come_from_the_recorders_receive_times() -> None:
-    """Period t's command is late when it comes after the state of t + 10 ms (the dynamics went on without it), or
-    never; its latency is its receive time less that of the state stamped t. t = 0 (time held, the state sent
-    again) and the periods before the first command are not counted; nor is the last, whose deadline is unseen."""
+def test_deadline_misses_come_from_the_applied_commands_and_the_latency_from_the_receive_times() -> None:
+    """A period missed its deadline when the dynamics flew it with a command older than its start (counted from the
+    OBDH's first command on); period t's latency is its command's receive time less its state's. t = 0, time held
+    there until the lab releases it (the state sent again meanwhile), has no latency."""
     ms = 1_000_000  # [ns]
     state = {0.0: 0, 0.01: 500 * ms, 0.02: 510 * ms, 0.03: 520 * ms, 0.04: 530 * ms, 0.05: 540 * ms}
-    command = {0.0: 3 * ms, 0.01: 501 * ms, 0.02: 511 * ms, 0.03: 532 * ms, 0.05: 542 * ms}  # 0.03 late, 0.04 never
-    run = RunRecord(phases=PHASES[:1], state_received=state, command_received=command)
+    command = {0.0: 3 * ms, 0.01: 501 * ms, 0.02: 511 * ms, 0.03: 532 * ms, 0.05: 542 * ms}  # 0.04 never sent
+    # The state of t flown with the command of: 0.03's period with 0.02's command (late), 0.04's with 0.03's (none).
+    applied = {0.0: 0.0, 0.01: 0.0, 0.02: 0.01, 0.03: 0.02, 0.04: 0.02, 0.05: 0.03}
+    run = RunRecord(phases=PHASES[:1], state_received=state, command_received=command, applied_commands=applied)
     summary = summarise(run, "capture", np.ones(7), 1.0)
-    assert summary["deadline_misses"] == {"count": 2, "periods": 4, "fraction": 0.5}
+    assert summary["deadline_misses"] == {"count": 2, "periods": 5, "fraction": 0.4}
     latency = summary["command_latency_ms"]
     assert latency["median"] == pytest.approx(1.5, abs=1e-9)  # of 1, 1, 12 and 2 ms
     assert latency["p99"] == pytest.approx(float(np.percentile([1.0, 1.0, 12.0, 2.0], 99)), abs=1e-9)

@@ -103,6 +103,7 @@ class DynamicsNode(Node):
         self.reset_srv = self.create_service(Trigger, "/dynamics/reset", self.on_reset)
         self.start_srv = self.create_service(Trigger, "/dynamics/start", self.on_start)
         self.last_command_stamp = -1.0
+        self.applied_command_stamp = 0.0  # the last command's when the period published was simulated (none: 0)
         self.waiting_for_first_command = True
         self.period_published_at = time.monotonic()
         self.last_state_reason = ""
@@ -169,7 +170,7 @@ class DynamicsNode(Node):
         if self.held:
             self.publish(self.core.initial_result)  # time holds at zero; the state goes on for late joiners
             return
-        self.publish(self.core.advance_period())
+        self.advance()
 
     def lockstep_poll(self) -> None:
         if self.held:
@@ -181,11 +182,16 @@ class DynamicsNode(Node):
         timed_out = time.monotonic() - self.period_published_at >= self.lockstep_timeout
         if arrived:
             self.waiting_for_first_command = False
-            self.publish(self.core.advance_period())
+            self.advance()
         elif timed_out and self.waiting_for_first_command:
             self.publish(self.core.initial_result)  # hold at the start; re-send the state for late joiners
         elif timed_out:
-            self.publish(self.core.advance_period())
+            self.advance()
+
+    def advance(self) -> None:
+        """One period simulated with the command received last, and published with that command's stamp."""
+        self.applied_command_stamp = max(self.last_command_stamp, 0.0)
+        self.publish(self.core.advance_period())
 
     # --- publishing ----------------------------------------------------------------------------
 
@@ -219,6 +225,7 @@ class DynamicsNode(Node):
         state.target_attached = sim.attached
         state.command_state = command_state
         state.command_reason = command_reason
+        state.applied_command_stamp = stamp_of(self.applied_command_stamp)
         state.grasp_attempts = self.core.grasp_attempts
         grasp = self.core.last_grasp
         state.grasp_result = "" if grasp is None else ("captured" if grasp.captured else f"failed: {grasp.reason}")
