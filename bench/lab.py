@@ -3,12 +3,12 @@
 Each run is ``./racoon lab capture`` with every node, the recorder and the dashboard's logging.
 
 - **lockstep**: simulated over wall seconds (goal ≥ 4× real time).
-- **realtime** (paced to the wall clock, factor 1): control deadline misses — periods in which the
-  dynamics had no fresh command and applied the held or safe one — over all periods (goal < 0.1 %);
-  the state → command latency across processes, measured on the bag: the recorder's receive time
-  of the joint command stamped t minus that of the state stamped t (goal p99 ≤ 2 ms); the lab's CPU
-  (goal ≤ 1.2 cores); messages the recorder lost, from the gaps in the 100 Hz servicer-state stamps
-  and the telemetry frame counters (goal 0).
+- **realtime** (paced to the wall clock, factor 1): the summary's ``deadline_misses`` — periods the
+  dynamics simulated with a command older than the period (the held or the safe one) — over all periods
+  (goal < 0.1 %), and its ``command_latency_ms``: the recorder's receive time of the joint command
+  stamped t minus that of the state stamped t (goal p99 ≤ 2 ms; both racoon_bringup.summary); the
+  lab's CPU (goal ≤ 1.2 cores); messages the recorder lost, from the gaps in the 100 Hz
+  servicer-state stamps and the telemetry frame counters (goal 0).
 
 Baselines in the same run: the thesis's 10-ms control period for the latency, one core for the CPU,
 the wall clock for the factor. Writes ``bench/results/lab.json``.
@@ -20,14 +20,11 @@ import itertools
 import json
 import os
 import platform
-import re
 import subprocess
 import sys
 import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
-
-import numpy as np
 
 from racoon_bringup.bag import read_messages
 
@@ -46,32 +43,21 @@ def stamp(msg: object) -> float:
     return round(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, 6)  # type: ignore[attr-defined]
 
 
-def bag_figures(bag: Path) -> dict:
-    states: dict[float, int] = {}
-    commands: dict[float, int] = {}
-    counters: list[int] = []
-    for topic, received, msg in read_messages(bag, ["/space/servicer/state", "/space/servicer/joint_command",
-                                                    "/space/obdh/telemetry"]):  # fmt: skip
+def recorder_losses(bag: Path) -> dict:
+    """Messages the recorder lost: gaps in the 100 Hz servicer-state stamps and in the telemetry frame counters."""
+    ticks: set[int] = set()
+    counters: set[int] = set()
+    for topic, _, msg in read_messages(bag, ["/space/servicer/state", "/space/obdh/telemetry"]):
         if topic == "/space/servicer/state":
-            states.setdefault(stamp(msg), received)
-        elif topic == "/space/servicer/joint_command":
-            commands.setdefault(stamp(msg), received)
+            ticks.add(round(stamp(msg) / PERIOD_S))
         else:
-            counters.append(int(msg.frame_counter))
-    latencies = [(commands[t] - states[t]) * 1e-9 for t in states if t in commands and t > 0]
-    ticks = sorted(round(t / PERIOD_S) for t in states)
-    missing_states = sum(b - a - 1 for a, b in itertools.pairwise(ticks) if b > a + 1)
-    counters = sorted(set(counters))
-    missing_frames = sum(b - a - 1 for a, b in itertools.pairwise(counters) if b > a + 1)
-    return {"state_to_command_ms": {"median": 1000 * float(np.median(latencies)),
-                                    "p99": 1000 * float(np.percentile(latencies, 99)), "samples": len(latencies)},
-            "recorder_missing": {"servicer_state": missing_states, "telemetry_frames": missing_frames,
-                                 "state_periods": len(ticks)}}  # fmt: skip
+            counters.add(int(msg.frame_counter))
 
+    def gaps(values: set[int]) -> int:
+        ordered = sorted(values)
+        return sum(b - a - 1 for a, b in itertools.pairwise(ordered) if b > a + 1)
 
-def deadline_misses(log: Path) -> int:
-    counts = [int(m.group(1)) for m in re.finditer(r"deadline missed \((\d+) in all\)", log.read_text())]
-    return max(counts, default=0)
+    return {"servicer_state": gaps(ticks), "telemetry_frames": gaps(counters), "state_periods": len(ticks)}
 
 
 def main() -> int:
@@ -83,16 +69,16 @@ def main() -> int:
         lockstep = run_lab(Path(tmp) / "lockstep")
         print("[realtime] the capture mission, paced to the wall clock ...", flush=True)
         realtime = run_lab(Path(tmp) / "realtime", "--set", "pacing=realtime")
-        figures = bag_figures(Path(realtime["bag"]))
-        periods = figures["recorder_missing"]["state_periods"]
-        misses = deadline_misses(Path(realtime["logs"]) / "dynamics.log")
+        missing = recorder_losses(Path(realtime["bag"]))
+    misses, periods = realtime["deadline_misses"]["count"], realtime["deadline_misses"]["periods"]
     results["lockstep"] = {"success": lockstep["success"], "real_time_factor": lockstep["real_time_factor"],
                            "simulated_s": lockstep["simulated_s"], "cpu_percent": lockstep["cpu_percent"]}  # fmt: skip
     results["realtime"] = {
         "success": realtime["success"], "failure": realtime["failure"], "final_state": realtime["final_state"],
         "real_time_factor": realtime["real_time_factor"], "deadline_misses": misses, "periods": periods,
-        "deadline_miss_ratio": misses / max(periods, 1), "cpu_cores": sum(realtime["cpu_percent"].values()) / 100,
-        "cpu_percent": realtime["cpu_percent"], **figures,
+        "deadline_miss_ratio": realtime["deadline_misses"]["fraction"],
+        "cpu_cores": sum(realtime["cpu_percent"].values()) / 100, "cpu_percent": realtime["cpu_percent"],
+        "state_to_command_ms": realtime["command_latency_ms"], "recorder_missing": missing,
     }  # fmt: skip
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
