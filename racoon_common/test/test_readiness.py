@@ -3,6 +3,8 @@ DDS-level match both count, on either end."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from types import SimpleNamespace
 
 import rclpy
@@ -16,31 +18,37 @@ from racoon_common.domains import lease_domain_pair
 from racoon_common.readiness import ReaderReport, reader_ready, ready_for, spin_until, subscribed_by, writer_matched
 
 
-def test_a_writer_is_ready_once_it_matched_every_reader_the_graph_shows() -> None:
+@contextlib.contextmanager
+def writer_and_reader_nodes() -> Iterator[tuple[Node, Node, SingleThreadedExecutor]]:
+    """A writer's node and a reader's on a leased domain, spun by one executor."""
     with lease_domain_pair() as lease:
         context = Context()
         rclpy.init(context=context, domain_id=lease.space)
+        executor = SingleThreadedExecutor(context=context)
         try:
-            writer_node = Node("racoon_test_writer", context=context)
-            reader_node = Node("racoon_test_reader", context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(writer_node)
-            executor.add_node(reader_node)
-            publisher = writer_node.create_publisher(String, "/racoon_test/ready", qos.telecommand())
-            assert not writer_matched(writer_node, publisher)  # nobody reads: not ready (minimum 1)
-            assert writer_matched(writer_node, publisher, minimum=0)  # … unless none is expected
-            received: list[str] = []
-            reader_node.create_subscription(String, "/racoon_test/ready", lambda m: received.append(m.data),
-                                            qos.telecommand())  # fmt: skip
-            assert spin_until(executor, lambda: ready_for(writer_node, publisher, "racoon_test_reader"), 30.0)
-            assert subscribed_by(writer_node, "/racoon_test/ready", "racoon_test_reader")
-            assert not subscribed_by(writer_node, "/racoon_test/ready", "someone_else")
-            publisher.publish(String(data="first"))
-            assert spin_until(executor, lambda: received == ["first"], 30.0)
-            assert not spin_until(executor, lambda: False, 0.05)  # a timeout says so
+            nodes = Node("racoon_test_writer", context=context), Node("racoon_test_reader", context=context)
+            for node in nodes:
+                executor.add_node(node)
+            yield *nodes, executor
         finally:
             executor.shutdown()
             rclpy.shutdown(context=context)
+
+
+def test_a_writer_is_ready_once_it_matched_every_reader_the_graph_shows() -> None:
+    with writer_and_reader_nodes() as (writer_node, reader_node, executor):
+        publisher = writer_node.create_publisher(String, "/racoon_test/ready", qos.telecommand())
+        assert not writer_matched(writer_node, publisher)  # nobody reads: not ready (minimum 1)
+        assert writer_matched(writer_node, publisher, minimum=0)  # … unless none is expected
+        received: list[str] = []
+        reader_node.create_subscription(String, "/racoon_test/ready", lambda m: received.append(m.data),
+                                        qos.telecommand())  # fmt: skip
+        assert spin_until(executor, lambda: ready_for(writer_node, publisher, "racoon_test_reader"), 30.0)
+        assert subscribed_by(writer_node, "/racoon_test/ready", "racoon_test_reader")
+        assert not subscribed_by(writer_node, "/racoon_test/ready", "someone_else")
+        publisher.publish(String(data="first"))
+        assert spin_until(executor, lambda: received == ["first"], 30.0)
+        assert not spin_until(executor, lambda: False, 0.05)  # a timeout says so
 
 
 class GraphStub:
@@ -81,37 +89,26 @@ class LoggerStub:
 
 
 def test_a_reader_reports_its_matched_writers_on_each_change_and_the_last_report_decides() -> None:
-    with lease_domain_pair() as lease:
-        context = Context()
-        rclpy.init(context=context, domain_id=lease.space)
-        try:
-            reader_node = Node("racoon_test_reader", context=context)
-            writer_node = Node("racoon_test_writer", context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(reader_node)
-            executor.add_node(writer_node)
-            subscription = reader_node.create_subscription(String, "/racoon_test/ready", lambda m: None,
-                                                           qos.telecommand())  # fmt: skip
-            report = ReaderReport(reader_node, subscription)
-            logger = LoggerStub()
-            reader_node.get_logger = lambda: logger  # type: ignore[method-assign] — the lines, to read back
+    with writer_and_reader_nodes() as (writer_node, reader_node, executor):
+        subscription = reader_node.create_subscription(String, "/racoon_test/ready", lambda m: None,
+                                                       qos.telecommand())  # fmt: skip
+        report = ReaderReport(reader_node, subscription)
+        logger = LoggerStub()
+        reader_node.get_logger = lambda: logger  # type: ignore[method-assign] — the lines, to read back
+        report.check()
+        report.check()  # unchanged: said once
+        assert logger.lines == ["[INFO] [1.0] [obdh]: reader /racoon_test/ready: 0 of 0 writers matched"]
+        assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready")  # nobody writes yet
+        writer_node.create_publisher(String, "/racoon_test/ready", qos.telecommand())
+
+        def matched() -> bool:
             report.check()
-            report.check()  # unchanged: said once
-            assert logger.lines == ["[INFO] [1.0] [obdh]: reader /racoon_test/ready: 0 of 0 writers matched"]
-            assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready")  # nobody writes yet
-            writer_node.create_publisher(String, "/racoon_test/ready", qos.telecommand())
+            return reader_ready("\n".join(logger.lines), "/racoon_test/ready")
 
-            def matched() -> bool:
-                report.check()
-                return reader_ready("\n".join(logger.lines), "/racoon_test/ready")
-
-            assert spin_until(executor, matched, 30.0)
-            assert logger.lines[-1].endswith("reader /racoon_test/ready: 1 of 1 writers matched")
-            assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready", writers=2)  # one the asker knows
-            assert not reader_ready("\n".join(logger.lines), "/racoon_test/other")  # no line for that topic
-        finally:
-            executor.shutdown()
-            rclpy.shutdown(context=context)
+        assert spin_until(executor, matched, 30.0)
+        assert logger.lines[-1].endswith("reader /racoon_test/ready: 1 of 1 writers matched")
+        assert not reader_ready("\n".join(logger.lines), "/racoon_test/ready", writers=2)  # one the asker knows
+        assert not reader_ready("\n".join(logger.lines), "/racoon_test/other")  # no line for that topic
 
 
 def test_the_last_reader_line_for_the_topic_decides_and_the_graph_count_binds() -> None:
