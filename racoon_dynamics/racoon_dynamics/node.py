@@ -22,7 +22,8 @@ vector in eclipse; racoon_dynamics.lighting); subscribes ``/servicer/joint_comma
 
 ``hold_at_start`` (false): time holds at zero, in either pacing, until ``/dynamics/start`` is
 called — the lab's bringup releases it once every node is up and matched, so a scenario starts at
-t = 0 however long discovery took (the capture mission needs its start within ~3 s).
+t = 0 however long discovery took (the default tumble is captured at once from a start before
+~0.8 s, after a 60-s synchronisation from one at 0.8–2.2 s).
 """
 
 from __future__ import annotations
