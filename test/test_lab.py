@@ -53,9 +53,11 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert summary["capture"]["position_error_m"] < 0.005 and at_most(summary["capture"]["orientation_error_deg"], 1.0)
     assert summary["stabilisation"]["final_target_rate_deg_s"] < 0.05
     assert summary["link"]["mean_delay_s"] == pytest.approx(0.27)
-    # The loop over DDS, from the bag (issue 19): every period from t = 0 on, and each command's latency.
+    # The loop over DDS, from the bag (issue 19): every period from the OBDH's first recorded command on — t = 0's,
+    # or t = 0.01 s's when the recorder joined the command topic after the first one (time held at 0 meanwhile; a CI
+    # run's) — and each command's latency.
     misses, latency = summary["deadline_misses"], summary["command_latency_ms"]
-    assert misses["periods"] == round(summary["simulated_s"] / 0.01), misses
+    assert round(summary["simulated_s"] / 0.01) - 1 <= misses["periods"] <= round(summary["simulated_s"] / 0.01), misses
     assert 0 <= misses["count"] <= misses["periods"] and misses["fraction"] == misses["count"] / misses["periods"]
     assert 0.0 < latency["median"] <= latency["p99"]
     assert all(check["ok"] for check in summary["checks"]) and len(summary["checks"]) == 8
