@@ -70,6 +70,8 @@ def main() -> int:
         print("[realtime] the capture mission, paced to the wall clock ...", flush=True)
         realtime = run_lab(Path(tmp) / "realtime", "--set", "pacing=realtime")
         missing = recorder_losses(Path(realtime["bag"]))
+    if realtime["deadline_misses"] is None or (realtime["command_latency_ms"] or {}).get("p99") is None:
+        raise SystemExit(f"the realtime lab's bag has no commands to judge ({realtime['failure']}): see its logs")
     misses, periods = realtime["deadline_misses"]["count"], realtime["deadline_misses"]["periods"]
     results["lockstep"] = {"success": lockstep["success"], "real_time_factor": lockstep["real_time_factor"],
                            "simulated_s": lockstep["simulated_s"], "cpu_percent": lockstep["cpu_percent"]}  # fmt: skip

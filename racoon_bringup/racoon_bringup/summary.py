@@ -11,7 +11,6 @@ relative speed — the quantities the dynamics' latch checks (racoon_dynamics.si
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -145,7 +144,7 @@ def read_run(bag: Path) -> RunRecord:
             tool, twist = msg.end_effector_pose, msg.end_effector_twist
             run.state_received.setdefault(round(seconds(msg.header.stamp), 6), received_ns)
             if hasattr(msg, "applied_command_stamp"):  # (older bags: none)
-                run.applied_commands[round(seconds(msg.header.stamp), 6)] = seconds(msg.applied_command_stamp)
+                run.applied_commands.setdefault(round(seconds(msg.header.stamp), 6), seconds(msg.applied_command_stamp))
             run.servicer[round(seconds(msg.header.stamp), 6)] = ServicerSample(
                 position(tool), rotation(tool), vector(twist.linear), np.array(msg.joint_torque),
                 np.array(msg.joint_velocity), bool(any(msg.torque_saturated)),
@@ -203,19 +202,24 @@ def percentile(values: Iterable[float], q: float) -> float | None:
 
 
 def command_timing(run: RunRecord) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
-    """Issue 19's ``deadline_misses`` and ``command_latency_ms`` of a lab's run (None, None in process: no DDS).
+    """Issue 19's ``deadline_misses`` and ``command_latency_ms`` of a lab's run (None in process: no DDS; and the
+    misses None from a bag older than ``ServicerState.applied_command_stamp``).
 
     A period missed its deadline when the dynamics simulated it with a command older than the period's start (its
-    state's ``applied_command_stamp``: the held command, or the safe one after the watchdog's deadline): counted
-    from the OBDH's first command on. The latency of period t: the recorder's receive time of the command stamped t
-    less that of the state stamped t (both wall time, the recorder's)."""
+    state's ``applied_command_stamp``: the held command, or the safe one after the watchdog's deadline, or none):
+    the periods from the OBDH's first recorded command to its last (the lab stops the OBDH first: the dynamics'
+    periods after that are no misses of the run), each the one period before a recorded state, so that a state the
+    recorder lost loses that period only. The latency of period t: the recorder's receive time of the command
+    stamped t less that of the state stamped t (both wall time, the recorder's)."""
     if not run.command_received:
         return None, None
-    first = min(run.command_received)
-    stamps = sorted(run.applied_commands)
-    periods = [(start, end) for start, end in itertools.pairwise(stamps) if start >= first - 1e-9]
-    missed = sum(1 for start, end in periods if run.applied_commands[end] < start - 1e-9)
-    deadline_misses = {"count": missed, "periods": len(periods), "fraction": missed / len(periods) if periods else 0.0}
+    first, last = min(run.command_received), max(run.command_received)
+    period_s = CONTROL_PERIOD_MS / 1000.0
+    deadline_misses = None
+    if run.applied_commands:
+        ends = [t for t in sorted(run.applied_commands) if first - 1e-9 <= t - period_s <= last + 1e-9]
+        missed = sum(1 for t in ends if run.applied_commands[t] < t - period_s - 1e-9)
+        deadline_misses = {"count": missed, "periods": len(ends), "fraction": missed / len(ends) if ends else None}
     latencies = [
         (run.command_received[t] - received) / 1e6
         for t, received in run.state_received.items()

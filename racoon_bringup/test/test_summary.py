@@ -102,6 +102,18 @@ def test_deadline_misses_come_from_the_applied_commands_and_the_latency_from_the
     assert latency["p99"] == pytest.approx(float(np.percentile([1.0, 1.0, 12.0, 2.0], 99)), abs=1e-9)
     in_process = summarise(RunRecord(phases=PHASES[:1]), "capture", np.ones(7), 1.0)
     assert in_process["deadline_misses"] is None and in_process["command_latency_ms"] is None
+    # The OBDH stopped first at the lab's end: the dynamics' periods after its last command are not the run's.
+    after = {**applied, 0.06: 0.05, 0.07: 0.05, 0.08: 0.05}
+    run = RunRecord(phases=PHASES[:1], state_received=state, command_received=command, applied_commands=after)
+    assert summarise(run, "capture", np.ones(7), 1.0)["deadline_misses"]["periods"] == 5 + 1  # up to 0.06's
+    # A state the recorder lost loses its own period only: the next is still judged against its own start.
+    lost = {t: a for t, a in applied.items() if t != 0.04}
+    run = RunRecord(phases=PHASES[:1], state_received=state, command_received=command, applied_commands=lost)
+    assert summarise(run, "capture", np.ones(7), 1.0)["deadline_misses"] == {"count": 1, "periods": 4, "fraction": 0.25}
+    # A bag older than the applied stamp: no misses to tell, the latency still.
+    old = summarise(RunRecord(phases=PHASES[:1], state_received=state, command_received=command), "capture",
+                    np.ones(7), 1.0)  # fmt: skip
+    assert old["deadline_misses"] is None and old["command_latency_ms"]["median"] == pytest.approx(1.5, abs=1e-9)
 
 
 def test_the_qp_outcomes_are_controller_statuss_constants_in_order() -> None:

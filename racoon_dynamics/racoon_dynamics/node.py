@@ -104,7 +104,7 @@ class DynamicsNode(Node):
         self.reset_srv = self.create_service(Trigger, "/dynamics/reset", self.on_reset)
         self.start_srv = self.create_service(Trigger, "/dynamics/start", self.on_start)
         self.last_command_stamp = -1.0
-        self.applied_command_stamp = 0.0  # the last command's when the period published was simulated (none: 0)
+        self.applied_command_stamp = -1.0  # the last command's when the period published was simulated (none: -1)
         self.waiting_for_first_command = True
         self.period_published_at = time.monotonic()
         self.last_state_reason = ""
@@ -148,7 +148,7 @@ class DynamicsNode(Node):
 
     def on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.core.reset()
-        self.last_command_stamp = -1.0
+        self.last_command_stamp = self.applied_command_stamp = -1.0
         self.waiting_for_first_command = True
         self.publish(self.core.initial_result)
         response.success = True
@@ -191,7 +191,7 @@ class DynamicsNode(Node):
 
     def advance(self) -> None:
         """One period simulated with the command received last, and published with that command's stamp."""
-        self.applied_command_stamp = max(self.last_command_stamp, 0.0)
+        self.applied_command_stamp = self.last_command_stamp  # (-1: none received yet)
         self.publish(self.core.advance_period())
 
     # --- publishing ----------------------------------------------------------------------------

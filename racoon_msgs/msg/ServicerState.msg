@@ -31,7 +31,8 @@ uint8 flying_mode                       # FREE_FLOATING, FREE_FLYING or AUTO_FLY
 bool target_attached                    # true after a successful grasp: target rigidly attached to the tool frame
 uint8 command_state                     # COMMAND_NOMINAL, COMMAND_SAFE_DEADLINE or COMMAND_SAFE_INVALID
 string command_reason                   # why the safe command is applied (empty when nominal)
-builtin_interfaces/Time applied_command_stamp  # the last joint command's stamp when this period was simulated;
-                                        # before the period's start (header.stamp less a period): a missed deadline
+builtin_interfaces/Time applied_command_stamp  # the dynamics': the last joint command received (even one rejected)
+                                        # when this period was simulated, -1 s if none; before the period's start
+                                        # (header.stamp less a period): a missed deadline (0 in the OBDH's telemetry)
 uint32 grasp_attempts                   # gripper closings since the last reset
 string grasp_result                     # outcome of the last closing: "captured" or "failed: <reason>"
