@@ -1806,12 +1806,14 @@ class OnboardComputer:
             retreating = state in (amm.ABORTING, amm.STANDBY) and not (stowing or stowed)
             held = state in (amm.SAFE_HOLD, amm.STATION_KEEPING) or retreating or self.synchronised
             self.course_arm = "where it is held" if held else "stowed"
+
+            def reach_with(shapes: list[tuple[coal.CollisionGeometry, pin.SE3, str]]) -> float:
+                return self.target_reach_m + bounding_radius(((s, p) for s, p, _ in shapes), self.centre.position)
+
             servicer = self.servicer_shapes(q, q[7:] if held else np.array(c.stowed_pose))
-            reach = self.target_reach_m + bounding_radius(((s, p) for s, p, _ in servicer), self.centre.position)
+            reach = reach_with(servicer)
             if retreating and self.retreat_goal == "unfolded":  # on its way there: an evasion clears both arms
-                unfolded = self.servicer_shapes(q, np.array(c.unfolded_pose))
-                reach = max(reach, self.target_reach_m + bounding_radius(((s, p) for s, p, _ in unfolded),
-                                                                         self.centre.position))  # fmt: skip
+                reach = max(reach, reach_with(self.servicer_shapes(q, np.array(c.unfolded_pose))))
             distance = float(np.linalg.norm(target.translation - self.centre.position))
             if distance - float(np.linalg.norm(twist[:3])) * c.evade_lookahead_s > reach + c.evade_clearance_m:
                 return  # no attitude of the target reaches the servicer within the look ahead
