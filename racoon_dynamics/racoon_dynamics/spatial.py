@@ -11,6 +11,7 @@ import functools
 import math
 
 import numpy as np
+import pinocchio as pin
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -30,6 +31,22 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     result[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     result[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     return result
+
+
+def row_norms(a: np.ndarray) -> np.ndarray:
+    """|aᵢ| for each row i of an m × 3 array (``norm``'s sqrt(a·a), row-wise)."""
+    return np.sqrt(np.einsum("ij,ij->i", a, a))
+
+
+def exp3_rows(turns: np.ndarray) -> np.ndarray:
+    """exp(S(θᵢ nᵢ)) for each row of an m × 3 array of rotation vectors (m × 3 × 3), by ``pinocchio.exp3``
+    (~0.4 µs a row: cheaper than Rodrigues' formula in numpy's array operations at a blend's ~25 rows)."""
+    return np.array([pin.exp3(turn) for turn in turns]).reshape(len(turns), 3, 3)
+
+
+def log3_rows(rotations: np.ndarray) -> np.ndarray:
+    """log(Rᵢ) for each of an m × 3 × 3 array of rotations (m × 3, θ ∈ [0, π]), by ``pinocchio.log3``."""
+    return np.array([pin.log3(rotation) for rotation in rotations]).reshape(len(rotations), 3)
 
 
 def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:

@@ -145,9 +145,11 @@ from racoon_obdh.planning.synchronisation import (
     POSES_PER_STEP,
     Synchronisation,
     SynchronisationLimits,
+    TargetPath,
     Turns,
     plan_exit,
     plan_synchronisation,
+    pose_chunks,
     rolls_by_turn,
 )
 from racoon_obdh.planning.trajectories import CaptureErrors, CaptureGains, Quintic, capture_point_twist
@@ -1297,11 +1299,13 @@ class OnboardComputer:
         blend, and for ``after`` instants more (the capture) — and why; an instant per ``next``."""
         c = self.config
         count = math.ceil(flight.duration_s / dt - 1e-9)
-        turns = flight.start_turns
-        for k in range(1, count + after + 1):
+        steps = np.arange(1, count + after + 1)
+        chunks = pose_chunks(flight, flight.start_s + dt * steps, TargetPath.of_motion(motion[1 : count + after + 1]),
+                             flight.start_turns)  # fmt: skip
+        poses = (pose for centres, rotations in chunks for pose in zip(centres, rotations, strict=True))
+        for k, (centre, rotation) in zip(steps.tolist(), poses, strict=True):
             when = flight.start_s + k * dt
             target, _ = motion[k]
-            centre, rotation, turns = flight.pose(when, target, turns)
             if self.sun_world is not None:
                 angle = phase_angle_deg(self.sun_world, centre - rotation @ centre_in_base, target.translation)
                 if angle > c.max_phase_angle_deg:

@@ -18,6 +18,7 @@ from racoon_obdh.planning.synchronisation import (
     ROLLS_DEG,
     Synchronisation,
     SynchronisationLimits,
+    TargetPath,
     blend,
     exit_pose,
     peak_accelerations,
@@ -105,6 +106,25 @@ def test_the_blend_starts_where_the_servicer_is_and_ends_held_in_the_targets_fra
         np.testing.assert_allclose(body.rotation.T @ (centre - body.translation), flight.centre_in_target,
                                    atol=TOLERANCE)  # fmt: skip
         np.testing.assert_allclose(body.rotation.T @ rotation, flight.rotation_in_target, atol=TOLERANCE)
+
+
+def test_a_blends_poses_at_once_are_its_poses_an_instant_at_a_time(target: TargetModel) -> None:
+    """``poses`` over a whole run of instants (the search's) gives what ``pose`` gives continued instant by instant,
+    through the half turn where a turn's principal rotation vector flips (``unwrapped``)."""
+    start, twist = spinning(3.0, np.array([0.3, -0.2, 1.0]), np.array([0.0, 0.3, 0.0]))
+    flight = flight_for(target, start, duration=30.0)
+    times = flight.start_s + 0.1 * np.arange(1200)  # 120 s: the goal's direction turns by a whole turn
+    bodies = [pose_at(start, twist, float(t)) for t in times]
+    centres, rotations, turns = flight.poses(times, TargetPath.of(bodies))
+    previous = None
+    flipped = False
+    for k, (t, body) in enumerate(zip(times, bodies, strict=True)):
+        centre, rotation, previous = flight.pose(float(t), body, previous)
+        np.testing.assert_allclose(centres[k], centre, atol=1e-12)
+        np.testing.assert_allclose(rotations[k], rotation, atol=1e-12)
+        np.testing.assert_allclose(turns[k], np.stack(previous), atol=1e-12)
+        flipped |= float(np.linalg.norm(previous[1])) > math.pi  # continued past the principal branch
+    assert flipped
 
 
 def test_the_blend_goes_round_the_target_not_through_it(target: TargetModel) -> None:
@@ -237,7 +257,7 @@ def test_the_search_takes_the_quickest_blend_within_the_accelerations(target: Ta
     assert isinstance(flight, Synchronisation), flight
     stride = limits.peak_stride
     count = math.ceil(flight.duration_s / dt) + 2
-    peaks = drain(peak_accelerations(flight, predicted[:count:stride], dt * stride))
+    peaks = drain(peak_accelerations(flight, TargetPath.of_motion(predicted[:count:stride]), dt * stride))
     assert peaks[0] <= linear and peaks[1] <= angular
     if flight.duration_s > limits.min_duration_s:  # the grid's duration before it needs more
         quicker = Synchronisation(
@@ -250,7 +270,7 @@ def test_the_search_takes_the_quickest_blend_within_the_accelerations(target: Ta
             0.0,
         )
         shorter = math.ceil(quicker.duration_s / dt) + 2
-        faster = drain(peak_accelerations(quicker, predicted[:shorter:stride], dt * stride))
+        faster = drain(peak_accelerations(quicker, TargetPath.of_motion(predicted[:shorter:stride]), dt * stride))
         assert faster[0] > linear or faster[1] > angular
     # Wheels ten times weaker: none within the longest blend, and the reason says by how much.
     refused = drain(
@@ -306,7 +326,11 @@ def test_the_exit_leaves_the_targets_frame_for_rest_straight_out_beyond_its_reac
     np.testing.assert_allclose(reference.velocity, np.zeros(3), atol=1e-9)
     np.testing.assert_allclose(reference.rate, np.zeros(3), atol=1e-9)
     count = math.ceil(flight.duration_s / dt) + 3
-    peaks = drain(peak_accelerations(flight, predicted[: count : limits.peak_stride], dt * limits.peak_stride))
+    peaks = drain(
+        peak_accelerations(
+            flight, TargetPath.of_motion(predicted[: count : limits.peak_stride]), dt * limits.peak_stride
+        )
+    )
     assert peaks[0] <= linear and peaks[1] <= angular
     refused = drain(plan_exit(held, leave_at, predicted, distance, linear, angular / 100.0, limits))
     assert isinstance(refused, str) and refused.startswith("no exit within 60 s: at best its blend needs")

@@ -30,15 +30,14 @@ rest at a point straight out from the target's centre, beyond its reach, turned 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from racoon_dynamics.spatial import cross, norm
+from racoon_dynamics.spatial import cross, cross_rows, exp3_rows, log3_rows, norm, row_norms
 from racoon_obdh.planning.capture_planning import ATTITUDE_BANDWIDTH, Motion
 
 TRANSLATION_BANDWIDTH = 0.5  # [rad/s] the centre of mass's loop on the reference (critically damped)
@@ -77,11 +76,49 @@ Turns = tuple[np.ndarray, np.ndarray]  # a blend's two rotation vectors at an in
 def unwrapped(turn: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     """The rotation vector of ``turn``'s rotation nearest to ``previous`` (θn or (θ − 2π)n): a blend's turn to a
     goal turning with the target stays continuous through half a turn, where the principal one flips."""
-    angle = norm(turn)
-    if previous is None or angle < 1e-9:
-        return turn
-    other = turn * ((angle - 2.0 * math.pi) / angle)
-    return other if norm(other - previous) < norm(turn - previous) else turn
+    return unwrapped_rows(np.asarray(turn, dtype=float)[None], previous)[0]
+
+
+def unwrapped_rows(turns: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """``unwrapped`` along a run of instants: each row of ``turns`` (m × 3) continued from the row chosen before it,
+    the first from ``previous``."""
+    angles = row_norms(turns)
+    scales = np.where(angles >= 1e-9, (angles - 2.0 * math.pi) / np.maximum(angles, 1e-9), 1.0)
+    chosen = turns.copy()
+    last = None if previous is None else tuple(float(value) for value in previous)
+    for k, (turn, scale) in enumerate(zip(turns.tolist(), scales.tolist(), strict=True)):
+        pick = turn
+        if last is not None and scale != 1.0:
+            (x, y, z), (a, b, c) = turn, last
+            ox, oy, oz = x * scale, y * scale, z * scale
+            if (ox - a) ** 2 + (oy - b) ** 2 + (oz - c) ** 2 < (x - a) ** 2 + (y - b) ** 2 + (z - c) ** 2:
+                chosen[k] = pick = (ox, oy, oz)
+        last = pick
+    return chosen
+
+
+@dataclass(frozen=True)
+class TargetPath:
+    """The target's poses at a run of instants, as arrays: ``translations`` (m × 3), ``rotations`` (m × 3 × 3)."""
+
+    translations: np.ndarray
+    rotations: np.ndarray
+
+    @classmethod
+    def of(cls, poses: Iterable[pin.SE3]) -> TargetPath:
+        poses = list(poses)
+        return cls(np.array([pose.translation for pose in poses]).reshape(len(poses), 3),
+                   np.array([pose.rotation for pose in poses]).reshape(len(poses), 3, 3))  # fmt: skip
+
+    @classmethod
+    def of_motion(cls, motion: Iterable[Motion]) -> TargetPath:
+        return cls.of(pose for pose, _ in motion)
+
+    def __len__(self) -> int:
+        return len(self.translations)
+
+    def __getitem__(self, rows: slice) -> TargetPath:
+        return TargetPath(self.translations[rows], self.rotations[rows])
 
 
 DIFFERENCE_S = 0.05  # [s] the reference's rates and accelerations: central differences this far apart
@@ -120,6 +157,12 @@ class Synchronisation:
         s, _, _ = blend(time - self.start_s, self.duration_s)
         return 1.0 - s if self.leaving else s
 
+    def progress_at(self, times: np.ndarray) -> np.ndarray:
+        """``progress`` at each of ``times``."""
+        x = np.clip((times - self.start_s) / self.duration_s, 0.0, 1.0)
+        s = x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+        return 1.0 - s if self.leaving else s
+
     def distance(self, s: float, start_distance: float, goal_distance: float) -> float:
         """D(s) = (1 − s) ρ₀ + s ρ* + 4 s (1 − s) b: the centre's distance from the target's centre at progress s."""
         return (1.0 - s) * start_distance + s * goal_distance + 4.0 * s * (1.0 - s) * self.bulge_m
@@ -139,36 +182,48 @@ class Synchronisation:
              ) -> tuple[np.ndarray, np.ndarray, Turns]:  # fmt: skip
         """The servicer's centre of mass and base attitude (world) at ``time``, the target at ``target``, and the
         blend's turns there (each continued from ``previous``, the turns an instant before: ``unwrapped``)."""
-        s = self.progress(time)
-        start = self.start_centre - target.translation
-        goal = target.rotation @ self.centre_in_target
-        start_distance, goal_distance = norm(start), norm(goal)
-        start_direction, goal_direction = start / start_distance, goal / goal_distance
-        axis = cross(start_direction, goal_direction)
-        angle = math.atan2(norm(axis), float(start_direction @ goal_direction))
-        if norm(axis) < 1e-9:  # opposite (or the same) directions: any axis across them
-            across = np.eye(3)[int(np.argmin(np.abs(start_direction)))]
-            axis = cross(start_direction, across)
-        turn = unwrapped(axis / max(norm(axis), 1e-12) * angle, None if previous is None else previous[0])
-        direction = pin.exp3(s * turn) @ start_direction
+        centres, rotations, turns = self.poses(np.array([time]), TargetPath.of([target]), previous)
+        return centres[0], rotations[0], (turns[0, 0], turns[0, 1])
+
+    def poses(self, times: np.ndarray, path: TargetPath, previous: Turns | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """``pose`` at each of ``times`` (increasing), the target at ``path``'s poses: the centres (N × 3), the
+        attitudes (N × 3 × 3) and the turns (N × 2 × 3: the direction's, the attitude's), each instant's turns
+        continued from the one's before (the first's from ``previous``). The module's formulas, a row an instant."""
+        s = self.progress_at(np.asarray(times, dtype=float))
+        start = self.start_centre - path.translations
+        goal = path.rotations @ self.centre_in_target
+        start_distance, goal_distance = row_norms(start), row_norms(goal)
+        start_direction, goal_direction = start / start_distance[:, None], goal / goal_distance[:, None]
+        axis = cross_rows(start_direction, goal_direction)
+        axis_length = row_norms(axis)
+        angle = np.arctan2(axis_length, np.einsum("ij,ij->i", start_direction, goal_direction))
+        for k in np.flatnonzero(axis_length < 1e-9):  # opposite (or the same) directions: any axis across them
+            across = np.eye(3)[int(np.argmin(np.abs(start_direction[k])))]
+            axis[k] = cross(start_direction[k], across)
+            axis_length[k] = norm(axis[k])
+        raw_turn = axis / np.maximum(axis_length, 1e-12)[:, None] * angle[:, None]
+        turn = unwrapped_rows(raw_turn, None if previous is None else previous[0])
+        direction = np.einsum("nij,nj->ni", exp3_rows(s[:, None] * turn), start_direction)
         distance = self.distance(s, start_distance, goal_distance)
-        centre = target.translation + distance * direction
-        attitude_turn = unwrapped(pin.log3(target.rotation @ self.rotation_in_target @ self.start_rotation.T),
-                                  None if previous is None else previous[1])  # world axes  # fmt: skip
-        return centre, pin.exp3(s * attitude_turn) @ self.start_rotation, (turn, attitude_turn)
+        centres = path.translations + distance[:, None] * direction
+        to_goal = path.rotations @ self.rotation_in_target @ self.start_rotation.T
+        attitude_turn = unwrapped_rows(log3_rows(to_goal), None if previous is None else previous[1])  # world axes
+        rotations = exp3_rows(s[:, None] * attitude_turn) @ self.start_rotation
+        return centres, rotations, np.stack([turn, attitude_turn], axis=1)
 
     def reference(self, time: float, target_at: TargetAt, previous: Turns | None = None) -> tuple[Reference, Turns]:
         """The pose at ``time`` with its rates and accelerations, the target where ``target_at`` has it: one-sided
         differences ``DIFFERENCE_S`` apart forward, to second order (the estimator predicts forward of its last fix
         only); and the turns at ``time`` (``pose``'s, for the next)."""
         h = DIFFERENCE_S
-        c0, r0, turns = self.pose(time, target_at(time), previous)
-        c1, r1, ahead = self.pose(time + h, target_at(time + h), turns)
-        c2, r2, ahead = self.pose(time + 2.0 * h, target_at(time + 2.0 * h), ahead)
-        c3, r3, _ = self.pose(time + 3.0 * h, target_at(time + 3.0 * h), ahead)
-        r01, r12, r23 = pin.log3(r1 @ r0.T), pin.log3(r2 @ r1.T), pin.log3(r3 @ r2.T)  # world axes
-        return Reference(c0, (4.0 * c1 - 3.0 * c0 - c2) / (2.0 * h), (2.0 * c0 - 5.0 * c1 + 4.0 * c2 - c3) / h**2, r0,
-                         (3.0 * r01 - r12) / (2.0 * h), (3.0 * r12 - 2.0 * r01 - r23) / h**2), turns  # fmt: skip
+        times = time + h * np.arange(4.0)
+        centres, rotations, turns = self.poses(times, TargetPath.of(target_at(t) for t in times), previous)
+        c0, c1, c2, c3 = centres
+        r01, r12, r23 = log3_rows(rotations[1:] @ rotations[:-1].transpose(0, 2, 1))  # world axes
+        return Reference(c0, (4.0 * c1 - 3.0 * c0 - c2) / (2.0 * h), (2.0 * c0 - 5.0 * c1 + 4.0 * c2 - c3) / h**2,
+                         rotations[0], (3.0 * r01 - r12) / (2.0 * h), (3.0 * r12 - 2.0 * r01 - r23) / h**2
+                         ), (turns[0, 0], turns[0, 1])  # fmt: skip
 
     def wrench(self, reference: Reference, mass: float, inertia: np.ndarray, centre: np.ndarray,
                velocity: np.ndarray, rotation: np.ndarray, rate: np.ndarray
@@ -266,13 +321,14 @@ def quickest_blend(flight_of: Callable[[float], Synchronisation], predict_at: Se
     long as the prediction goes), or why there is none. A duration tried per ``next``."""
     dt = limits.check_interval_s
     worst = (math.inf, math.inf)
+    path = TargetPath.of_motion(predict_at)  # every duration's blend is checked against the same prediction
     for duration in np.arange(limits.min_duration_s, limits.max_duration_s + 1e-9, limits.duration_step_s):
         count = math.ceil(duration / dt - 1e-9)
         if count + 2 > len(predict_at):
             break
         flight = flight_of(float(duration))
         flight = dataclasses.replace(flight, start_turns=flight.pose(flight.start_s, predict_at[0][0])[2])
-        motion = predict_at if held else predict_at[: count + 3]  # (at rest after an exit's blend)
+        motion = path if held else path[: count + 3]  # (at rest after an exit's blend)
         linear, angular = yield from peak_accelerations(flight, motion[:: limits.peak_stride], dt * limits.peak_stride)
         if linear <= acceleration_limit and angular <= angular_acceleration_limit:
             return flight
@@ -293,21 +349,33 @@ def rolls_by_turn(capture_point: pin.SE3, tool_in_base: pin.SE3, target: pin.SE3
     return sorted(ROLLS_DEG, key=turn)
 
 
-def peak_accelerations(flight: Synchronisation, motion: Sequence[Motion], dt: float
+def pose_chunks(flight: Synchronisation, times: np.ndarray, path: TargetPath, turns: Turns | None
+                ) -> Iterator[tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """``flight.poses`` at ``times``, the target at ``path``'s poses, ``POSES_PER_STEP`` instants at a time (its
+    centres and attitudes), each chunk's turns continued from the chunk's before (the first's from ``turns``)."""
+    for first in range(0, len(times), POSES_PER_STEP):
+        rows = slice(first, first + POSES_PER_STEP)
+        centres, rotations, chunk_turns = flight.poses(times[rows], path[rows], turns)
+        turns = (chunk_turns[-1, 0], chunk_turns[-1, 1])
+        yield centres, rotations
+
+
+def peak_accelerations(flight: Synchronisation, motion: TargetPath, dt: float
                        ) -> Generator[None, None, tuple[float, float]]:  # fmt: skip
-    """The largest linear and angular acceleration of ``flight``'s pose, the target at ``motion`` at
+    """The largest linear and angular acceleration of ``flight``'s pose, the target at ``motion``'s poses at
     ``flight.start_s + k dt``: second differences of its centre and attitude; ``POSES_PER_STEP`` poses per
     ``next``."""
-    poses = []
-    turns = flight.start_turns
-    for k, (target, _) in enumerate(motion):
-        centre, rotation, turns = flight.pose(flight.start_s + k * dt, target, turns)
-        poses.append((centre, rotation))
-        if k % POSES_PER_STEP == POSES_PER_STEP - 1:
+    centres, rotations = [], []
+    times = flight.start_s + dt * np.arange(len(motion))
+    for chunk_centres, chunk_rotations in pose_chunks(flight, times, motion, flight.start_turns):
+        centres.append(chunk_centres)
+        rotations.append(chunk_rotations)
+        if len(chunk_centres) == POSES_PER_STEP:
             yield
-    velocities = [(b[0] - a[0]) / dt for a, b in itertools.pairwise(poses)]
-    rates = [pin.log3(b[1] @ a[1].T) / dt for a, b in itertools.pairwise(poses)]
-    linear = max(norm(b - a) / dt for a, b in itertools.pairwise(velocities))
-    angular = max(norm(b - a) / dt for a, b in itertools.pairwise(rates))
+    centre, rotation = np.concatenate(centres), np.concatenate(rotations)
+    velocities = np.diff(centre, axis=0) / dt
+    rates = log3_rows(rotation[1:] @ rotation[:-1].transpose(0, 2, 1)) / dt
+    linear = float(np.max(row_norms(np.diff(velocities, axis=0)))) / dt
+    angular = float(np.max(row_norms(np.diff(rates, axis=0)))) / dt
     yield
     return linear, angular
