@@ -95,19 +95,29 @@ def dashboard(r: dict) -> list[Row]:
 
 
 def lab(r: dict) -> list[Row]:
-    lock, real = r["lockstep"], r["realtime"]
-    lost = real["recorder_missing"]["servicer_state"] + real["recorder_missing"]["telemetry_frames"]
-    latency = real["state_to_command_ms"]
-    return [
-        ("lab: capture mission in lockstep, simulated / wall", f"{lock['real_time_factor']:.2f}×", "wall clock",
-         "≥ 4×", lock["real_time_factor"] >= 4),
-        ("lab (real time): control deadline misses", f"{100 * real['deadline_miss_ratio']:.2f} % of "
-         f"{real['periods']} periods", "all periods", "< 0.1 %", real["deadline_miss_ratio"] < 0.001),
-        ("lab (real time): state → command latency, median / p99", f"{latency['median']:.1f} / {latency['p99']:.1f} ms",
-         "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
-        ("lab (real time): CPU", f"{real['cpu_cores']:.2f} cores", "one core", "≤ 1.2", real["cpu_cores"] <= 1.2),
-        ("lab (real time): messages lost by the recorder", f"{lost}", "all recorded", "0", lost == 0),
-    ]  # fmt: skip
+    rows: list[Row] = []
+    for executor, result in r["executors"].items():
+        lock, real = result["lockstep"], result["realtime"]
+        lost = real["recorder_missing"]["servicer_state"] + real["recorder_missing"]["telemetry_frames"]
+        latency = real["state_to_command_ms"]
+        rows += [
+            (f"lab ({executor} executor): capture mission in lockstep, simulated / wall",
+             f"{lock['real_time_factor']:.2f}× ({lock['cpu_cores']:.2f} cores)", "wall clock", "≥ 4×",
+             lock["real_time_factor"] >= 4),
+            (f"lab ({executor}, real time): control deadline misses", f"{100 * real['deadline_miss_ratio']:.2f} % of "
+             f"{real['periods']} periods", "all periods", "< 0.1 %", real["deadline_miss_ratio"] < 0.001),
+            (f"lab ({executor}, real time): state → command latency, median / p99",
+             f"{latency['median']:.1f} / {latency['p99']:.1f} ms", "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
+            (f"lab ({executor}, real time): CPU", f"{real['cpu_cores']:.2f} cores", "one core", "≤ 1.2",
+             real["cpu_cores"] <= 1.2),
+            (f"lab ({executor}, real time): messages lost by the recorder", f"{lost}", "all recorded", "0", lost == 0),
+        ]  # fmt: skip
+    ratios = r["events_over_single"]
+    rows.append(("lab: events executor / single-threaded — lockstep factor, lockstep CPU, real-time CPU, p99",
+                 f"×{ratios['lockstep_real_time_factor']:.2f}, ×{ratios['lockstep_cpu_cores']:.2f}, "
+                 f"×{ratios['realtime_cpu_cores']:.2f}, ×{ratios['realtime_latency_p99']:.2f}",
+                 "single-threaded, same run", "—", None))  # fmt: skip
+    return rows
 
 
 def soak(r: dict) -> list[Row]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import os
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -11,7 +12,8 @@ from typing import Protocol
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 
@@ -19,6 +21,28 @@ from racoon_common.domains import segment_domain
 from racoon_common.processes import fix_mmap_threshold
 
 EXIT_BAD_CONFIGURATION = 2
+EXECUTOR_VARIABLE = "RACOON_EXECUTOR"  # which rclpy executor every lab process spins (issue 19: measured in bench/lab)
+EXECUTORS: dict[str, Callable[[Context | None], Executor]] = {
+    "single": lambda context: SingleThreadedExecutor(context=context),
+    "events": lambda context: EventsExecutor(context=context),  # rclpy.experimental: C++ dispatch, no wait set
+}
+
+
+def spin(executor: Executor, context: Context) -> None:
+    """``executor``'s callbacks until ``context`` shuts down: ``spin_once`` in a loop, as rclpy's own ``spin`` does —
+    the Jazzy wheels' EventsExecutor fires no timer from its ``spin()`` (0 in 1 s of a 20-Hz timer; its
+    ``spin_once`` fires them all)."""
+    with contextlib.suppress(ExternalShutdownException):  # (the context shut down mid-wait: the end, too)
+        while context.ok():
+            executor.spin_once(timeout_sec=0.5)
+
+
+def executor_name() -> str:
+    """``RACOON_EXECUTOR``'s executor (``EXECUTORS``; unset: ``single``), or a ValueError naming the choices."""
+    name = os.environ.get(EXECUTOR_VARIABLE, "single")
+    if name not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_VARIABLE}={name!r}: not an executor (one of {', '.join(EXECUTORS)})")
+    return name
 
 
 def report_native_crashes() -> None:
@@ -46,15 +70,16 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
     report_native_crashes()
     rclpy.init(args=args, domain_id=segment_domain(segment))
     try:
+        executor = EXECUTORS[executor_name()](None)
         node = make_node()
     except (ValueError, TypeError) as error:
         print(f"{name}: bad configuration: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_CONFIGURATION
-    executor = SingleThreadedExecutor()
     executor.add_node(node)
+    node.get_logger().info(f"spinning on the {executor_name()} executor")
     try:
-        executor.spin()
+        spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -87,24 +112,25 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     nodes = {segment: Node(name if segment == "space" else f"{name}_ground", context=context)
              for segment, context in contexts.items()}  # fmt: skip
     try:
+        make_executor = EXECUTORS[executor_name()]
         bridge = make_bridge(nodes["ground"], nodes["space"])
     except (ValueError, TypeError) as error:
         print(f"{name}: bad configuration: {error}", file=sys.stderr)
         for context in contexts.values():
             rclpy.try_shutdown(context=context)
         return EXIT_BAD_CONFIGURATION
-    executors = {segment: SingleThreadedExecutor(context=contexts[segment]) for segment in contexts}
+    executors = {segment: make_executor(contexts[segment]) for segment in contexts}
     for segment, executor in executors.items():
         executor.add_node(nodes[segment])
 
     def spin_ground() -> None:
-        with contextlib.suppress(ExternalShutdownException):
-            executors["ground"].spin()
+        spin(executors["ground"], contexts["ground"])
 
+    nodes["space"].get_logger().info(f"spinning on the {executor_name()} executor")
     ground_thread = threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True)
     ground_thread.start()
     try:
-        executors["space"].spin()
+        spin(executors["space"], contexts["space"])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -6,8 +6,11 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
+import time
 
 import pytest
+import rclpy
 from rclpy.node import Node
 
 from racoon_common import nodes
@@ -62,3 +65,46 @@ def test_native_crash_reports_leave_an_existing_handler_alone(monkeypatch: pytes
     monkeypatch.setattr(nodes.faulthandler, "enable", lambda **kwargs: enabled.append(kwargs))
     nodes.report_native_crashes()
     assert enabled == []
+
+
+@pytest.mark.parametrize("runner", ["node", "bridge"])
+def test_an_unknown_executor_exits_with_the_choices(
+    runner: str, heap_setups: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(nodes.EXECUTOR_VARIABLE, "multi")
+    with lease_domain_pair() as lease:
+        for name, value in lease.environment().items():
+            monkeypatch.setenv(name, value)
+        code = nodes.run_node(Node, "probe", "space", []) if runner == "node" else nodes.run_bridge(refuse, "probe", [])
+    assert code == nodes.EXIT_BAD_CONFIGURATION
+    assert "RACOON_EXECUTOR='multi': not an executor (one of single, events)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("executor", sorted(nodes.EXECUTORS))
+def test_spin_fires_a_nodes_timers_on_each_executor_until_shutdown(executor: str) -> None:
+    """``spin`` on each executor a lab process may use: a 20-Hz timer fires, and shutting the context down ends
+    the spin (the wheels' EventsExecutor fires no timer from its own ``spin()``: this hangs there)."""
+    context = rclpy.Context()
+    with lease_domain_pair() as lease:
+        rclpy.init(context=context, domain_id=lease.space)
+        try:
+            node = Node("spin_probe", context=context)
+            fired: list[float] = []
+
+            def tick() -> None:
+                fired.append(time.monotonic())
+                if len(fired) == 5:
+                    rclpy.try_shutdown(context=context)
+
+            node.create_timer(0.05, tick)
+            spun = nodes.EXECUTORS[executor](context)
+            spun.add_node(node)
+            spinning = threading.Thread(target=nodes.spin, args=(spun, context), daemon=True)
+            spinning.start()
+            spinning.join(timeout=30.0)
+            assert not spinning.is_alive(), f"{executor}: the spin did not end ({len(fired)} ticks)"
+            assert len(fired) == 5
+            spun.shutdown()
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
