@@ -17,9 +17,12 @@ judged by the scenario's own success checks. An envelope's inputs:
   servicer evaded, or would have met, happens inside the run and its safety is measured.
 - ``clear_start: true``: a draw that would start the servicer closer to the target than the look-out's
   collision clearance (the OBDH's ``evade_clearance_m``; most such draws start with a panel through the bus:
-  no state at all) is drawn again from the run's own generator; the run records how many times
-  (``inputs.redrawn``) and its start's clearance. A servicer's hold point is outside the target: uniform on
-  SO(3), 35 of 200 attitudes (seed 1) put a panel through or against the bus.
+  no state at all), or from which the target's own course brings it that close to the servicer, held as it
+  starts, within ``CLEAR_START_S``, is drawn again from the run's own generator; the run records how many
+  times (``inputs.redrawn``) and its start's clearance (at t = 0). A servicer's hold point is outside the
+  target and outside a sweep no evasion can leave: uniform on SO(3), 35 of 200 attitudes (seed 1) put a
+  panel through or against the bus, and 9 more sweep the servicer within 5 s (2 of them, runs 62 and 77,
+  came within 16–20 mm of it, in station keeping, 3–4 s after the start).
 
 Writes ``DIR/runs.jsonl`` as the runs end (a line each, flushed: an interrupted campaign keeps what it
 flew, and ``--resume`` flies only the rest), then ``DIR/campaign.json`` (every run, and the summary:
@@ -70,6 +73,11 @@ ENVELOPE_KEYS = (
     "clear_start",
 )
 MAX_REDRAWS = 100  # a clear start drawn again at most this often (an envelope that never starts clear is refused)
+# [s] A clear start keeps clear of the target's course this long: the look-out knows the tumble's rate only from
+# ~1 s of fixes (its check at 0.02 s saw a still target, the one at 1.02 s the course: `any` run 77), and from rest
+# the base's 0.02 m/s² opens ½ a t² = 16 cm in the 4 s left, where a panel's tip 2.5 m out at 3 °/s sweeps 52 cm.
+CLEAR_START_S = 5.0
+CLEAR_START_STEP_S = 0.1  # … the course checked at instants this far apart
 D_UF_M = 0.02  # the planner's inner distance (thesis §4.3): closer than this to the target is unsafe
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 RUNS_LOG = "runs.jsonl"
@@ -174,23 +182,33 @@ def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int
     for redrawn in range(MAX_REDRAWS + 1):
         sample = _drawn(scenario, envelope, index, seed, rng)
         clearance = start_clearance(scenario, sample.overrides)
-        if clearance >= required:  # (to the nm: a resume compares the inputs, coal's last bits may differ)
+        if clearance >= required and start_clearance(scenario, sample.overrides, CLEAR_START_S) >= required:
+            # (to the nm: a resume compares the inputs, coal's last bits may differ)
             sample.inputs.update(redrawn=redrawn, start_clearance_m=round(clearance, 9))
             return sample
     raise CampaignError(f"envelope {envelope.name}: run {index} started within {1000 * required:.0f} mm of the "
-                        f"target in {MAX_REDRAWS + 1} draws: the envelope has no clear start")  # fmt: skip
+                        f"target's course over {CLEAR_START_S:g} s in {MAX_REDRAWS + 1} draws: the envelope has no "
+                        f"clear start")  # fmt: skip
 
 
-def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str]) -> float:
+def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str], horizon_s: float = 0.0) -> float:
     """How far the servicer starts from the target [m]: its bodies (bus, links, gripper) against the target's bus
-    and panels, in the dynamics' initial state of the scenario with ``overrides`` (negative: overlapping)."""
+    and panels, in the dynamics' initial state of the scenario with ``overrides`` (negative: overlapping); with
+    ``horizon_s``, the least over that long of the target's own course (its rigid-body motion, torque-free, at
+    ``CLEAR_START_STEP_S``), the servicer held as it starts."""
     from racoon_bringup.runner import RunnerConfig  # noqa: PLC0415
     from racoon_dynamics.core import DynamicsCore  # noqa: PLC0415
 
     config = RunnerConfig.from_scenario(scenario_with(scenario.source, scenario.name, overrides))
     core = DynamicsCore(config.dynamics)
     sim = core.simulator
-    return core.collisions.check(sim.model, sim.data, sim.q, sim.target_pose()).target_distance
+    target, least = sim.target, math.inf
+    for step in range(round(horizon_s / CLEAR_START_STEP_S) + 1):
+        if step:
+            target = sim.target_body.step(target, CLEAR_START_STEP_S)
+        pose = pin.SE3(target.rotation, target.position)
+        least = min(least, core.collisions.check(sim.model, sim.data, sim.q, pose).target_distance)
+    return least
 
 
 def _drawn(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int, rng: np.random.Generator

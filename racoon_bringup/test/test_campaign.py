@@ -81,6 +81,22 @@ def test_a_draw_that_starts_inside_the_target_is_drawn_again() -> None:
         assert {key: clear[k].inputs[key] for key in unchecked[k].inputs} == unchecked[k].inputs
 
 
+def test_a_draw_whose_target_sweeps_the_servicer_within_the_first_seconds_is_drawn_again() -> None:
+    """`any` seed 1, runs 62 and 77 as first drawn: 164 and 149 mm clear at t = 0, but the panel's own course
+    comes within 20 mm of the servicer, held as it starts, within ``CLEAR_START_S`` (in the campaign: 19.8 and
+    16.4 mm, 3–4 s in, before any telecommand — no evasion from rest gets clear that fast); each is drawn again
+    until the target's course keeps the look-out's 30 mm for that long."""
+    scenario = load("capture")
+    anywhere = campaign.Envelope.of(scenario, "any")
+    clear = campaign.samples(scenario, anywhere, 78, seed=1)
+    unchecked = campaign.samples(scenario, dataclasses.replace(anywhere, clear_start=False), 78, seed=1)
+    for k in (62, 77):
+        assert campaign.start_clearance(scenario, unchecked[k].overrides) > 0.1  # clear where it starts …
+        assert campaign.start_clearance(scenario, unchecked[k].overrides, campaign.CLEAR_START_S) < 0.02  # … swept
+        assert clear[k].inputs["redrawn"] >= 1
+        assert campaign.start_clearance(scenario, clear[k].overrides, campaign.CLEAR_START_S) >= 0.03
+
+
 def test_a_figures_reasons_are_labelled_by_what_sets_them_apart() -> None:
     common = "not capturable from here: no capture window in N s of waiting; the last rehearsal: "
     labels = campaign.reason_labels([common + "the gripper would pass N mm", common + "the arm would near a singul"])
