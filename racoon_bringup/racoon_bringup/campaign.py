@@ -77,7 +77,7 @@ MAX_REDRAWS = 100  # a clear start drawn again at most this often (an envelope t
 # ~1 s of fixes (its check at 0.02 s saw a still target, the one at 1.02 s the course: `any` run 77), and from rest
 # the base's 0.02 m/s² opens ½ a t² = 16 cm in the 4 s left, where a panel's tip 2.5 m out at 3 °/s sweeps 52 cm.
 CLEAR_START_S = 5.0
-CLEAR_START_STEP_S = 0.1  # … the course checked at instants this far apart
+CLEAR_START_STEP_S = 0.1  # … the course checked at instants this far apart (a panel's tip at 3 °/s moves 13 mm)
 D_UF_M = 0.02  # the planner's inner distance (thesis §4.3): closer than this to the target is unsafe
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 RUNS_LOG = "runs.jsonl"
@@ -98,7 +98,7 @@ class Envelope:
     sensor_seed_per_run: bool
     max_sim_s: float | None
     safe_hold_watch_s: float | None = None
-    clear_start: bool = False  # a draw starting the servicer within the look-out's clearance of the target: again
+    clear_start: bool = False  # a draw starting within the look-out's clearance of the target, or its course: again
 
     @classmethod
     def of(cls, scenario: scenarios.Scenario, name: str) -> Envelope:
@@ -172,7 +172,7 @@ class Sample:
 
 def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int) -> Sample:
     """Run ``index``'s inputs from its own generator (``seed``); with ``clear_start``, drawn again from it until
-    the servicer starts clear of the target (``start_clearance``)."""
+    the servicer starts clear of the target and of its course over ``CLEAR_START_S`` (``start_clearance``)."""
     from racoon_bringup.runner import RunnerConfig  # noqa: PLC0415 - the runner imports the whole stack
 
     rng = np.random.default_rng(seed)
@@ -181,8 +181,8 @@ def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int
     required = RunnerConfig.from_scenario(scenario).onboard.evade_clearance_m
     for redrawn in range(MAX_REDRAWS + 1):
         sample = _drawn(scenario, envelope, index, seed, rng)
-        clearance = start_clearance(scenario, sample.overrides)
-        if clearance >= required and start_clearance(scenario, sample.overrides, CLEAR_START_S) >= required:
+        clearance, least = start_clearance(scenario, sample.overrides, CLEAR_START_S)
+        if least >= required:
             # (to the nm: a resume compares the inputs, coal's last bits may differ)
             sample.inputs.update(redrawn=redrawn, start_clearance_m=round(clearance, 9))
             return sample
@@ -191,24 +191,25 @@ def draw(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int
                         f"clear start")  # fmt: skip
 
 
-def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str], horizon_s: float = 0.0) -> float:
+def start_clearance(scenario: scenarios.Scenario, overrides: Sequence[str], horizon_s: float = 0.0
+                    ) -> tuple[float, float]:  # fmt: skip
     """How far the servicer starts from the target [m]: its bodies (bus, links, gripper) against the target's bus
-    and panels, in the dynamics' initial state of the scenario with ``overrides`` (negative: overlapping); with
-    ``horizon_s``, the least over that long of the target's own course (its rigid-body motion, torque-free, at
-    ``CLEAR_START_STEP_S``), the servicer held as it starts."""
+    and panels, in the dynamics' initial state of the scenario with ``overrides`` (negative: overlapping); and the
+    least of it over ``horizon_s`` of the target's own course (its torque-free rigid-body motion, at instants
+    ``CLEAR_START_STEP_S`` apart), the servicer held as it starts."""
     from racoon_bringup.runner import RunnerConfig  # noqa: PLC0415
     from racoon_dynamics.core import DynamicsCore  # noqa: PLC0415
 
     config = RunnerConfig.from_scenario(scenario_with(scenario.source, scenario.name, overrides))
     core = DynamicsCore(config.dynamics)
     sim = core.simulator
-    target, least = sim.target, math.inf
+    target, clearances = sim.target, []
     for step in range(round(horizon_s / CLEAR_START_STEP_S) + 1):
         if step:
             target = sim.target_body.step(target, CLEAR_START_STEP_S)
         pose = pin.SE3(target.rotation, target.position)
-        least = min(least, core.collisions.check(sim.model, sim.data, sim.q, pose).target_distance)
-    return least
+        clearances.append(core.collisions.check(sim.model, sim.data, sim.q, pose).target_distance)
+    return clearances[0], min(clearances)
 
 
 def _drawn(scenario: scenarios.Scenario, envelope: Envelope, index: int, seed: int, rng: np.random.Generator

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from racoon_bringup import campaign
+from racoon_bringup.runner import RunnerConfig
 from racoon_bringup.scenario import load, scenarios_dir
 
 
@@ -70,10 +71,11 @@ def test_a_draw_that_starts_inside_the_target_is_drawn_again() -> None:
     assert anywhere.clear_start
     clear = campaign.samples(scenario, anywhere, 14, seed=1)
     unchecked = campaign.samples(scenario, dataclasses.replace(anywhere, clear_start=False), 14, seed=1)
+    required = RunnerConfig.from_scenario(scenario).onboard.evade_clearance_m
     for k in (4, 13):
-        assert campaign.start_clearance(scenario, unchecked[k].overrides) < 0.03
-        assert clear[k].inputs["redrawn"] >= 1 and clear[k].inputs["start_clearance_m"] >= 0.03
-        assert campaign.start_clearance(scenario, clear[k].overrides) == pytest.approx(
+        assert campaign.start_clearance(scenario, unchecked[k].overrides)[0] < required
+        assert clear[k].inputs["redrawn"] >= 1 and clear[k].inputs["start_clearance_m"] >= required
+        assert campaign.start_clearance(scenario, clear[k].overrides)[0] == pytest.approx(
             clear[k].inputs["start_clearance_m"], abs=1e-9
         )
     for k in (0, 1, 2, 3):  # a draw that starts clear is kept as it was
@@ -90,11 +92,12 @@ def test_a_draw_whose_target_sweeps_the_servicer_within_the_first_seconds_is_dra
     anywhere = campaign.Envelope.of(scenario, "any")
     clear = campaign.samples(scenario, anywhere, 78, seed=1)
     unchecked = campaign.samples(scenario, dataclasses.replace(anywhere, clear_start=False), 78, seed=1)
+    required = RunnerConfig.from_scenario(scenario).onboard.evade_clearance_m
     for k in (62, 77):
-        assert campaign.start_clearance(scenario, unchecked[k].overrides) > 0.1  # clear where it starts …
-        assert campaign.start_clearance(scenario, unchecked[k].overrides, campaign.CLEAR_START_S) < 0.02  # … swept
+        at_start, least = campaign.start_clearance(scenario, unchecked[k].overrides, campaign.CLEAR_START_S)
+        assert at_start > 0.1 and least < campaign.D_UF_M  # clear where it starts, swept within the first seconds
         assert clear[k].inputs["redrawn"] >= 1
-        assert campaign.start_clearance(scenario, clear[k].overrides, campaign.CLEAR_START_S) >= 0.03
+        assert campaign.start_clearance(scenario, clear[k].overrides, campaign.CLEAR_START_S)[1] >= required
 
 
 def test_a_figures_reasons_are_labelled_by_what_sets_them_apart() -> None:

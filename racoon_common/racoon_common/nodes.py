@@ -21,19 +21,23 @@ from racoon_common.domains import segment_domain
 from racoon_common.processes import fix_mmap_threshold
 
 EXIT_BAD_CONFIGURATION = 2
-EXECUTOR_VARIABLE = "RACOON_EXECUTOR"  # which rclpy executor every lab process spins (issue 19: measured in bench/lab)
+EXECUTOR_VARIABLE = "RACOON_EXECUTOR"  # the rclpy executor run_node and run_bridge spin (issue 19: bench/lab)
 EXECUTORS: dict[str, Callable[[Context | None], Executor]] = {
     "single": lambda context: SingleThreadedExecutor(context=context),
     "events": lambda context: EventsExecutor(context=context),  # rclpy.experimental: C++ dispatch, no wait set
 }
 
 
-def spin(executor: Executor, context: Context) -> None:
-    """``executor``'s callbacks until ``context`` shuts down: ``spin_once`` in a loop, as rclpy's own ``spin`` does —
-    the Jazzy wheels' EventsExecutor fires no timer from its ``spin()`` (0 in 1 s of a 20-Hz timer; its
-    ``spin_once`` fires them all)."""
+def spin(executor: Executor, context: Context, stopping: threading.Event | None = None) -> None:
+    """``executor``'s callbacks until ``context`` shuts down, or ``stopping`` is set: the SingleThreadedExecutor's own
+    ``spin``; the EventsExecutor's ``spin_once`` in a loop — the Jazzy wheels' EventsExecutor fires no timer from
+    its ``spin()`` (0 in 1 s of a 20-Hz timer; its ``spin_once`` fires them all), and once shut down its
+    ``spin_once`` returns at once (so set ``stopping`` before shutting it down from another thread)."""
     with contextlib.suppress(ExternalShutdownException):  # (the context shut down mid-wait: the end, too)
-        while context.ok():
+        if isinstance(executor, SingleThreadedExecutor):
+            executor.spin()
+            return
+        while context.ok() and not (stopping is not None and stopping.is_set()):
             executor.spin_once(timeout_sec=0.5)
 
 
@@ -70,17 +74,18 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
     report_native_crashes()
     rclpy.init(args=args, domain_id=segment_domain(segment))
     try:
-        executor = EXECUTORS[executor_name()](None)
+        spun_by = executor_name()
         node = make_node()
     except (ValueError, TypeError) as error:
         print(f"{name}: bad configuration: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_CONFIGURATION
+    executor = EXECUTORS[spun_by](None)
     executor.add_node(node)
-    node.get_logger().info(f"spinning on the {executor_name()} executor")
+    node.get_logger().info(f"spinning on the {spun_by} executor")
     try:
         spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
     finally:
         executor.shutdown()
@@ -112,29 +117,32 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     nodes = {segment: Node(name if segment == "space" else f"{name}_ground", context=context)
              for segment, context in contexts.items()}  # fmt: skip
     try:
-        make_executor = EXECUTORS[executor_name()]
+        spun_by = executor_name()
         bridge = make_bridge(nodes["ground"], nodes["space"])
     except (ValueError, TypeError) as error:
         print(f"{name}: bad configuration: {error}", file=sys.stderr)
         for context in contexts.values():
             rclpy.try_shutdown(context=context)
         return EXIT_BAD_CONFIGURATION
-    executors = {segment: make_executor(contexts[segment]) for segment in contexts}
+    executors = {segment: EXECUTORS[spun_by](contexts[segment]) for segment in contexts}
     for segment, executor in executors.items():
         executor.add_node(nodes[segment])
 
-    def spin_ground() -> None:
-        spin(executors["ground"], contexts["ground"])
+    stopping = threading.Event()  # (set before the executors shut down: the ground thread's spin ends)
 
-    nodes["space"].get_logger().info(f"spinning on the {executor_name()} executor")
+    def spin_ground() -> None:
+        spin(executors["ground"], contexts["ground"], stopping)
+
+    nodes["space"].get_logger().info(f"spinning on the {spun_by} executor")
     ground_thread = threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True)
     ground_thread.start()
     try:
         spin(executors["space"], contexts["space"])
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
     finally:
         bridge.stop()
+        stopping.set()
         for executor in executors.values():
             executor.shutdown()
         # The ground executor's thread must be out of rclpy before the nodes go: a thread still inside

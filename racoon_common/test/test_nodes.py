@@ -108,3 +108,28 @@ def test_spin_fires_a_nodes_timers_on_each_executor_until_shutdown(executor: str
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize("executor", sorted(nodes.EXECUTORS))
+def test_spin_ends_when_its_executor_is_shut_down_from_another_thread(executor: str) -> None:
+    """As ``run_bridge`` ends its ground thread: ``stopping`` set, the executor shut down, the context still up —
+    the spin returns (the EventsExecutor's ``spin_once`` returns at once once shut down: a loop on the context
+    alone would spin flat out)."""
+    context = rclpy.Context()
+    with lease_domain_pair() as lease:
+        rclpy.init(context=context, domain_id=lease.space)
+        try:
+            node = Node("stop_probe", context=context)
+            spun = nodes.EXECUTORS[executor](context)
+            spun.add_node(node)
+            stopping = threading.Event()
+            spinning = threading.Thread(target=nodes.spin, args=(spun, context, stopping), daemon=True)
+            spinning.start()
+            stopping.set()
+            spun.shutdown()
+            spinning.join(timeout=30.0)
+            assert not spinning.is_alive(), f"{executor}: the spin went on after its executor's shutdown"
+            assert context.ok()  # (it ended on the executor, not the context)
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)

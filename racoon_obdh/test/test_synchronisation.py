@@ -15,6 +15,7 @@ import pytest
 from racoon_dynamics.models import TargetModel, load_target
 from racoon_obdh.planning.capture_planning import Motion
 from racoon_obdh.planning.synchronisation import (
+    POSES_PER_STEP,
     ROLLS_DEG,
     Synchronisation,
     SynchronisationLimits,
@@ -24,6 +25,7 @@ from racoon_obdh.planning.synchronisation import (
     peak_accelerations,
     plan_exit,
     plan_synchronisation,
+    pose_chunks,
     synchronised_pose,
     unwrapped,
 )
@@ -125,6 +127,25 @@ def test_a_blends_poses_at_once_are_its_poses_an_instant_at_a_time(target: Targe
         np.testing.assert_allclose(turns[k], np.stack(previous), atol=1e-12)
         flipped |= float(np.linalg.norm(previous[1])) > math.pi  # continued past the principal branch
     assert flipped
+
+
+def test_a_blends_poses_by_chunks_continue_its_turns_from_chunk_to_chunk(target: TargetModel) -> None:
+    """``pose_chunks`` (the search's ``POSES_PER_STEP`` at a time) gives ``poses``' rows, the turns carried over
+    each chunk's end through the half turn; ``peak_accelerations`` yields once a chunk and once at its end."""
+    start, twist = spinning(3.0, np.array([0.3, -0.2, 1.0]), np.array([0.0, 0.3, 0.0]))
+    flight = dataclasses.replace(flight_for(target, start, duration=30.0), leaving=True)
+    times = flight.start_s + 0.1 * np.arange(1200)
+    path = TargetPath.of([pose_at(start, twist, float(t)) for t in times])
+    centres, rotations, _ = flight.poses(times, path)
+    chunks = list(pose_chunks(flight, times, path, None))
+    assert [len(c) for c, _ in chunks] == [POSES_PER_STEP] * (1200 // POSES_PER_STEP)
+    np.testing.assert_array_equal(np.concatenate([c for c, _ in chunks]), centres)
+    np.testing.assert_array_equal(np.concatenate([r for _, r in chunks]), rotations)
+    for count in (3, POSES_PER_STEP - 1, POSES_PER_STEP, POSES_PER_STEP + 1, 2 * POSES_PER_STEP + 1):
+        yields = sum(1 for _ in peak_accelerations(flight, path[:count], 0.1))
+        assert yields == count // POSES_PER_STEP + 1
+    with pytest.raises(ValueError, match="3 instants, but the target's path has 1 poses"):
+        flight.poses(times[:3], path[:1])
 
 
 def test_the_blend_goes_round_the_target_not_through_it(target: TargetModel) -> None:

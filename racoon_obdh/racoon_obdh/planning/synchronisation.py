@@ -41,7 +41,7 @@ from racoon_dynamics.spatial import cross, cross_rows, exp3_rows, log3_rows, nor
 from racoon_obdh.planning.capture_planning import ATTITUDE_BANDWIDTH, Motion
 
 TRANSLATION_BANDWIDTH = 0.5  # [rad/s] the centre of mass's loop on the reference (critically damped)
-POSES_PER_STEP = 25  # a blend's poses evaluated per ``next`` of its search (~30 µs each)
+POSES_PER_STEP = 25  # a blend's poses evaluated per ``next`` of its search (``poses``: ~0.2 ms for the 25)
 ROLLS_DEG = (0.0, 90.0, 180.0, 270.0)  # the tool's roll about the approach axis a synchronised pose may take
 BULGES_M = (0.0, 0.5)  # [m] how much wider than the straight blend its middle may go round the target (b)
 
@@ -106,9 +106,9 @@ class TargetPath:
 
     @classmethod
     def of(cls, poses: Iterable[pin.SE3]) -> TargetPath:
-        poses = list(poses)
-        return cls(np.array([pose.translation for pose in poses]).reshape(len(poses), 3),
-                   np.array([pose.rotation for pose in poses]).reshape(len(poses), 3, 3))  # fmt: skip
+        listed = list(poses)
+        return cls(np.array([pose.translation for pose in listed]).reshape(len(listed), 3),
+                   np.array([pose.rotation for pose in listed]).reshape(len(listed), 3, 3))  # fmt: skip
 
     @classmethod
     def of_motion(cls, motion: Iterable[Motion]) -> TargetPath:
@@ -159,9 +159,7 @@ class Synchronisation:
 
     def progress_at(self, times: np.ndarray) -> np.ndarray:
         """``progress`` at each of ``times``."""
-        x = np.clip((times - self.start_s) / self.duration_s, 0.0, 1.0)
-        s = x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
-        return 1.0 - s if self.leaving else s
+        return np.array([self.progress(float(time)) for time in times])
 
     def distance(self, s: float, start_distance: float, goal_distance: float) -> float:
         """D(s) = (1 − s) ρ₀ + s ρ* + 4 s (1 − s) b: the centre's distance from the target's centre at progress s."""
@@ -190,7 +188,9 @@ class Synchronisation:
         """``pose`` at each of ``times`` (increasing), the target at ``path``'s poses: the centres (N × 3), the
         attitudes (N × 3 × 3) and the turns (N × 2 × 3: the direction's, the attitude's), each instant's turns
         continued from the one's before (the first's from ``previous``). The module's formulas, a row an instant."""
-        s = self.progress_at(np.asarray(times, dtype=float))
+        if len(times) != len(path):
+            raise ValueError(f"poses: {len(times)} instants, but the target's path has {len(path)} poses")
+        s = self.progress_at(times)
         start = self.start_centre - path.translations
         goal = path.rotations @ self.centre_in_target
         start_distance, goal_distance = row_norms(start), row_norms(goal)
