@@ -37,7 +37,8 @@ def test_a_mission_from_the_console_start_soft_stop_resume_abort(processes: Proc
     wait_for_uplink(start_relay(processes))
     code, output = console(processes, key, "start")
     assert code == 0, output
-    assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations.approach" in output
+    # (Which phase the reply shows depends on how far lockstep got meanwhile: the approach, or the wait after it.)
+    assert "'start': ACCEPTED (obdh)" in output and "phase: robotic_operations." in output, output
     assert "link:  up, one-way delay 270 ms" in output
     code, output = console(processes, key, "soft-stop", "--wait", "tracking", timeout=120)
     assert code == 0 and "'soft_stop': ACCEPTED" in output and "phase: paused" in output, output

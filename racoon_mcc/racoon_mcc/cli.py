@@ -80,6 +80,7 @@ def arguments_of(args: argparse.Namespace) -> list[str]:
 
 
 TRANSITION_WAIT_S = 2.0  # [s] wall: how long an answered command waits for the transition it may cause
+LINK_WAIT_S = 5.0  # [s] wall: how long a reply waits for the link's status once it has the mission's
 
 
 class Session:
@@ -164,6 +165,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown(context=context)
 
 
+def wait_for_link(session: Session, deadline: float) -> None:
+    """Spin until the link's status has come too (``LINK_WAIT_S`` at most, and not past ``deadline``): both statuses
+    are transient local, but their writers match a moment apart — a reply printed on the mission's alone said
+    "link: unknown" in CI."""
+    spin_until(
+        session.executor, lambda: session.link is not None, min(LINK_WAIT_S, max(0.0, deadline - time.monotonic()))
+    )
+
+
 def run(session: Session, console: Console | None, args: argparse.Namespace, arguments: list[str]) -> int:
     deadline = time.monotonic() + args.timeout
     if not spin_until(session.executor, lambda: session.clock is not None, deadline - time.monotonic()):
@@ -176,6 +186,7 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
         deadline - time.monotonic(),
     )
     if console is None:  # status
+        wait_for_link(session, deadline)
         print(f"phase: {session.state()}\nlink:  {session.link_text()}")
         return EXIT_ACCEPTED if reached else EXIT_NO_ANSWER
     if wanted and not reached:  # a command sent on an event: the event, as the ground sees it, first
@@ -208,6 +219,7 @@ def run(session: Session, console: Console | None, args: argparse.Namespace, arg
     spin_until(session.executor, lambda: session.status is not None and session.status.transition_count > count,
                TRANSITION_WAIT_S)  # fmt: skip
     print(outcome.text)
+    wait_for_link(session, deadline)
     print(f"phase: {session.state()}\nlink:  {session.link_text()}")
     if outcome.accepted:
         return EXIT_ACCEPTED
