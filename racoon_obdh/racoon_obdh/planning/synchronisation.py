@@ -97,6 +97,11 @@ def unwrapped_rows(turns: np.ndarray, previous: np.ndarray | None) -> np.ndarray
     return chosen
 
 
+def step_turns(rotations: np.ndarray) -> np.ndarray:
+    """The rotation vectors (world axes) from each of a run of attitudes (m × 3 × 3) to the next: log(Rₖ₊₁ Rₖᵀ)."""
+    return log3_rows(rotations[1:] @ rotations[:-1].transpose(0, 2, 1))
+
+
 @dataclass(frozen=True)
 class TargetPath:
     """The target's poses at a run of instants, as arrays: ``translations`` (m × 3), ``rotations`` (m × 3 × 3)."""
@@ -220,7 +225,7 @@ class Synchronisation:
         times = time + h * np.arange(4.0)
         centres, rotations, turns = self.poses(times, TargetPath.of(target_at(t) for t in times), previous)
         c0, c1, c2, c3 = centres
-        r01, r12, r23 = log3_rows(rotations[1:] @ rotations[:-1].transpose(0, 2, 1))  # world axes
+        r01, r12, r23 = step_turns(rotations)
         return Reference(c0, (4.0 * c1 - 3.0 * c0 - c2) / (2.0 * h), (2.0 * c0 - 5.0 * c1 + 4.0 * c2 - c3) / h**2,
                          rotations[0], (3.0 * r01 - r12) / (2.0 * h), (3.0 * r12 - 2.0 * r01 - r23) / h**2
                          ), (turns[0, 0], turns[0, 1])  # fmt: skip
@@ -374,7 +379,7 @@ def peak_accelerations(flight: Synchronisation, motion: TargetPath, dt: float
             yield
     centre, rotation = np.concatenate(centres), np.concatenate(rotations)
     velocities = np.diff(centre, axis=0) / dt
-    rates = log3_rows(rotation[1:] @ rotation[:-1].transpose(0, 2, 1)) / dt
+    rates = step_turns(rotation) / dt
     linear = float(np.max(row_norms(np.diff(velocities, axis=0)))) / dt
     angular = float(np.max(row_norms(np.diff(rates, axis=0)))) / dt
     yield
