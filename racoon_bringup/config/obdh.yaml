@@ -18,6 +18,7 @@ obdh:
     capture_wait_s: 60.0            # [s] waiting at the unfolded pose: no capture window rehearsed this long, decline
     standby_max_s: 60.0             # [s] the unfolded arm still not clear of the target after this of standby: decline
     max_standbys: 3                 # standbys a capture may take (a sweep, an evasion; their time is not the wait's)
+    max_wave_offs: 1                # captures flown out of reach after the go that retreat and wait again (wait's clock on)
     rehearsal_steps_per_period: 5   # steps of a capture's rehearsal (~0.7 ms each) a period, the arm held
     rehearsal_reach_allowance_deg: 6.0  # [deg] a rehearsed capture keeps the abort's reach margin plus this (flown: ~3° closer seen)
     rehearsal_interval_s: 0.5       # [s] a rehearsal that did not hold: the next starts this much later

@@ -233,7 +233,11 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
     stamps = sorted(run.servicer)
     deadline_misses, command_latency_ms = command_timing(run)
     capture = next((p for p in run.phases if p.name.startswith("robotic_operations.capture")), None)
-    first_abort = next((p for p in run.phases if p.name == "aborting"), None)
+    # The abort that ended the run: the last that began from another state (a wave-off's retreat is followed by a
+    # wait again, which may decline).
+    aborts = [p for before, p in zip([None, *run.phases], run.phases, strict=False)
+              if p.name == "aborting" and (before is None or before.name != "aborting")]  # fmt: skip
+    last_abort = aborts[-1] if aborts else None
     summary: dict[str, Any] = {
         "scenario": scenario,
         "phases": [{"name": p.name, "start": p.start, "end": p.end, "reason": p.reason} for p in run.phases],
@@ -249,9 +253,9 @@ def summarise(run: RunRecord, scenario: str, torque_limit: np.ndarray, wall_s: f
         "unplanned_contacts": run.contacts,
         "deepest_contact_m": run.deepest_contact,
         # The AMM declined the capture (no capture window rehearsed in its bounded wait, or the target on a collision
-        # course with the servicer): why; None if it did not — if something else made it abort first (a collision
-        # course seen later, in safe hold, is no decline of the capture).
-        "decline_reason": first_abort.reason if first_abort is not None and first_abort.event in DECLINES else None,
+        # course with the servicer) in the abort that ended the run: why; None if it did not — if something else
+        # made that abort (a collision course seen later, in safe hold, is no decline of the capture).
+        "decline_reason": last_abort.reason if last_abort is not None and last_abort.event in DECLINES else None,
         "planner_min_distance_m": None if math.isinf(run.planner_min_distance) else run.planner_min_distance,
         "min_sigma": min(run.sigmas) if run.sigmas else None,
         "max_torque_ratio": None,  # of the applied torques: at most 1, the simulator clips

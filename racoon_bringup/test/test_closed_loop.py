@@ -138,27 +138,46 @@ def test_manual_mode_keeps_the_anti_collision_constraints(tracking: MissionRunne
     assert not run.simulator.attached
 
 
-def test_a_fixture_tumbling_out_of_reach_aborts_the_mission_with_the_reason() -> None:
+def force_a_window(run: MissionRunner) -> None:
+    """Go from the wait at once, whatever the planner would say (the wait's entry action first: it clears any
+    window)."""
+    run.step()
+    run.computer.window, run.computer.rehearsing = Rehearsal(True, "forced open by the test", run.time), None
+
+
+@pytest.mark.parametrize("wave_offs", [1, 0])
+def test_a_fixture_tumbling_out_of_reach_aborts_and_is_waved_off_to_the_same_wait_or_ends_in_safe_hold(
+    wave_offs: int,
+) -> None:
     """The guard behind the capture planner, for a prediction that proves wrong: started 3 s late, the default
     tumble carries the fixture towards a joint's limit while the arm tracks it. The planner would not go (its
-    rehearsal runs joint 1 into the limit as well): the window is forced open here."""
-    run = capture_run(start_s=3.04 - START_TO_APPROACH_S)
-    run.run_until(run.in_state(amm.WAIT), 10.0)
-    run.step()  # the wait's entry action (it clears any window)
-    run.computer.window, run.computer.rehearsing = Rehearsal(True, "forced open by the test", run.time), None
-    run.run_until(run.in_state(amm.ABORTING), 25.0)
+    rehearsal runs joint 1 into the limit as well): the window is forced open here. The abort backs off and
+    retreats; then, a wave-off left (``max_wave_offs``), the approach again to the same wait, its clock running;
+    none left, safe hold."""
+    run = capture_run(f"obdh.max_wave_offs={wave_offs}", start_s=3.04 - START_TO_APPROACH_S)
     computer = run.computer
+    run.run_until(run.in_state(amm.WAIT), 10.0)
+    force_a_window(run)
+    waiting_since = computer.waiting_since
+    run.run_until(run.in_state(amm.ABORTING), 25.0)
     last = computer.mission.history[-1]
     assert last.event == "out_of_reach" and last.source in (amm.ALIGN, amm.CLOSE_IN)
     assert re.match(r"capture point out of reach: joint \d within [\d.]+ deg of its limit", last.reason), last.reason
     # First straight back from the fixture, by the whole back-off distance (speed × duration: 0.2 m) even with
-    # joint 1 near its limit, then the retreat to the stowed pose, then safe hold.
+    # joint 1 near its limit, then the retreat.
     start = run.simulator.tool_pose().copy()
     away = -start.rotation[:, computer.config.capture_gains.approach_axis]
     run.run_until(lambda: computer.backoff_until == -math.inf, 2 * computer.config.backoff_duration + 0.1)
     backed = float((run.simulator.tool_pose().translation - start.translation) @ away)
     assert backed >= computer.config.backoff_speed_mps * computer.config.backoff_duration, backed
-    run.run_until(run.in_state(amm.SAFE_HOLD), 15.0)
+    if wave_offs:
+        run.run_until(run.in_state(amm.WAIT), 25.0)
+        events = [t.event for t in computer.mission.history]
+        assert events[-2:] == ["waved_off", "unfolded"], events
+        assert computer.waiting_since == waiting_since  # the same wait: its bound is not renewed
+    else:
+        run.run_until(run.in_state(amm.SAFE_HOLD), 15.0)
+        assert computer.mission.history[-1].event == "retreated"
     assert run.record.min_distance > 0.02
 
 

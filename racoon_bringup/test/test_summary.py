@@ -73,6 +73,13 @@ def test_a_declined_capture_gives_its_reason_and_no_other_run_does() -> None:
     course = Phase("safe_hold", 20.0, None, "not capturable from here: the target's panel left …", "collision_course")
     later = [*aborted, course]
     assert summarise(RunRecord(phases=later), "capture", np.ones(7), 1.0)["decline_reason"] is None
+    # A wave-off (flown out of reach after the go, back to the wait), then the wait's decline: the decline's reason.
+    out_of_reach = Phase("aborting", 10.0, 14.0, "capture point out of reach: …", "out_of_reach")
+    waved_off = [*phases[:2], out_of_reach, Phase("robotic_operations.approach", 14.0, 18.0, "waved off", "waved_off"),
+                 *phases[1:]]  # fmt: skip
+    assert summarise(RunRecord(phases=waved_off), "capture", np.ones(7), 1.0)["decline_reason"] == reason
+    # … and without the decline, none.
+    assert summarise(RunRecord(phases=waved_off[:3] + phases[3:]), "capture", np.ones(7), 1.0)["decline_reason"] is None
 
 
 def test_each_steps_qp_outcome_and_overrun_is_counted() -> None:

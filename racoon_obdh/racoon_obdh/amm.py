@@ -21,7 +21,9 @@ Tracking begins by waiting at the unfolded pose (``tracking.wait``) while the OB
 from there on the predicted fixture path (racoon_obdh.planning.capture_planning): ``window`` when it
 holds, go; ``reposition`` when it holds from another pose only (a joint path there, back through
 approach); ``not_capturable`` when none came within the bounded wait: decline — retreat, then safe
-hold, with the reason. ``collision_course``, from any state before the grasp: the tumbling target would come
+hold, with the reason. A capture flown out of reach after the go (``out_of_reach``) is waved off: the
+abort's retreat, then ``waved_off`` back through approach to the same wait (its clock still running), whose
+window or decline ends it. ``collision_course``, from any state before the grasp: the tumbling target would come
 through the servicer even with its arm stowed; the base flies out of its reach while the arm retreats.
 
 Written as a small explicit machine, not with a library (``transitions`` was the candidate): the
@@ -136,6 +138,9 @@ RULES: tuple[Rule, ...] = (
     Rule(HOLD, "abort", ABORTING, telecommand=True),
     Rule(STATION_KEEPING, "abort", ABORTING, telecommand=True),
     Rule(ABORTING, "retreated", SAFE_HOLD),
+    # Flown out of reach after the go (the flight left its rehearsal): retreated along the checked path, the arm unfolds
+    # and waits again for a window, on the same wait's clock (``max_wave_offs`` a start): a capture or a decline.
+    Rule(ABORTING, "waved_off", APPROACH),
     # A contact other than the grasp is a fault (issue 18): stop, report, retreat along a checked path.
     *(Rule(source, "unplanned_contact", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
     Rule(ABORTING, "unplanned_contact", "same"),  # again while aborting: stop anew, then retreat from there

@@ -58,7 +58,10 @@ What each AMM state does (racoon_obdh.amm):
 - stabilisation, complete — joints held by a bounded PD (the compound moves as one), the compound
   detumbled by the base's reaction wheels (free-flying); the thesis leaves this to future work;
 - aborting — open the gripper (unless the target is held), retreat along a quintic to the stowed
-  pose with the anti-collision dampers active, then safe hold;
+  pose with the anti-collision dampers active, then safe hold; a capture flown out of reach after the go
+  (the flight left its rehearsal: near σ_min the NMPC's lag behind the rehearsed rates grows) is waved off
+  instead, at most ``max_wave_offs`` times a start: the same retreat, then the approach again to the same
+  wait (its clock running), which captures or declines;
 - manoeuvre — a test manoeuvre (racoon_obdh.planning.manoeuvres: unfold, ring, line), planned from
   where the arm is when the telecommand is accepted, ``planning_steps_per_period`` steps a period
   with the arm held (a ring: ~60 periods; planned at once it would take ~0.1 s, ten periods), then
@@ -283,6 +286,7 @@ class OnboardConfig:
     capture_wait_s: float = 60.0  # no capture window rehearsed within this of the wait: decline (not capturable)
     standby_max_s: float = 60.0  # the unfolded arm still not clear of the target after this of standby: decline
     max_standbys: int = 3  # standbys a capture may take (a panel's sweep, an evasion; their time is not the wait's)
+    max_wave_offs: int = 1  # captures flown out of reach after the go that retreat and wait again (the wait's clock on)
     rehearsal_steps_per_period: int = 5  # steps of a capture's rehearsal a period (~0.7 ms each), the arm held
     rehearsal_interval_s: float = 0.5  # a capture rehearsed from one instant did not hold: the next from this later
     wait_lookahead_s: float = 8.0  # waiting, the arm is checked against the target predicted this far ahead
@@ -319,6 +323,7 @@ class OnboardConfig:
                     "max_base_approaches",
                     "max_synchronisations",
                     "max_standbys",
+                    "max_wave_offs",
                 )
                 and not (math.isfinite(value) and value > 0)
             ):
@@ -329,7 +334,7 @@ class OnboardConfig:
             )
         if self.max_grasp_retries < 0:
             raise ValueError(f"parameter max_grasp_retries must be ≥ 0, got {self.max_grasp_retries}")
-        for name in ("max_repositions", "max_base_approaches", "max_synchronisations", "max_standbys"):
+        for name in ("max_repositions", "max_base_approaches", "max_synchronisations", "max_standbys", "max_wave_offs"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
                 raise ValueError(f"parameter {name} must be an integer ≥ 0, got {getattr(self, name)!r}")
         for name in (
@@ -465,6 +470,8 @@ class OnboardComputer:
         self.stowed = False  # the standby's retreat has ended at the stowed pose
         self.swept_since = math.nan  # when the standby began, its holds not counted (its bound: standby_max_s)
         self.standbys = 0  # standbys taken for this start
+        self.wave_offs = 0  # captures waved off for this start (``max_wave_offs``)
+        self.waving_off = False  # this abort is a wave-off: retreated, the arm unfolds and waits again
         self.wait_stopped_at = math.nan  # a standby stopped the wait's clock then (nan: it runs)
         self.evading_standby = False  # … for an evasion (the base flies out of reach: it may stay unfolded)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
@@ -741,14 +748,14 @@ class OnboardComputer:
                     self.trajectory_start + self.trajectory.duration - self.interrupted_at if self.trajectory else 0.0
                 )
                 self._plan(time, q, self.reposition_goal, max(1.0, left))
-            elif cause is not None and (cause.source in INTERRUPTIONS or cause.event == "swept_by"):
-                # Resumed unfolding, or unfolding again after a standby (to the same wait): from here.
+            elif cause is not None and (cause.source in INTERRUPTIONS or cause.event in ("swept_by", "waved_off")):
+                # Resumed unfolding, or unfolding again after a standby or a wave-off (to the same wait): from here.
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
                 self.base_approaches, self.synchronisations = 0, 0
-                self.standbys, self.wait_stopped_at = 0, math.nan
+                self.standbys, self.wait_stopped_at, self.wave_offs = 0, math.nan, 0
                 if self.evaded is not None and c.max_synchronisations == 0:  # none to fly from out there: decline
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
@@ -772,6 +779,11 @@ class OnboardComputer:
                 if math.isnan(self.wait_stopped_at):
                     self.wait_stopped_at = time
             contact = cause is not None and cause.event == "unplanned_contact"
+            # Flown out of reach after the go (the flight left what its rehearsal said): a wave-off — the same
+            # checked retreat, then the arm unfolds and waits again, on the wait's clock; a decline after it.
+            self.waving_off = (state == amm.ABORTING and cause is not None and cause.event == "out_of_reach"
+                               and self.wave_offs < c.max_wave_offs)  # fmt: skip
+            self.wave_offs += self.waving_off
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             flown = self.repositions + self.base_approaches + self.synchronisations
             moved = flown > 0 and self.base_flight is None and not self.braking
@@ -857,6 +869,7 @@ class OnboardComputer:
         checked against the predicted target (``retreat_search``). Still touching after the stop, or
         touched again while retreating: the tool backs straight away from the target at once."""
         what = ", ".join(bodies)
+        self.waving_off = False  # a fault: no capture goes on after it
         if self.mission.state != amm.ABORTING:
             self.mission.event("unplanned_contact", time, f"unplanned contact: the {what} touched; stop")
         elif time >= self.contact_stop_until and time >= self.backoff_until:  # not stopping, not backing away
@@ -1020,7 +1033,8 @@ class OnboardComputer:
             self.trajectory, self.trajectory_start = choice.trajectory, time
             self.retreat_goal = choice.goal or "stowed"
             self.retreat_pending = False
-        command = self._follow_trajectory(time, q, v, report, "retreated", self.retreat_goal)
+        done = "waved_off" if self.waving_off else "retreated"
+        command = self._follow_trajectory(time, q, v, report, done, self.retreat_goal)
         command.gripper = GRIPPER_OPEN
         return command
 

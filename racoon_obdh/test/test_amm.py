@@ -52,6 +52,22 @@ def test_waiting_for_a_capture_window_goes_or_declines_and_retreats() -> None:
     assert manual.command("grasp").accepted  # … who may close the gripper from the wait
 
 
+def test_a_capture_flown_out_of_reach_is_waved_off_back_to_the_wait() -> None:
+    """``out_of_reach`` aborts; the OBDH's ``waved_off`` after the retreat goes back through the approach to the
+    wait (whose window or decline then ends it); ``retreated`` still ends an abort in safe hold."""
+    manager = MissionManager()
+    manager.command("start")
+    manager.event("unfolded", 4.0)
+    manager.event("window", 5.0)
+    assert manager.event("out_of_reach", 6.0, "capture point out of reach: joint 2").target == amm.ABORTING
+    assert manager.event("waved_off", 12.0, "waved off: 0.6 deg from the unfolded pose").target == amm.APPROACH
+    assert manager.event("unfolded", 16.0).target == amm.WAIT
+    manager.event("window", 17.0)
+    manager.event("out_of_reach", 18.0)
+    assert manager.event("retreated", 24.0).target == amm.SAFE_HOLD
+    assert manager.event("waved_off", 25.0) is None  # only an abort is waved off
+
+
 def test_a_target_sweeping_the_waiting_arm_stows_it_until_it_has_gone_by() -> None:
     """The standby: stowed (its retreat's events stay in it), then unfolded again and waiting, or declined."""
     manager = MissionManager()
