@@ -79,8 +79,11 @@ class CollisionReport:
     @property
     def target_distance(self) -> float:
         """The smallest distance between the servicer and the target's bus and panels [m] (inf: no such pair)."""
-        mask = self._monitor.target_pairs
-        return float(self.distances[mask].min()) if mask.any() else math.inf
+        if self._distances is not None:
+            mask = self._monitor.target_pairs
+            return float(self.distances[mask].min()) if mask.any() else math.inf
+        results = self._results()  # (read from coal's results directly: the target's pairs only, ~half of them)
+        return min((results[i].min_distance for i in self._monitor.target_pair_indices), default=math.inf)
 
     @property
     def closest(self) -> PairDistance:
@@ -138,6 +141,7 @@ class CollisionMonitor:
         self.pair_indices = tuple(pairs)  # geometry objects of each pair, as in pair_names
         self.pair_names = tuple((self.names[a], self.names[b]) for a, b in pairs)
         self.target_pairs = np.array([involves_target(a, b) for a, b in self.pair_names], dtype=bool)
+        self.target_pair_indices = tuple(int(i) for i in np.flatnonzero(self.target_pairs))
         self.data = pin.GeometryData(self.geometry)
         self._checked: tuple[bytes, bytes] | None = None  # the state the last check was of (``check``)
         self._closest = 0

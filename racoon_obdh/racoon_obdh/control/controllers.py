@@ -116,7 +116,8 @@ class NMPC:
         t_model = time.perf_counter()
         state = np.concatenate([q[7:], v[6:]])
         p = self.hessian
-        q_vec = self.gradient_map @ (reference.reshape(-1) - self.prediction.free_response(state, self.last_input))
+        free = self.prediction.free_response(state, self.last_input)  # the outputs with ΔU = 0
+        q_vec = self.gradient_map @ (reference.reshape(-1) - free)
         t_condense = time.perf_counter()
         build = constraints.torque_exact if self.config.torque_form == "exact" else constraints.torque_box
         sets: list[ConstraintSet] = [build(dynamics, self.prediction, self.last_input, self.torque_limit)]
@@ -131,7 +132,7 @@ class NMPC:
         t_constraints = time.perf_counter()
         result = solve_prioritized(p, q_vec, sets, self.solver)
         t_qp = time.perf_counter()
-        predicted = self.prediction.free_response(state, self.last_input) + self.prediction.theta @ result.solution
+        predicted = free + self.prediction.theta @ result.solution
         diagnostics.predicted_positions = predicted.reshape(self.config.horizon, 2 * self.n)[:, : self.n]
         u = self.last_input + result.solution[: self.n]
         torque = dynamics.torque(u)

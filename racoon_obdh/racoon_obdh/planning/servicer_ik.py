@@ -120,7 +120,7 @@ class ServicerIK:
         for k, obstacle in enumerate(self.obstacles):
             first = k * n_links  # indexing, not slicing: a slice copies the results vector
             distances = [results[first + link].min_distance for link in range(n_links)]
-            link = int(np.argmin(distances))
+            link = min(range(n_links), key=distances.__getitem__)  # (np.argmin's first smallest, without an array)
             nearest = results[first + link]
             points.append(control_point_from_nearest(
                 self.link_capsule(link), link, obstacle, float(distances[link]), nearest.getNearestPoint1(),
