@@ -117,6 +117,23 @@ def lab(r: dict) -> list[Row]:
                  f"×{ratios['lockstep_real_time_factor']:.2f}, ×{ratios['lockstep_cpu_cores']:.2f}, "
                  f"×{ratios['realtime_cpu_cores']:.2f}, ×{ratios['realtime_latency_p99']:.2f}",
                  "single-threaded, same run", "—", None))  # fmt: skip
+    fifo = r.get("fifo")  # (lab.json before the SCHED_FIFO run has none)
+    if fifo is not None:
+        latency = fifo["state_to_command_ms"]
+        rows += [
+            ("lab (real time, dynamics and OBDH on SCHED_FIFO): control deadline misses",
+             f"{100 * fifo['deadline_miss_ratio']:.2f} % of {fifo['periods']} periods ({fifo['final_state']})",
+             "all periods", "< 0.1 %", fifo["deadline_miss_ratio"] < 0.001),
+            ("lab (real time, SCHED_FIFO): state → command latency, median / p99",
+             f"{latency['median']:.1f} / {latency['p99']:.1f} ms", "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
+            ("lab (real time, SCHED_FIFO): CPU", f"{fifo['cpu_cores']:.2f} cores", "one core", "≤ 1.2",
+             fifo["cpu_cores"] <= 1.2),
+        ]  # fmt: skip
+        ratios = r["fifo_over_normal"]
+        misses = ratios["deadline_miss_ratio"]
+        rows.append(("lab: SCHED_FIFO / normal scheduling — deadline misses, p99, CPU",
+                     f"{'—' if misses is None else f'×{misses:.2f}'}, ×{ratios['latency_p99']:.2f}, "
+                     f"×{ratios['cpu_cores']:.2f}", "normal scheduling, same run", "—", None))  # fmt: skip
     return rows
 
 

@@ -56,6 +56,7 @@ from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
 from racoon_common.readiness import reader_ready, writer_matched
+from racoon_common.scheduling import SCHEDULING_VARIABLE, lab_scheduling
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console
 from racoon_mcc.dashboard import recording_files
@@ -93,6 +94,7 @@ class LabProcess:
     log: Path
     critical: bool
     host: str  # the segment's host it runs on: ground, relay or space (racoon_bringup.hosts)
+    environment: dict[str, str] = field(default_factory=dict)  # its own variables (its scheduling)
     popen: subprocess.Popen | None = None
     reported: bool = False
 
@@ -100,8 +102,8 @@ class LabProcess:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         handle = self.log.open("w")
         # Its own process group: SIGINT reaches the node and anything it spawned (the rerun viewer).
-        self.popen = subprocess.Popen(self.command, stdout=handle, stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True)  # fmt: skip
+        self.popen = subprocess.Popen(self.command, stdout=handle, stderr=subprocess.STDOUT,
+                                      env={**env, **self.environment}, start_new_session=True)  # fmt: skip
         handle.close()
 
     def alive(self) -> bool:
@@ -352,12 +354,15 @@ class Lab:
         def overrides(node: str) -> list[str]:
             return [a for n, v in self.scenario.node_parameters(node).items() for a in ("-p", f"{n}:={json.dumps(v)}")]
 
+        scheduled = lab_scheduling(self.scenario.scheduling, tuple(sorted(os.sched_getaffinity(0))))
+
         def process(name: str, package: str, ros_args: list[str], critical: bool, program: str = "") -> LabProcess:
             command = [executable(package, program or name), "--ros-args", *ros_args]
             host = HOSTS[name]
             if self.hosts is not None:
                 command = self.hosts.command(host, command)
-            return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical, host)
+            environment = {SCHEDULING_VARIABLE: str(scheduled[name])} if name in scheduled else {}
+            return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical, host, environment)
 
         def params_file(node: str) -> list[str]:
             return ["--params-file", str(config / f"{node}.yaml"), *overrides(node)]

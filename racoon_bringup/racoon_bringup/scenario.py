@@ -1,6 +1,7 @@
 """Scenarios: what the lab runs, as YAML files (``racoon_bringup/scenarios/*.yaml``). No rclpy here.
 
-A scenario names its pacing, the node parameters it changes (sections ``dynamics``, ``obdh``,
+A scenario names its pacing (and the lab's scheduling: ``normal``, or ``fifo`` for the dynamics and the OBDH),
+the node parameters it changes (sections ``dynamics``, ``obdh``,
 ``relay``, ``dashboard``, plus ``target`` for the target's initial state: ``target.omega_deg_s``
 is the dynamics' ``target_omega_deg_s``), the operator's script (telecommands sent from the ground
 console through the relay, each on a trigger), optional Joy strokes, when it ends (``until``) and
@@ -22,12 +23,13 @@ from typing import Any
 import yaml
 
 from racoon_bringup.summary import CHECKS
+from racoon_common.scheduling import POLICIES as SCHEDULING_POLICIES
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 NODE_SECTIONS = ("dynamics", "obdh", "relay", "dashboard")
 TARGET_KEYS = ("position", "orientation_rpy_deg", "velocity", "omega_deg_s")  # → dynamics target_<key>
-TOP_LEVEL = {"name", "description", "pacing", "real_time_factor", "timeout_s", "max_sim_s", "safe_hold_watch_s",
-             "record", "dashboard",
+TOP_LEVEL = {"name", "description", "pacing", "scheduling", "real_time_factor", "timeout_s", "max_sim_s",
+             "safe_hold_watch_s", "record", "dashboard",
              "target", "script", "joy", "until", "success", "campaign", *NODE_SECTIONS}  # fmt: skip
 TRIGGERS = ("start", "state", "time", "after")  # YAML 1.1 reads a key "on" as true: steps use "when"
 UNTIL = ("state", "time", "joy_done")
@@ -82,6 +84,7 @@ class Scenario:
     name: str
     description: str
     pacing: str = "lockstep"
+    scheduling: str = "normal"  # the lab's dynamics and OBDH: normal, or fifo (racoon_common.scheduling)
     real_time_factor: float = 1.0
     timeout_s: float = 300.0  # wall seconds before the lab gives up
     max_sim_s: float = 120.0  # simulated seconds before the lab ends the run
@@ -171,7 +174,7 @@ def dashboard_section(entry: Any) -> dict[str, Any]:
 
 
 TYPES: dict[str, tuple[type, ...]] = {  # what each top-level entry must be (None: absent)
-    "name": (str,), "description": (str,), "pacing": (str,), "until": (str,), "record": (bool,),
+    "name": (str,), "description": (str,), "pacing": (str,), "scheduling": (str,), "until": (str,), "record": (bool,),
     "dashboard": (bool, dict), "target": (dict,), "success": (dict,), "script": (list,), "joy": (list,),
     "real_time_factor": (int, float), "timeout_s": (int, float), "max_sim_s": (int, float), "campaign": (dict,),
     "safe_hold_watch_s": (int, float),
@@ -243,6 +246,9 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     pacing = document.get("pacing", "lockstep")
     if pacing not in ("lockstep", "realtime"):
         raise ScenarioError(f"{origin}: pacing must be lockstep or realtime, not {pacing!r}")
+    policy = document.get("scheduling", "normal")
+    if policy not in SCHEDULING_POLICIES:
+        raise ScenarioError(f"{origin}: scheduling must be one of {', '.join(SCHEDULING_POLICIES)}, not {policy!r}")
     enabled = bool(dashboard_section(document.get("dashboard", True)).get("enabled", True))
     numbers = {}
     for key, default in (("real_time_factor", 1.0), ("timeout_s", 300.0), ("max_sim_s", 120.0)):
@@ -257,7 +263,8 @@ def from_document(document: dict[str, Any], origin: str) -> Scenario:
     parameters["dynamics"]["pacing"] = pacing
     parameters["dynamics"]["real_time_factor"] = numbers["real_time_factor"]
     return Scenario(
-        name=document["name"], description=document["description"], pacing=pacing, record=bool(document.get(
+        name=document["name"], description=document["description"], pacing=pacing, scheduling=policy,
+        record=bool(document.get(
             "record", True)), dashboard=enabled, script=script, joy=list(document.get("joy", []) or []),
         until=until, success=success, parameters=parameters, campaign=copy.deepcopy(campaign),
         source=copy.deepcopy(document), **numbers,

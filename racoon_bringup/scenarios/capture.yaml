@@ -4,6 +4,7 @@
 name: capture
 description: approach, track and capture the tumbling target, then stabilise it (autonomous)
 pacing: lockstep          # deterministic and faster than real time; realtime for a paced lab
+scheduling: normal        # fifo: the dynamics and the OBDH on SCHED_FIFO, each on a core (needs root)
 real_time_factor: 1.0     # realtime pacing only
 timeout_s: 300            # wall seconds
 max_sim_s: 60             # simulated seconds: the mission completes in about 18

@@ -106,3 +106,12 @@ def test_a_document_is_not_changed_by_a_refused_override() -> None:
     with pytest.raises(ScenarioError):
         apply_override(document, "obdh.nope=1")
     assert document == {"name": "n", "description": "d"}
+
+
+def test_the_labs_scheduling_is_normal_unless_a_scenario_asks_for_fifo() -> None:
+    assert load("capture").scheduling == "normal" and load("unfold").scheduling == "normal"
+    assert load("capture", ["scheduling=fifo"]).scheduling == "fifo"
+    with pytest.raises(ScenarioError, match="scheduling must be one of normal, fifo, not 'rr'"):
+        load("capture", ["scheduling=rr"])
+    with pytest.raises(ScenarioError, match="scheduling must be a str"):
+        load("capture", ["scheduling=3"])

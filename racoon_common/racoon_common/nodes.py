@@ -17,6 +17,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 
+from racoon_common import scheduling
 from racoon_common.domains import segment_domain
 from racoon_common.processes import fix_mmap_threshold
 
@@ -53,6 +54,16 @@ def executor_name() -> str:
     return name
 
 
+def _scheduled(name: str) -> str | int | None:
+    """``RACOON_SCHEDULING`` applied to this process (racoon_common.scheduling): what it is now, None if unset, or
+    ``EXIT_BAD_CONFIGURATION`` with the reason on stderr."""
+    try:
+        return scheduling.from_environment()
+    except ValueError as error:
+        print(f"{name}: bad configuration: {error}", file=sys.stderr)
+        return EXIT_BAD_CONFIGURATION
+
+
 def report_native_crashes() -> None:
     """A crash in native code (a SIGSEGV in a DDS, Rerun or Pinocchio thread) prints every thread's
     Python stack to the process's real stderr before it dies, so the log says where it was.
@@ -76,6 +87,9 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
     """
     fix_mmap_threshold()
     report_native_crashes()
+    scheduled = _scheduled(name)  # before rclpy: the threads it starts inherit the scheduling
+    if isinstance(scheduled, int):
+        return scheduled
     rclpy.init(args=args, domain_id=segment_domain(segment))
     try:
         spun_by = executor_name()
@@ -86,7 +100,7 @@ def run_node(make_node: Callable[[], Node], name: str, segment: str, args: Seque
         return EXIT_BAD_CONFIGURATION
     executor = EXECUTORS[spun_by](None)
     executor.add_node(node)
-    node.get_logger().info(f"spinning on the {spun_by} executor")
+    node.get_logger().info(f"spinning on the {spun_by} executor" + (f"; scheduled: {scheduled}" if scheduled else ""))
     try:
         spin(executor, node.context)
     except KeyboardInterrupt:
@@ -112,6 +126,9 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     """
     fix_mmap_threshold()
     report_native_crashes()
+    scheduled = _scheduled(name)
+    if isinstance(scheduled, int):
+        return scheduled
     contexts = {segment: Context() for segment in ("ground", "space")}
     for segment, context in contexts.items():
         rclpy.init(args=args, context=context, domain_id=segment_domain(segment))
@@ -137,7 +154,8 @@ def run_bridge(make_bridge: Callable[[Node, Node], Bridge], name: str, args: Seq
     def spin_ground() -> None:
         spin(executors["ground"], contexts["ground"], stopping)
 
-    nodes["space"].get_logger().info(f"spinning on the {spun_by} executor")
+    nodes["space"].get_logger().info(f"spinning on the {spun_by} executor"
+                                     + (f"; scheduled: {scheduled}" if scheduled else ""))  # fmt: skip
     ground_thread = threading.Thread(target=spin_ground, name=f"{name}-ground", daemon=True)
     ground_thread.start()
     try:
