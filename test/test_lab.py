@@ -14,7 +14,7 @@ from racoon_bringup.bag import read_messages
 from racoon_bringup.runner import START_TO_APPROACH_S, MissionRunner
 from racoon_bringup.scenario import load
 from racoon_bringup.summary import at_least, at_most
-from racoon_common.scheduling import lab_scheduling
+from racoon_common.scheduling import fifo_permitted, lab_scheduling
 from racoon_mcc.dashboard import read_recording
 from racoon_mcc.verification import Verification
 from racoon_testing import ManagedProcess, ProcessGroup, executable, ros_environment
@@ -173,16 +173,16 @@ def test_fifo_scheduling_puts_the_dynamics_and_the_obdh_on_sched_fifo_each_on_it
     processes: ProcessGroup, tmp_path: Path
 ) -> None:
     """``scheduling: fifo`` (issue 19, item 7): the two processes of the period say, once spinning, what they were
-    scheduled as (SCHED_FIFO where the machine permits it: these tests run as root); the others are not touched;
+    scheduled as (SCHED_FIFO where the machine permits it: root or CAP_SYS_NICE); the others are not touched;
     the manoeuvre still flies."""
     run = tmp_path / "run"
     lab = processes.racoon("lab", "unfold", "--out", str(run), "--quiet", "--set", "scheduling=fifo")
     assert lab.wait(300) == 0, lab.output
     assert json.loads((run / "summary.json").read_text())["success"]
-    assigned = lab_scheduling("fifo", tuple(sorted(os.sched_getaffinity(0))))
+    assigned, permitted = lab_scheduling("fifo", tuple(sorted(os.sched_getaffinity(0)))), fifo_permitted()
     for name, scheduling in assigned.items():
         log = (run / "logs" / f"{name}.log").read_text()
-        if os.geteuid() == 0:
+        if permitted:
             where = f" on CPU {scheduling.cpus[0]}" if scheduling.cpus else ""
             assert f"scheduled: SCHED_FIFO at priority {scheduling.priority}{where}" in log, log
         else:

@@ -426,7 +426,8 @@ class Lab:
         key = self.run / "telecommand.key"
         write_key(key)
         (self.run / "scenario.json").write_text(json.dumps(self.scenario.source, indent=2) + "\n")
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # (The scheduling is each process's own, from the scenario: never one the lab was started with.)
+        env = {**{k: v for k, v in os.environ.items() if k != SCHEDULING_VARIABLE}, "PYTHONUNBUFFERED": "1"}
         operator = Operator(key)
         wall_start = time.monotonic()
         released_at: float | None = None

@@ -11,11 +11,15 @@ the 10-ms period then preempt the recorder, the dashboard and the relay instead 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 SCHEDULING_VARIABLE = "RACOON_SCHEDULING"
 POLICIES = ("normal", "fifo")
 FIFO_PRIORITIES = range(1, 100)  # Linux's SCHED_FIFO priorities (sched_get_priority_min/max)
+MAX_CPUS = 4096  # CPU numbers below this (the kernel's largest NR_CPUS default): larger ones overflow cpu_set_t
 # ``scheduling: fifo`` in the lab: the dynamics (the clock and the physics) one above the OBDH, each on a core of its
 # own where there are two; everything else stays time-shared, on whichever core is free.
 LAB_PRIORITIES = {"dynamics": 50, "obdh": 49}
@@ -51,19 +55,29 @@ def parse(text: str) -> Scheduling:
         raise ValueError(f"{SCHEDULING_VARIABLE}={text!r}: not {form} (integers)") from None
     if priority not in FIFO_PRIORITIES:
         raise ValueError(f"{SCHEDULING_VARIABLE}={text!r}: a SCHED_FIFO priority is 1–99, not {priority}")
-    if at and (not cpus or min(cpus) < 0 or len(set(cpus)) != len(cpus)):
-        raise ValueError(f"{SCHEDULING_VARIABLE}={text!r}: the CPUs must be distinct numbers ≥ 0")
+    if at and (not cpus or min(cpus) < 0 or max(cpus) >= MAX_CPUS or len(set(cpus)) != len(cpus)):
+        raise ValueError(f"{SCHEDULING_VARIABLE}={text!r}: the CPUs must be distinct numbers from 0 to {MAX_CPUS - 1}")
     return Scheduling("fifo", priority, cpus)
 
 
-def apply(scheduling: Scheduling, pid: int = 0) -> str:
-    """Schedule process ``pid`` (0: this one) so; what it now is, for the log. PermissionError without root or
-    CAP_SYS_NICE; OSError for a CPU the machine does not have."""
+def threads() -> list[int]:
+    """This process's threads (Linux: /proc/self/task). Linux schedules threads, not processes: a policy set on
+    the process's id reaches only its main thread and the threads it starts later, not those already running
+    (OpenBLAS's pool, started by importing numpy)."""
+    return sorted(int(task.name) for task in Path("/proc/self/task").iterdir())
+
+
+def apply(scheduling: Scheduling) -> str:
+    """Schedule every thread of this process so; what it now is, for the log. PermissionError without root or
+    CAP_SYS_NICE (nothing changed); OSError for a CPU the machine does not have."""
+    policy = os.SCHED_OTHER if scheduling.policy == "normal" else os.SCHED_FIFO
+    for thread in threads():  # the scheduler first: refused, the CPUs are left as they were too
+        os.sched_setscheduler(thread, policy, os.sched_param(scheduling.priority))
+    if scheduling.cpus:
+        for thread in threads():
+            os.sched_setaffinity(thread, scheduling.cpus)
     if scheduling.policy == "normal":
         return "the default time-sharing scheduler"
-    if scheduling.cpus:
-        os.sched_setaffinity(pid, scheduling.cpus)
-    os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(scheduling.priority))
     where = f" on CPU {','.join(str(cpu) for cpu in scheduling.cpus)}" if scheduling.cpus else ""
     return f"SCHED_FIFO at priority {scheduling.priority}{where}"
 
@@ -81,9 +95,16 @@ def from_environment() -> str | None:
     except PermissionError as error:
         return (f"{SCHEDULING_VARIABLE}={text} not applied ({error.strerror}: SCHED_FIFO needs root or CAP_SYS_NICE); "
                 "the default time-sharing scheduler")  # fmt: skip
-    except OSError as error:
+    except OSError as error:  # (the scheduler already set: the node exits on this bad configuration)
         raise ValueError(f"{SCHEDULING_VARIABLE}={text}: {error.strerror} (this machine's CPUs: "
                          f"{sorted(os.sched_getaffinity(0))})") from None  # fmt: skip
+
+
+def fifo_permitted() -> bool:
+    """Whether this machine lets a process take SCHED_FIFO (root or CAP_SYS_NICE, and a real-time budget), asked of
+    a child process (this one is left as it is)."""
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=60, check=False).returncode == 0
 
 
 def lab_scheduling(policy: str, cpus: tuple[int, ...]) -> dict[str, Scheduling]:

@@ -141,6 +141,7 @@ RULES: tuple[Rule, ...] = (
     # Flown out of reach after the go (the flight left its rehearsal): retreated along the checked path, the arm unfolds
     # and waits again for a window, on the same wait's clock (``max_wave_offs`` a start): a capture or a decline.
     Rule(ABORTING, "waved_off", APPROACH),
+    Rule(ABORTING, "abort", "same", telecommand=True),  # the operator's abort while aborting: no wave-off after it
     # A contact other than the grasp is a fault (issue 18): stop, report, retreat along a checked path.
     *(Rule(source, "unplanned_contact", ABORTING) for source in (f"{OPERATIONS}.*", HOLD, PAUSED, STATION_KEEPING)),
     Rule(ABORTING, "unplanned_contact", "same"),  # again while aborting: stop anew, then retreat from there

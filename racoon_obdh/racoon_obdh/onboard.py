@@ -472,6 +472,7 @@ class OnboardComputer:
         self.standbys = 0  # standbys taken for this start
         self.wave_offs = 0  # captures waved off for this start (``max_wave_offs``)
         self.waving_off = False  # this abort is a wave-off: retreated, the arm unfolds and waits again
+        self.wave_off_reason: str | None = None  # … the latest's, for a decline with no rehearsal since
         self.wait_stopped_at = math.nan  # a standby stopped the wait's clock then (nan: it runs)
         self.evading_standby = False  # … for an evasion (the base flies out of reach: it may stay unfolded)
         self.sweep_check: Generator[None, None, str | None] | None = None  # the standby's look ahead under way
@@ -533,6 +534,8 @@ class OnboardComputer:
                 return amm.Decision(False, "no sensor frame yet: the arm's pose is unknown", refusal="state")
             self._start_planning(path)
         decision = self.mission.command(name, arguments, now)
+        if decision.accepted and name == "abort":
+            self.waving_off = False  # the operator's abort ends in safe hold, a wave-off's too
         if decision.accepted and teleop is not None:
             self.teleop, self.teleop_until = teleop, now + teleop.duration_s
         if decision.accepted and changes:
@@ -750,12 +753,14 @@ class OnboardComputer:
                 self._plan(time, q, self.reposition_goal, max(1.0, left))
             elif cause is not None and (cause.source in INTERRUPTIONS or cause.event in ("swept_by", "waved_off")):
                 # Resumed unfolding, or unfolding again after a standby or a wave-off (to the same wait): from here.
+                if cause.event == "waved_off":
+                    self.reposition_goal = None  # (a pause in this unfolding resumes to the unfolded pose)
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
             else:  # a (new) start: the unfolding, and the whole wait ahead
                 self._plan(time, q, np.array(c.unfolded_pose), c.unfold_duration)
                 self.repositions, self.waiting_since, self.reposition_goal = 0, math.nan, None
                 self.base_approaches, self.synchronisations = 0, 0
-                self.standbys, self.wait_stopped_at, self.wave_offs = 0, math.nan, 0
+                self.standbys, self.wait_stopped_at, self.wave_offs, self.wave_off_reason = 0, math.nan, 0, None
                 if self.evaded is not None and c.max_synchronisations == 0:  # none to fly from out there: decline
                     self.mission.event("not_capturable", time, f"not capturable from here: the servicer flew out of "
                                        f"the target's reach (a collision course at {self.evaded})")  # fmt: skip
@@ -783,7 +788,9 @@ class OnboardComputer:
             # checked retreat, then the arm unfolds and waits again, on the wait's clock; a decline after it.
             self.waving_off = (state == amm.ABORTING and cause is not None and cause.event == "out_of_reach"
                                and self.wave_offs < c.max_wave_offs)  # fmt: skip
-            self.wave_offs += self.waving_off
+            if self.waving_off:
+                self.wave_offs += 1
+                self.wave_off_reason = f"waved off at t={time:.1f} s: {cause.reason}"
             # Near the fixture: tracking it, or waiting at a standoff a reposition or a base approach flew to.
             flown = self.repositions + self.base_approaches + self.synchronisations
             moved = flown > 0 and self.base_flight is None and not self.braking
@@ -1035,6 +1042,9 @@ class OnboardComputer:
             self.retreat_pending = False
         done = "waved_off" if self.waving_off else "retreated"
         command = self._follow_trajectory(time, q, v, report, done, self.retreat_goal)
+        if self.mission.state == amm.APPROACH:  # waved off: the approach's entry at once (as ``_watch_reach`` does),
+            self.waving_off = False  # so that a collision course seen later this period enters its abort anew
+            self._enter(amm.APPROACH, time, q)
         command.gripper = GRIPPER_OPEN
         return command
 
@@ -1729,7 +1739,15 @@ class OnboardComputer:
                 self.mission.event("window", time, f"capture window rehearsed: {self.window.reason}")
         elif self.window is None and not flying and time - self.waiting_since >= c.capture_wait_s - 1e-9:
             last = self.last_rehearsal
-            why = last.reason if last is not None else "none finished yet"
+            why = (
+                last.reason
+                if last is not None
+                else (
+                    "none finished yet"
+                    if self.wave_off_reason is None
+                    else f"none since the capture {self.wave_off_reason}"
+                )
+            )
             self.mission.event("not_capturable", time, f"not capturable from here: no capture window in "
                                f"{c.capture_wait_s:g} s of waiting; the last rehearsal: {why}")  # fmt: skip
         return command
@@ -1851,6 +1869,7 @@ class OnboardComputer:
         if self.synchronisation is not None:  # nothing sweeps by in the target's frame: what is this close already
             # stays so, and an evasion would drop the co-motion next to the target (unchecked) — the arm retreats
             # along a checked path instead, the servicer held where it is in the target's frame
+            self.waving_off = False  # a collision course: no capture goes on after the retreat
             self.mission.event("collision_course", time, f"not capturable from here: the target's {found.part} "
                                f"would pass {found.gap_m * 1000:.0f} mm from the synchronised servicer's {found.body} "
                                f"(< {c.evade_clearance_m * 1000:.0f} mm); the arm retreats")  # fmt: skip
@@ -1872,6 +1891,7 @@ class OnboardComputer:
                 # reach, it stays so out there (as an evasion's standby does), and is no longer a decline.
                 self.evading_standby = True
         else:
+            self.waving_off = False  # (as above)
             self.mission.event("collision_course", time, f"not capturable from here: {course}")
 
     def servicer_shapes(self, q: np.ndarray, joints: np.ndarray, centre: np.ndarray | None = None

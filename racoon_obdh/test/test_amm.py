@@ -60,6 +60,7 @@ def test_a_capture_flown_out_of_reach_is_waved_off_back_to_the_wait() -> None:
     manager.event("unfolded", 4.0)
     manager.event("window", 5.0)
     assert manager.event("out_of_reach", 6.0, "capture point out of reach: joint 2").target == amm.ABORTING
+    assert manager.command("abort").accepted and manager.state == amm.ABORTING  # (the OBDH then ends it in safe hold)
     assert manager.event("waved_off", 12.0, "waved off: 0.6 deg from the unfolded pose").target == amm.APPROACH
     assert manager.event("unfolded", 16.0).target == amm.WAIT
     manager.event("window", 17.0)
