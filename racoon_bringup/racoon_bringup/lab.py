@@ -56,7 +56,7 @@ from racoon_common.conversions import seconds_of
 from racoon_common.domains import segment_domain
 from racoon_common.processes import cpu_seconds, stop_group
 from racoon_common.readiness import reader_ready, writer_matched
-from racoon_common.scheduling import SCHEDULING_VARIABLE, lab_scheduling
+from racoon_common.scheduling import SCHEDULED_ENVIRONMENT, SCHEDULING_VARIABLE, lab_scheduling
 from racoon_common.telecommand_auth import write_key
 from racoon_mcc.console import Console
 from racoon_mcc.dashboard import recording_files
@@ -361,7 +361,9 @@ class Lab:
             host = HOSTS[name]
             if self.hosts is not None:
                 command = self.hosts.command(host, command)
-            environment = {SCHEDULING_VARIABLE: str(scheduled[name])} if name in scheduled else {}
+            environment = (
+                {SCHEDULING_VARIABLE: str(scheduled[name]), **SCHEDULED_ENVIRONMENT} if name in scheduled else {}
+            )
             return LabProcess(name, command, self.run / "logs" / f"{name}.log", critical, host, environment)
 
         def params_file(node: str) -> list[str]:

@@ -23,6 +23,9 @@ MAX_CPUS = 4096  # CPU numbers below this (the kernel's largest NR_CPUS default)
 # ``scheduling: fifo`` in the lab: the dynamics (the clock and the physics) one above the OBDH, each on a core of its
 # own where there are two; everything else stays time-shared, on whichever core is free.
 LAB_PRIORITIES = {"dynamics": 50, "obdh": 49}
+# … and no thread pools of numpy's BLAS in them: pinned to one core at one SCHED_FIFO priority, a thread that spins
+# waiting for its pool's worker never lets the worker run (the OBDH never came up so: its OpenBLAS pool beside it).
+SCHEDULED_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
