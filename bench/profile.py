@@ -33,7 +33,8 @@ TABLE = ROOT / "docs" / "profile.md"
 PERIOD_S = 0.01
 RATE_HZ = 200  # py-spy's samples a second, each process
 PROCESSES = ("dynamics", "obdh", "relay", "recorder", "dashboard")
-TOP = 8  # functions listed a process
+TOP = 10  # functions listed a process
+ENTRY_FRAMES = ("(racoon_common/nodes.py)",)  # every sample's: the process's main and its executor's spin
 FRAME = re.compile(r"^(?P<function>.*) \((?P<file>[^():]+):\d+\)$")
 
 
@@ -62,7 +63,7 @@ def profile_of(raw: Path) -> tuple[int, Counter[str]]:
             continue
         samples += int(count)
         for name in set(frames(stack)):
-            if "racoon_" in name:
+            if "racoon_" in name and not name.endswith(ENTRY_FRAMES) and not name.startswith("main "):
                 inclusive[name] += int(count)
     return samples, inclusive
 
@@ -100,8 +101,7 @@ def budget(summary: dict, raws: dict[str, Path]) -> dict:
         samples, inclusive = profile_of(raw) if raw.exists() else (0, Counter())
         cpu_s = summary["cpu_percent"].get(name, 0.0) / 100 * wall_s
         per_period_us = 1e6 * cpu_s / periods
-        # The node's whole body (its spin loop, its main) is on every sample: the functions below it say where.
-        top = [(f, n) for f, n in inclusive.most_common() if n < 0.9 * samples][:TOP]
+        top = inclusive.most_common(TOP)
         processes[name] = {
             "cpu_per_period_us": per_period_us, "cpu_over_period": per_period_us / (1e6 * PERIOD_S),
             "samples": samples, "top": [{"function": f, "share": n / samples} for f, n in top],
@@ -149,7 +149,7 @@ def main() -> int:
     print(f"\nthe lab in lockstep: {b['real_time_factor']:.2f}× real time, {b['periods']} periods")
     for name, p in b["processes"].items():
         print(f"  {name:10s} {p['cpu_per_period_us']:7.0f} µs a period ({100 * p['cpu_over_period']:5.1f} % of it)")
-        for t in p["top"][:4]:
+        for t in p["top"][:6]:
             print(f"      {100 * t['share']:5.1f} %  {t['function']}")
     print(f"results in {RESULTS.relative_to(ROOT)}, the table in {TABLE.relative_to(ROOT)}")
     return 0
