@@ -158,9 +158,15 @@ def soak(r: dict) -> list[Row]:
     ]  # fmt: skip
 
 
+def profile(r: dict) -> list[Row]:
+    return [(f"profile (lockstep lab): {name}'s CPU per control period (docs/profile.md: where it goes)",
+             f"{p['cpu_per_period_us']:.0f} µs ({100 * p['cpu_over_period']:.1f} %)", "10-ms period", "—", None)
+            for name, p in r["budget"]["processes"].items()]  # fmt: skip
+
+
 SECTIONS: dict[str, Callable[[dict], list[Row]]] = {
     "dynamics": dynamics, "runner": runner, "planning": planning, "nmpc": nmpc, "relay": relay,
-    "dashboard": dashboard, "lab": lab, "soak": soak,
+    "dashboard": dashboard, "lab": lab, "profile": profile, "soak": soak,
 }  # fmt: skip
 FIGURES = {"soak": "soak.png"}  # a benchmark's figure, copied from bench/results/ into docs/figures/
 
