@@ -1,5 +1,5 @@
 """Child processes the lab's way: stopping one (SIGINT to its group, SIGKILL if it will not end),
-what it uses (CPU time, resident memory, open file handles, from Linux's /proc), and how a
+what it uses (CPU time, resident memory, open file handles, by psutil), and how a
 long-running node keeps its heap from creeping (``fix_mmap_threshold``)."""
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ import os
 import signal
 import subprocess
 import time
-from pathlib import Path
+
+import psutil
 
 
 def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5.0) -> int | None:
@@ -40,43 +41,41 @@ def stop_group(popen: subprocess.Popen, timeout_s: float, kill_wait_s: float = 5
     return popen.returncode
 
 
+GONE = (psutil.STATUS_ZOMBIE, psutil.STATUS_DEAD)  # a process in these states runs no more
+
+
 def _group_alive(group: int) -> bool:
     """Whether a process of ``group`` still runs. Zombies do not count: where PID 1 does not reap
     orphans (this machine's init does not), a dead helper stays a zombie that signals cannot end."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue  # gone meanwhile
-        if int(fields[2]) == group and fields[0] not in ("Z", "X"):
-            return True
+    for process in psutil.process_iter():
+        with contextlib.suppress(psutil.Error, ProcessLookupError):  # (gone meanwhile)
+            if os.getpgid(process.pid) == group and process.status() not in GONE:
+                return True
     return False
 
 
 def cpu_seconds(pid: int) -> float | None:
     """User + system CPU time of ``pid`` so far, None once it is gone."""
     try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
+        times = psutil.Process(pid).cpu_times()
+    except psutil.Error:
         return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return times.user + times.system
 
 
 def resident_bytes(pid: int) -> int | None:
-    """Resident set size of ``pid`` (VmRSS), None once it is gone."""
+    """Resident set size of ``pid``, None once it is gone."""
     try:
-        status = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
+        return psutil.Process(pid).memory_info().rss
+    except psutil.Error:
         return None
-    line = next((line for line in status.splitlines() if line.startswith("VmRSS:")), None)
-    return None if line is None else int(line.split()[1]) * 1024
 
 
 def open_files(pid: int) -> int | None:
     """How many file descriptors ``pid`` holds (sockets included), None once it is gone."""
     try:
-        return sum(1 for _ in Path(f"/proc/{pid}/fd").iterdir())
-    except OSError:
+        return psutil.Process(pid).num_fds()
+    except psutil.Error:
         return None
 
 

@@ -1,4 +1,4 @@
-"""fix_mmap_threshold: large temporaries go back to the system even when small blocks outlive them."""
+"""racoon_common.processes: the heap (fix_mmap_threshold), stopping a group, and what a process uses."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from racoon_common.processes import stop_group
+from racoon_common.processes import cpu_seconds, open_files, resident_bytes, stop_group
 
 # A child process (a fresh heap): a mapped block freed (glibc then raises its threshold), then 30 MB of
 # 200-KB temporaries, each followed by a small block that outlives it, as the OBDH's period does.
@@ -73,3 +73,28 @@ def running(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
     except OSError:
         return False
+
+
+# A child that burns CPU, then holds two more files open and waits for its stdin to close.
+BUSY = textwrap.dedent("""
+    import sys, time
+    end = time.process_time() + 0.3
+    while time.process_time() < end:
+        pass
+    held = [open(sys.executable, "rb"), open(sys.executable, "rb")]
+    print("ready", flush=True)
+    sys.stdin.read()
+""")
+
+
+def test_what_a_process_uses_is_read_while_it_runs_and_none_once_it_is_gone() -> None:
+    child = subprocess.Popen([sys.executable, "-c", BUSY], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "ready"  # (its CPU spent, its files open)
+    try:
+        assert cpu_seconds(child.pid) >= 0.3
+        assert resident_bytes(child.pid) > 1_000_000
+        assert open_files(child.pid) >= 5  # stdin, stdout, stderr and the two files
+    finally:
+        child.stdin.close()
+        child.wait(timeout=30)
+    assert cpu_seconds(child.pid) is None and resident_bytes(child.pid) is None and open_files(child.pid) is None
