@@ -27,7 +27,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -134,7 +133,7 @@ class Player:
                     return  # Ctrl-C: rclpy shuts the contexts down before stop() is called
                 try:
                     self.publishers[message.topic].publish(message.data)
-                except RCLError:
+                except RuntimeError:  # rclpy's RCLError (a RuntimeError; its module is private): shut down meanwhile
                     if self.context.ok():
                         raise
                     return

@@ -83,7 +83,9 @@ def check_known(given: Iterable[str], declared: Iterable[str], node: str) -> Non
     """ValueError for a parameter given (params file, ``-p``) that the node never declared.
 
     rclpy silently ignores such overrides; a misspelt name in a YAML file would then be a default
-    quietly in force.
+    quietly in force. The nodes pass rclpy's ``Node._parameter_overrides`` and ``Node._parameters``: Jazzy's rclpy
+    has no public accessor for the overrides it was given (the alternative, ``automatically_declare_parameters_
+    from_overrides``, declares every one of them, so a misspelt name is then a declared parameter, not an error).
     """
     unknown = sorted(set(given) - set(declared))
     if unknown:
