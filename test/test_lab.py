@@ -86,6 +86,25 @@ def test_the_main_job_captures_the_target_and_writes_summary_bag_and_rrd(
     assert flown.summary["capture"]["time_s"] == pytest.approx(summary["capture"]["time_s"], abs=0.1)
 
 
+def test_the_default_capture_succeeds_paced_to_the_wall_clock_with_the_phases_of_lockstep(
+    processes: ProcessGroup, tmp_path: Path
+) -> None:
+    """Issue 19: a real-time lab — the default capture paced to the wall clock (its dynamics and OBDH on SCHED_FIFO
+    where the machine permits it) succeeds as lockstep does: the same phases in the same order, every success check
+    (the capture within its tolerances, the detumble, no contact, torques within their limits). Lockstep's phases
+    are the in-process runner's for the lab's start (the runner and the lab agree: the test above)."""
+    run = tmp_path / "run"
+    job = processes.racoon("run", "--out", str(run), "--set", "pacing=realtime", "--set", "scheduling=fifo")
+    assert job.wait(300) == 0, job.output
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"] and summary["final_state"] == "complete", summary["checks"]
+    assert all(check["ok"] for check in summary["checks"]), summary["checks"]
+    start = max(0.0, summary["phases"][1]["start"] - START_TO_APPROACH_S)
+    lockstep = MissionRunner(load("capture"), start).run().summary
+    assert [p["name"] for p in summary["phases"]] == [p["name"] for p in lockstep["phases"]]
+    assert summary["deadline_misses"]["periods"] > 0 and summary["command_latency_ms"]["p99"] > 0.0  # both measured
+
+
 def test_the_capture_mission_over_three_hosts(processes: ProcessGroup, tmp_path: Path) -> None:
     """Ground, relay and space as network namespaces (racoon_bringup.hosts): the relay's host is the
     only path between the segments, and the mission completes across it."""

@@ -235,6 +235,48 @@ class DynamicsNode(Node):
             level = self.get_logger().info if result.grasp.captured else self.get_logger().warning
             level(f"grasp attempt {self.core.grasp_attempts}: {state.grasp_result}")
 
+        encoders = JointState()
+        encoders.header.stamp = stamp
+        encoders.name = list(self.core.joint_names)
+        encoders.position = result.joints.position.tolist()
+        encoders.velocity = result.joints.velocity.tolist()
+        self.encoder_pub.publish(encoders)
+        imu = Imu()
+        imu.header.stamp = stamp
+        imu.header.frame_id = "base"
+        x, y, z, w = quaternion_of(result.attitude.rotation).coeffs()
+        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
+            float(x), float(y), float(z), float(w),
+        )  # fmt: skip
+        rate = result.attitude.rate_body
+        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(v) for v in rate)
+        imu.linear_acceleration_covariance[0] = -1.0  # no accelerometer (REP 145)
+        self.imu_pub.publish(imu)
+        gripper = GripperState()
+        gripper.header.stamp = stamp
+        gripper.fingers = int(sim.gripper)
+        gripper.latched = bool(sim.attached)  # the latch switch closes on the fixture only
+        self.gripper_pub.publish(gripper)
+        felt = ContactSensing()
+        felt.header.stamp = stamp
+        felt.bodies = [body for body, _ in result.felt]
+        felt.force = [float(force) for _, force in result.felt]
+        self.contact_pub.publish(felt)
+        sun = Vector3Stamped()
+        sun.header.stamp = stamp
+        sun.header.frame_id = "base"
+        if result.sun_in_base is not None:  # the zero vector in the Earth's shadow
+            sun.vector.x, sun.vector.y, sun.vector.z = (float(v) for v in result.sun_in_base)
+        self.sun_pub.publish(sun)
+        if result.navigation is not None:
+            nav = PoseWithCovarianceStamped()
+            nav.header.stamp = stamp
+            nav.header.frame_id = "base"
+            nav.pose.pose = pose_msg(result.navigation.pose_in_base)
+            nav.pose.covariance = result.navigation.covariance.flatten().tolist()
+            self.nav_pub.publish(nav)
+        # Last, the truth the OBDH does not read (for the recorder, the dashboard and the tests): in lockstep
+        # the OBDH starts its period on the sensors above while these go out (bench/profile: a publish is ~0.1 ms).
         joints = JointState()
         joints.header.stamp = stamp
         joints.name = list(self.core.joint_names)
@@ -277,46 +319,6 @@ class DynamicsNode(Node):
         collisions.deepest_contact = self.core.deepest_contact
         self.collision_pub.publish(collisions)
 
-        encoders = JointState()
-        encoders.header.stamp = stamp
-        encoders.name = list(self.core.joint_names)
-        encoders.position = result.joints.position.tolist()
-        encoders.velocity = result.joints.velocity.tolist()
-        self.encoder_pub.publish(encoders)
-        imu = Imu()
-        imu.header.stamp = stamp
-        imu.header.frame_id = "base"
-        x, y, z, w = quaternion_of(result.attitude.rotation).coeffs()
-        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
-            float(x), float(y), float(z), float(w),
-        )  # fmt: skip
-        rate = result.attitude.rate_body
-        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(v) for v in rate)
-        imu.linear_acceleration_covariance[0] = -1.0  # no accelerometer (REP 145)
-        self.imu_pub.publish(imu)
-        gripper = GripperState()
-        gripper.header.stamp = stamp
-        gripper.fingers = int(sim.gripper)
-        gripper.latched = bool(sim.attached)  # the latch switch closes on the fixture only
-        self.gripper_pub.publish(gripper)
-        felt = ContactSensing()
-        felt.header.stamp = stamp
-        felt.bodies = [body for body, _ in result.felt]
-        felt.force = [float(force) for _, force in result.felt]
-        self.contact_pub.publish(felt)
-        sun = Vector3Stamped()
-        sun.header.stamp = stamp
-        sun.header.frame_id = "base"
-        if result.sun_in_base is not None:  # the zero vector in the Earth's shadow
-            sun.vector.x, sun.vector.y, sun.vector.z = (float(v) for v in result.sun_in_base)
-        self.sun_pub.publish(sun)
-        if result.navigation is not None:
-            nav = PoseWithCovarianceStamped()
-            nav.header.stamp = stamp
-            nav.header.frame_id = "base"
-            nav.pose.pose = pose_msg(result.navigation.pose_in_base)
-            nav.pose.covariance = result.navigation.covariance.flatten().tolist()
-            self.nav_pub.publish(nav)
         self.period_published_at = time.monotonic()
 
 
