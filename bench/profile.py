@@ -1,8 +1,8 @@
 """Profile of the whole lab, node by node (issue 19, item 1): where each process's CPU goes per 10-ms period.
 
 ``./racoon lab capture`` in lockstep with every node, the recorder and the dashboard, each lab process sampled by
-py-spy while it runs (``--nonblocking``: the process is never paused, so the profile does not slow the lab it
-measures). For each process:
+py-spy from the release of simulated time to its end (``--nonblocking``: the process is never paused, so the
+profile does not slow the lab it measures). For each process:
 
 - its CPU per control period [µs] — the summary's CPU share times the wall time, over the simulated periods —
   against the baseline of the thesis's 10-ms period;
@@ -32,6 +32,7 @@ RESULTS = ROOT / "bench" / "results" / "profile.json"
 TABLE = ROOT / "docs" / "profile.md"
 PERIOD_S = 0.01
 RATE_HZ = 200  # py-spy's samples a second, each process
+RELEASED = "simulated time released at t=0"  # the dynamics' log line at the lab's release
 PROCESSES = ("dynamics", "obdh", "relay", "recorder", "dashboard")
 TOP = 10  # functions listed a process
 ENTRY_FRAMES = ("(racoon_common/nodes.py)",)  # every sample's: the process's main and its executor's spin
@@ -72,11 +73,13 @@ def run_profiled(out: Path) -> tuple[dict, dict[str, Path]]:
     """The capture mission through the lab, each process under py-spy; the summary and each process's samples."""
     command = [str(ROOT / "racoon"), "lab", "capture", "--out", str(out / "run"), "--quiet"]
     lab = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    pids_file = out / "run" / "pids.json"
-    while not pids_file.exists():  # the lab writes it once every process has started
+    pids_file, dynamics_log = out / "run" / "pids.json", out / "run" / "logs" / "dynamics.log"
+    # From the release of simulated time on (the dynamics logs it): the periods the CPU per period counts, not the
+    # imports and the discovery before them.
+    while not (pids_file.exists() and dynamics_log.exists() and RELEASED in dynamics_log.read_text()):
         if lab.poll() is not None:
-            raise SystemExit(f"the lab ended before it started its processes: see {out / 'run' / 'logs'}")
-        time.sleep(0.1)
+            raise SystemExit(f"the lab ended before it released simulated time: see {out / 'run' / 'logs'}")
+        time.sleep(0.05)
     pids = json.loads(pids_file.read_text())
     raws, samplers = {}, []
     for name in PROCESSES:
@@ -85,16 +88,18 @@ def run_profiled(out: Path) -> tuple[dict, dict[str, Path]]:
             samplers.append(subprocess.Popen(
                 [py_spy(), "record", "--pid", str(pids[name]), "--rate", str(RATE_HZ), "--nonblocking",
                  "--format", "raw", "--output", str(raws[name])],
-                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             ))  # fmt: skip
     lab.wait(timeout=900)
-    for sampler in samplers:  # each ends with its process
-        sampler.wait(timeout=60)
+    for name, sampler in zip(raws, samplers, strict=True):  # each ends with its process
+        said, _ = sampler.communicate(timeout=60)
+        if sampler.returncode != 0 or not raws[name].exists():
+            raise SystemExit(f"py-spy could not sample the {name} process (exit {sampler.returncode}): {said.strip()}")
     return json.loads((out / "run" / "summary.json").read_text()), raws
 
 
 def budget(summary: dict, raws: dict[str, Path]) -> dict:
-    wall_s = summary["simulated_s"] / summary["real_time_factor"]
+    wall_s = summary["wall_s"]  # from the release of simulated time on, as the samples
     periods = summary["simulated_s"] / PERIOD_S
     processes = {}
     for name, raw in raws.items():

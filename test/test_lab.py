@@ -103,6 +103,9 @@ def test_the_default_capture_succeeds_paced_to_the_wall_clock_with_the_phases_of
     lockstep = MissionRunner(load("capture"), start).run().summary
     assert [p["name"] for p in summary["phases"]] == [p["name"] for p in lockstep["phases"]]
     assert summary["deadline_misses"]["periods"] > 0 and summary["command_latency_ms"]["p99"] > 0.0  # both measured
+    assert "dynamics up: realtime pacing" in (run / "logs" / "dynamics.log").read_text()
+    scheduled = "scheduled: SCHED_FIFO" if fifo_permitted() else "not applied"
+    assert all(scheduled in (run / "logs" / f"{name}.log").read_text() for name in ("dynamics", "obdh"))
 
 
 def test_the_capture_mission_over_three_hosts(processes: ProcessGroup, tmp_path: Path) -> None:

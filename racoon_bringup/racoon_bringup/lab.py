@@ -440,7 +440,9 @@ class Lab:
             space = [e for e in self.expectations() if e.segment == "space"]
             operator.agent = SpaceAgent(space, env, self.run / "logs" / "space_agent.log", self.hosts)
             pids = {p.name: p.popen.pid for p in self.processes} | {"space_agent": operator.agent.popen.pid}
-            (self.run / "pids.json").write_text(json.dumps(pids) + "\n")
+            written = self.run / "pids.json.part"  # (renamed whole: a reader never sees half of it)
+            written.write_text(json.dumps(pids) + "\n")
+            written.replace(self.run / "pids.json")
             self.say(f"started {', '.join(p.name for p in self.processes)} (logs in {self.run / 'logs'})")
             operator.open(self.hosts)
             self._wait_ready(operator)

@@ -48,7 +48,7 @@ def _group_alive(group: int) -> bool:
     """Whether a process of ``group`` still runs. Zombies do not count: where PID 1 does not reap
     orphans (this machine's init does not), a dead helper stays a zombie that signals cannot end."""
     for process in psutil.process_iter():
-        with contextlib.suppress(psutil.Error, ProcessLookupError):  # (gone meanwhile)
+        with contextlib.suppress(psutil.Error, OSError):  # (gone meanwhile, or not ours to ask about)
             if os.getpgid(process.pid) == group and process.status() not in GONE:
                 return True
     return False
@@ -64,9 +64,10 @@ def cpu_seconds(pid: int) -> float | None:
 
 
 def resident_bytes(pid: int) -> int | None:
-    """Resident set size of ``pid``, None once it is gone."""
+    """Resident set size of ``pid``, None once it is gone (a zombie too: psutil reads its empty statm as 0)."""
     try:
-        return psutil.Process(pid).memory_info().rss
+        process = psutil.Process(pid)
+        return None if process.status() in GONE else process.memory_info().rss
     except psutil.Error:
         return None
 

@@ -78,7 +78,7 @@ def running(pid: int) -> bool:
 # A child that burns CPU, then holds two more files open and waits for its stdin to close.
 BUSY = textwrap.dedent("""
     import sys, time
-    end = time.process_time() + 0.3
+    end = time.process_time() + 0.5
     while time.process_time() < end:
         pass
     held = [open(sys.executable, "rb"), open(sys.executable, "rb")]
@@ -91,7 +91,7 @@ def test_what_a_process_uses_is_read_while_it_runs_and_none_once_it_is_gone() ->
     child = subprocess.Popen([sys.executable, "-c", BUSY], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "ready"  # (its CPU spent, its files open)
     try:
-        assert cpu_seconds(child.pid) >= 0.3
+        assert cpu_seconds(child.pid) >= 0.4  # (/proc counts in 10-ms ticks, user and system apart)
         assert resident_bytes(child.pid) > 1_000_000
         assert open_files(child.pid) >= 5  # stdin, stdout, stderr and the two files
     finally:
