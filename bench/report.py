@@ -94,24 +94,30 @@ def dashboard(r: dict) -> list[Row]:
     ]  # fmt: skip
 
 
+def realtime_rows(label: str, real: dict) -> list[Row]:
+    """A real-time lab run's figures (``bench/lab.py``'s ``measure_realtime``), each against its goal."""
+    lost = real["recorder_missing"]["servicer_state"] + real["recorder_missing"]["telemetry_frames"]
+    latency = real["state_to_command_ms"]
+    return [
+        (f"lab ({label}, real time): control deadline misses", f"{100 * real['deadline_miss_ratio']:.2f} % of "
+         f"{real['periods']} periods ({real['final_state']})", "all periods", "< 0.1 %",
+         real["deadline_miss_ratio"] < 0.001),
+        (f"lab ({label}, real time): state → command latency, median / p99",
+         f"{latency['median']:.1f} / {latency['p99']:.1f} ms", "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
+        (f"lab ({label}, real time): CPU", f"{real['cpu_cores']:.2f} cores", "one core", "≤ 1.2",
+         real["cpu_cores"] <= 1.2),
+        (f"lab ({label}, real time): messages lost by the recorder", f"{lost}", "all recorded", "0", lost == 0),
+    ]  # fmt: skip
+
+
 def lab(r: dict) -> list[Row]:
     rows: list[Row] = []
     for executor, result in r["executors"].items():
-        lock, real = result["lockstep"], result["realtime"]
-        lost = real["recorder_missing"]["servicer_state"] + real["recorder_missing"]["telemetry_frames"]
-        latency = real["state_to_command_ms"]
-        rows += [
-            (f"lab ({executor} executor): capture mission in lockstep, simulated / wall",
-             f"{lock['real_time_factor']:.2f}× ({lock['cpu_cores']:.2f} cores)", "wall clock", "≥ 4×",
-             lock["real_time_factor"] >= 4),
-            (f"lab ({executor}, real time): control deadline misses", f"{100 * real['deadline_miss_ratio']:.2f} % of "
-             f"{real['periods']} periods", "all periods", "< 0.1 %", real["deadline_miss_ratio"] < 0.001),
-            (f"lab ({executor}, real time): state → command latency, median / p99",
-             f"{latency['median']:.1f} / {latency['p99']:.1f} ms", "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
-            (f"lab ({executor}, real time): CPU", f"{real['cpu_cores']:.2f} cores", "one core", "≤ 1.2",
-             real["cpu_cores"] <= 1.2),
-            (f"lab ({executor}, real time): messages lost by the recorder", f"{lost}", "all recorded", "0", lost == 0),
-        ]  # fmt: skip
+        lock = result["lockstep"]
+        rows.append((f"lab ({executor} executor): capture mission in lockstep, simulated / wall",
+                     f"{lock['real_time_factor']:.2f}× ({lock['cpu_cores']:.2f} cores)", "wall clock", "≥ 4×",
+                     lock["real_time_factor"] >= 4))  # fmt: skip
+        rows += realtime_rows(executor, result["realtime"])
     ratios = r["events_over_single"]
     rows.append(("lab: events executor / single-threaded — lockstep factor, lockstep CPU, real-time CPU, p99",
                  f"×{ratios['lockstep_real_time_factor']:.2f}, ×{ratios['lockstep_cpu_cores']:.2f}, "
@@ -119,16 +125,7 @@ def lab(r: dict) -> list[Row]:
                  "single-threaded, same run", "—", None))  # fmt: skip
     fifo = r.get("fifo")  # (lab.json before the SCHED_FIFO run has none)
     if fifo is not None:
-        latency = fifo["state_to_command_ms"]
-        rows += [
-            ("lab (real time, dynamics and OBDH on SCHED_FIFO): control deadline misses",
-             f"{100 * fifo['deadline_miss_ratio']:.2f} % of {fifo['periods']} periods ({fifo['final_state']})",
-             "all periods", "< 0.1 %", fifo["deadline_miss_ratio"] < 0.001),
-            ("lab (real time, SCHED_FIFO): state → command latency, median / p99",
-             f"{latency['median']:.1f} / {latency['p99']:.1f} ms", "10-ms period", "p99 ≤ 2 ms", latency["p99"] <= 2.0),
-            ("lab (real time, SCHED_FIFO): CPU", f"{fifo['cpu_cores']:.2f} cores", "one core", "≤ 1.2",
-             fifo["cpu_cores"] <= 1.2),
-        ]  # fmt: skip
+        rows += realtime_rows("dynamics and OBDH on SCHED_FIFO", fifo)
         ratios = r["fifo_over_normal"]
         misses = ratios["deadline_miss_ratio"]
         rows.append(("lab: SCHED_FIFO / normal scheduling — deadline misses, p99, CPU",
